@@ -1,0 +1,1 @@
+"""The ``biped`` command line: a thin pipeline over ``models``, ``gaits`` and ``ocp``."""

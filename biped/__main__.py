@@ -1,0 +1,3 @@
+from biped.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,232 @@
+"""Lagrangian dynamics of the seven-body, 9-DOF planar biped as CasADi Functions.
+
+The model is derived, not transcribed: the kinetic energy
+
+    T = Σ_b ½·m_b·|ṗ_b|² + ½·I_b·ω_b²
+
+and the potential energy V = Σ_b m_b·g·z_b of the seven bodies (point mass at the
+COM plus a rotational inertia) are built from :mod:`models.kinematics`, and
+
+    D = ∂²T/∂Ẋ²,   H = C(X, Ẋ)·Ẋ = (∂(D·Ẋ)/∂X)·Ẋ − ∂T/∂X,   Q = ∂V/∂X,
+    B = (∂φ/∂X)ᵀ  (φ: the angles the motors turn),   Ac = ∂p_c/∂X,
+
+so that  D(X)·Ẍ + H(X, Ẋ) + Q(X) = B·Γ + Σ Acᵀ·F.
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+
+from models.kinematics import (KNEES, SIDES, actuated_angles, e_up, legs, relabel_matrix)
+from models.params import ParameterError, RobotParams
+
+CONTACT_MODES = ("flat", "heel", "toe")
+POINT_NAMES = ("hip", "knee_L", "knee_R", "ankle_L", "ankle_R", "heel_L", "heel_R",
+               "toe_L", "toe_R", "trunk_com", "trunk_top", "com")
+
+
+class BipedModel:
+    """The biped with classical ('CK') or rolling ('RK') knees.
+
+    Parameters
+    ----------
+    knee : 'CK' or 'RK'
+    params : robot parameters; default :meth:`RobotParams.default`.  Fields may be
+        ``casadi.SX`` symbols: every Function then takes one more input ``p``, the
+        vector :attr:`parameter_symbols`.
+
+    Every Function takes ``X`` (9×1, [q0…q6, xH, zH] in [rad] and [m]) first, then
+    ``dX`` where it needs velocities.
+    """
+
+    nq = 9
+    nu = 6
+
+    def __init__(self, knee: str = "CK", params: RobotParams | None = None) -> None:
+        if knee not in KNEES:
+            raise ParameterError(f"knee: must be one of {', '.join(KNEES)}, got {knee!r}")
+        self.knee = knee
+        self.params = params if params is not None else RobotParams.default()
+        if knee == "RK":
+            self.params.check_rolling_knee()
+        self._p = ca.vertcat(*self.params.symbols())
+        self._X = ca.SX.sym("X", 9)
+        self._dX = ca.SX.sym("dX", 9)
+        self._legs = legs(self.params, knee, self._X)
+
+    # ------------------------------------------------------------ plumbing
+    @property
+    def parameter_symbols(self) -> ca.SX:
+        """Column of the free parameter symbols (empty for numeric parameters)."""
+        return self._p
+
+    def _function(self, name: str, inputs: list, in_names: list[str], outputs: list,
+                  out_names: list[str]) -> ca.Function:
+        if self._p.numel():
+            inputs, in_names = inputs + [self._p], in_names + ["p"]
+        return ca.Function(name, inputs, outputs, in_names, out_names)
+
+    # --------------------------------------------------------- kinematics
+    @cached_property
+    def _points(self) -> dict[str, ca.SX]:
+        X, p, L, R = self._X, self.params, self._legs["L"], self._legs["R"]
+        hip = X[7:9]
+        pts = {"hip": hip, "trunk_com": hip + p.s3 * e_up(X[6]),
+               "trunk_top": hip + p.trunk_length * e_up(X[6])}
+        for side, leg in (("L", L), ("R", R)):
+            for part in ("knee", "ankle", "heel", "toe"):
+                pts[f"{part}_{side}"] = getattr(leg, part)
+        pts["com"] = sum((m * c for m, c in self._masses()), ca.SX.zeros(2)) / p.total_mass
+        return {n: pts[n] for n in POINT_NAMES}
+
+    def _masses(self) -> list[tuple]:
+        p, L, R = self.params, self._legs["L"], self._legs["R"]
+        out = [(p.m3, self._X[7:9] + p.s3 * e_up(self._X[6]))]
+        for leg in (L, R):
+            out += [(p.m0, leg.com_foot), (p.m1, leg.com_shin), (p.m2, leg.com_thigh)]
+        return out
+
+    @cached_property
+    def points(self) -> ca.Function:
+        """X → the named points of the stick figure [m], each 2×1 (see ``POINT_NAMES``)."""
+        return self._function("points", [self._X], ["X"], list(self._points.values()),
+                              list(self._points))
+
+    def point(self, name: str) -> ca.Function:
+        """X → one named point (2×1) [m]."""
+        if name not in POINT_NAMES:
+            raise ValueError(f"point: must be one of {POINT_NAMES}, got {name!r}")
+        return self._function(name, [self._X], ["X"], [self._points[name]], [name])
+
+    # ----------------------------------------------------------- energies
+    @cached_property
+    def _kinetic(self) -> ca.SX:
+        p, X, dX = self.params, self._X, self._dX
+        T = 0
+        for m, c in self._masses():
+            v = ca.jtimes(c, X, dX)
+            T += 0.5 * m * ca.dot(v, v)
+        for inertia, i in ((p.I0, 0), (p.I1, 1), (p.I2, 2), (p.I2, 3), (p.I1, 4), (p.I0, 5), (p.I3, 6)):
+            T += 0.5 * inertia * dX[i] ** 2
+        return T
+
+    @cached_property
+    def _potential(self) -> ca.SX:
+        return sum(m * self.params.g * c[1] for m, c in self._masses())
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """(X, dX) → (T, V, E) kinetic, potential and total energy [J]."""
+        T, V = self._kinetic, self._potential
+        return self._function("energy", [self._X, self._dX], ["X", "dX"], [T, V, T + V],
+                              ["T", "V", "E"])
+
+    # ----------------------------------------------------------- dynamics
+    @cached_property
+    def _D(self) -> ca.SX:
+        return ca.simplify(ca.hessian(self._kinetic, self._dX)[0])
+
+    @cached_property
+    def D(self) -> ca.Function:
+        """X → inertia matrix D (9×9) [kg, kg·m, kg·m²]."""
+        return self._function("D", [self._X], ["X"], [self._D], ["D"])
+
+    @cached_property
+    def H(self) -> ca.Function:
+        """(X, dX) → H = C(X, dX)·dX (9×1), Coriolis and centrifugal terms [N, N·m]."""
+        X, dX = self._X, self._dX
+        H = ca.jtimes(self._D @ dX, X, dX) - ca.gradient(self._kinetic, X)
+        return self._function("H", [X, dX], ["X", "dX"], [H], ["H"])
+
+    @cached_property
+    def C(self) -> ca.Function:
+        """(X, dX) → C (9×9) from the Christoffel symbols of D; C·dX = H, Ḋ − 2C skew."""
+        X, dX, D = self._X, self._dX, self._D
+        dD = [ca.jacobian(D[:, j], X) for j in range(9)]  # dD[j][i, k] = ∂D_ij/∂X_k
+        C = ca.SX.zeros(9, 9)
+        for i in range(9):
+            for j in range(9):
+                C[i, j] = sum(0.5 * (dD[j][i, k] + dD[k][i, j] - dD[k][j, i]) * dX[k]
+                              for k in range(9))
+        return self._function("C", [X, dX], ["X", "dX"], [C], ["C"])
+
+    @cached_property
+    def Q(self) -> ca.Function:
+        """X → gravity vector Q = ∂V/∂X (9×1) [N, N·m]."""
+        return self._function("Q", [self._X], ["X"], [ca.gradient(self._potential, self._X)], ["Q"])
+
+    @cached_property
+    def B(self) -> ca.Function:
+        """X → control matrix B (9×6); generalized force B·Γ of the motor torques Γ [N·m]."""
+        phi = actuated_angles(self.params, self.knee, self._X)
+        return self._function("B", [self._X], ["X"], [ca.jacobian(phi, self._X).T], ["B"])
+
+    # ------------------------------------------------------------ contact
+    def _contact_coordinates(self, side: str, mode: str) -> ca.SX:
+        if side not in SIDES:
+            raise ValueError(f"side: must be 'L' or 'R', got {side!r}")
+        if mode not in CONTACT_MODES:
+            raise ValueError(f"mode: must be one of {CONTACT_MODES}, got {mode!r}")
+        leg = self._legs[side]
+        pt = leg.sole_point(mode)
+        return ca.vertcat(pt, leg.q_foot) if mode == "flat" else pt
+
+    def contact_point(self, side: str, mode: str) -> ca.Function:
+        """X → contact point (2×1) [m] of foot ``side`` in ``mode``; the ankle for 'flat'."""
+        pt = self._contact_coordinates(side, mode)[:2]
+        return self._function(f"contact_point_{side}_{mode}", [self._X], ["X"], [pt], ["p"])
+
+    def contact_jacobian(self, side: str, mode: str) -> ca.Function:
+        """X → Ac: 3×9 ∂(ankle x, ankle z, foot angle)/∂X for 'flat', 2×9 ∂(point)/∂X otherwise.
+
+        Its wrench F is (Fx [N], Fz [N], M [N·m]) at the ankle, or (Fx, Fz) at heel or toe.
+        """
+        c = self._contact_coordinates(side, mode)
+        return self._function(f"Ac_{side}_{mode}", [self._X], ["X"], [ca.jacobian(c, self._X)], ["Ac"])
+
+    # ------------------------------------------------------------- impact
+    def impact_map(self, side: str, mode: str, other: str | None = None) -> ca.Function:
+        """Perfectly inelastic impact of foot ``side`` landing in ``mode``.
+
+        The other foot leaves the ground (``other=None``) or stays on it in mode ``other``.
+        With Ac the stacked Jacobians of the constrained contacts, the post-impact velocity
+        and the impulses Λ solve
+
+            D·(dX⁺ − dX⁻) = Acᵀ·Λ,   Ac·dX⁺ = 0.
+
+        Returns
+        -------
+        Function (X, dX_minus) → (dX_plus, impulse, impulse_other) [m/s, rad/s, N·s, N·m·s];
+        ``impulse_other`` is empty when the other foot leaves.
+        """
+        other_side = "R" if side == "L" else "L"
+        X, dXm = ca.MX.sym("X", 9), ca.MX.sym("dX_minus", 9)
+        args = [X] + ([ca.MX.sym("p", self._p.numel())] if self._p.numel() else [])
+        rows = [self.contact_jacobian(side, mode)(*args)]
+        if other is not None:
+            rows.append(self.contact_jacobian(other_side, other)(*args))
+        Ac = ca.vertcat(*rows)
+        nc = Ac.shape[0]
+        D = self.D(*args)
+        K = ca.blockcat([[D, -Ac.T], [Ac, ca.MX.zeros(nc, nc)]])
+        sol = ca.solve(K, ca.vertcat(D @ dXm, ca.MX.zeros(nc)), "lapacklu", {})
+        n1 = rows[0].shape[0]
+        outs = [sol[:9], sol[9:9 + n1], sol[9 + n1:]]
+        ins, names = [X, dXm], ["X", "dX_minus"]
+        if self._p.numel():
+            ins, names = ins + [args[1]], names + ["p"]
+        return ca.Function(f"impact_{side}_{mode}_{other or 'leaves'}", ins, outs, names,
+                           ["dX_plus", "impulse", "impulse_other"])
+
+    # --------------------------------------------------------- relabeling
+    relabel = staticmethod(relabel_matrix)
+
+    def summary(self) -> str:
+        """A short human-readable description of the model."""
+        p = self.params
+        lines = [f"BipedModel knee={self.knee}: 9 DOF (q0..q6, xH, zH), 6 motors"]
+        if not p.is_symbolic():
+            lines += [f"  {k:>3} = {v:.6g}" for k, v in p.as_dict().items()]
+            lines.append(f"  total mass = {float(p.total_mass):.4g} kg")
+        return "\n".join(lines)

@@ -1,0 +1,133 @@
+"""Planar kinematics of the seven-body biped (CK and RK knees).
+
+Conventions (see ``docs/model.md``): x forward, z up; all angles absolute and
+counter-clockwise positive; ``Xe = [q0 … q6, xH, zH]``.  A leg segment at angle 0
+points down along ``e(q) = (sin q, -cos q)``; the trunk at angle 0 points up.
+
+The two legs are one function, :func:`leg_chain`, applied to
+``(q2, q1, q0)`` for the left leg and to ``(q3, q4, q5)`` for the right one.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from models.params import RobotParams
+
+KNEES = ("CK", "RK")
+SIDES = ("L", "R")
+#: Indices in Xe of (thigh, shin, foot) for each leg.
+LEG_INDICES = {"L": (2, 1, 0), "R": (3, 4, 5)}
+#: Left/right relabeling of Xe: (q0, q1, q2) <-> (q5, q4, q3); q6, xH, zH unchanged.
+RELABEL = (5, 4, 3, 2, 1, 0, 6, 7, 8)
+#: Names of the coordinates of Xe.
+COORDINATES = ("q0", "q1", "q2", "q3", "q4", "q5", "q6", "xH", "zH")
+#: Names of the joint angles θ and of the motor torques Γ acting on them.
+JOINTS = ("ankle_L", "knee_L", "hip_L", "hip_R", "knee_R", "ankle_R")
+
+
+def e_down(q: ca.SX) -> ca.SX:
+    """Unit vector of a leg segment at absolute angle ``q`` [rad]: (sin q, -cos q)."""
+    return ca.vertcat(ca.sin(q), -ca.cos(q))
+
+
+def e_up(q: ca.SX) -> ca.SX:
+    """Unit vector of the trunk at absolute angle ``q`` [rad]: (-sin q, cos q)."""
+    return ca.vertcat(-ca.sin(q), ca.cos(q))
+
+
+def rotate(q: ca.SX, v: tuple) -> ca.SX:
+    """R(q)·v for a vector ``v`` given in a frame rotated by ``q`` [rad]."""
+    c, s = ca.cos(q), ca.sin(q)
+    return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
+def bar_angle(p: RobotParams, q_thigh: ca.SX, q_shin: ca.SX) -> ca.SX:
+    """Angle γ of the rolling-knee bar C2–C1: (r1·q_shin + r2·q_thigh)/(r1 + r2) [rad]."""
+    return (p.r1 * q_shin + p.r2 * q_thigh) / (p.r1 + p.r2)
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Points [m] and COMs of one leg, with its segment angles [rad]."""
+
+    q_thigh: ca.SX
+    q_shin: ca.SX
+    q_foot: ca.SX
+    knee: ca.SX  # the revolute axis (CK) or the rolling contact point (RK)
+    ankle: ca.SX
+    heel: ca.SX
+    toe: ca.SX
+    com_thigh: ca.SX
+    com_shin: ca.SX
+    com_foot: ca.SX
+
+    def sole_point(self, mode: str) -> ca.SX:
+        """Ground contact point of a foot in ``mode`` (ankle for 'flat')."""
+        return {"flat": self.ankle, "heel": self.heel, "toe": self.toe}[mode]
+
+
+def leg_chain(p: RobotParams, knee: str, hip: ca.SX, q_thigh: ca.SX, q_shin: ca.SX,
+              q_foot: ca.SX) -> Leg:
+    """Forward kinematics of one leg from the hip down.
+
+    CK: knee = hip + l2·e(q_thigh), ankle = knee + l1·e(q_shin), shin COM at s1 from the knee.
+
+    RK: C2 = hip + (l2-r2)·e(q_thigh), C1 = C2 + (r1+r2)·e(γ), ankle = C1 + (l1-r1)·e(q_shin),
+    knee contact = C2 + r2·e(γ), shin COM = C1 + (s1-r1)·e(q_shin).
+    """
+    if knee == "CK":
+        knee_pt = hip + p.l2 * e_down(q_thigh)
+        ankle = knee_pt + p.l1 * e_down(q_shin)
+        com_shin = knee_pt + p.s1 * e_down(q_shin)
+    elif knee == "RK":
+        gamma = bar_angle(p, q_thigh, q_shin)
+        c2 = hip + (p.l2 - p.r2) * e_down(q_thigh)
+        c1 = c2 + (p.r1 + p.r2) * e_down(gamma)
+        knee_pt = c2 + p.r2 * e_down(gamma)
+        ankle = c1 + (p.l1 - p.r1) * e_down(q_shin)
+        com_shin = c1 + (p.s1 - p.r1) * e_down(q_shin)
+    else:
+        raise ValueError(f"knee: must be one of {KNEES}, got {knee!r}")
+    return Leg(
+        q_thigh=q_thigh, q_shin=q_shin, q_foot=q_foot, knee=knee_pt, ankle=ankle,
+        heel=ankle + rotate(q_foot, (-p.lp, -p.hp)),
+        toe=ankle + rotate(q_foot, (p.Lp - p.lp, -p.hp)),
+        com_thigh=hip + p.s2 * e_down(q_thigh),
+        com_shin=com_shin,
+        com_foot=ankle + rotate(q_foot, (p.sx, -p.sz)),
+    )
+
+
+def legs(p: RobotParams, knee: str, X: ca.SX) -> dict[str, Leg]:
+    """Both legs of configuration ``X`` (9×1), keyed by side 'L' and 'R'."""
+    hip = X[7:9]
+    return {side: leg_chain(p, knee, hip, *(X[i] for i in LEG_INDICES[side])) for side in SIDES}
+
+
+def joint_angles(X: ca.SX) -> ca.SX:
+    """θ = [q1-q0, q2-q1, q6-q2, q6-q3, q3-q4, q4-q5] [rad] (knee flexion θ2, θ5 ≥ 0)."""
+    q = X
+    return ca.vertcat(q[1] - q[0], q[2] - q[1], q[6] - q[2], q[6] - q[3], q[3] - q[4], q[4] - q[5])
+
+
+def actuated_angles(p: RobotParams, knee: str, X: ca.SX) -> ca.SX:
+    """Angles the six motors turn [rad]; B = (∂/∂Xe)ᵀ of these.
+
+    CK: the joint angles θ.  RK: the knee motors drive the bar relative to the thigh,
+    q_thigh - γ = r1/(r1+r2)·θ_knee; the other joints are θ.
+    """
+    theta = joint_angles(X)
+    if knee == "RK":
+        ratio = p.r1 / (p.r1 + p.r2)
+        theta = ca.vertcat(theta[0], ratio * theta[1], theta[2], theta[3], ratio * theta[4], theta[5])
+    return theta
+
+
+def relabel_matrix() -> ca.DM:
+    """Permutation P with P·Xe swapping the legs (P is its own inverse)."""
+    P = ca.DM.zeros(9, 9)
+    for i, j in enumerate(RELABEL):
+        P[i, j] = 1
+    return P
