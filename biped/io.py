@@ -1,0 +1,165 @@
+"""Trajectory CSV and summary JSON of a gait, written atomically; CSV warm starts."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from gaits.definitions import Gait
+from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts, trajectory
+from models import COORDINATES, JOINTS, BipedModel
+from models._io import atomic_write_text
+from ocp.problem import Guess, PhaseGuess
+
+DX = [f"d{c}" for c in COORDINATES]
+DDX = [f"dd{c}" for c in COORDINATES]
+TORQUES = [f"G{i}" for i in range(1, 7)]
+FORCES = ["FLx", "FLz", "FLm", "FRx", "FRz", "FRm"]
+COLUMNS = ["t", "phase", "contact_L", "contact_R", *COORDINATES, *DX, *DDX, *TORQUES, *FORCES]
+
+
+class InputFileError(ValueError):
+    """A warm-start file is unusable; the message names the file and the problem."""
+
+
+def csv_text(sol: GaitSolution) -> str:
+    """The trajectory as CSV text: one row per collocation point, in time order."""
+    tr = trajectory(sol)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for k in range(len(tr["t"])):
+        nums = np.concatenate([tr["X"][k], tr["dX"][k], tr["ddX"][k], tr["G"][k], tr["FL"][k], tr["FR"][k]])
+        w.writerow([repr(float(tr["t"][k])), tr["phase"][k], tr["contact_L"][k], tr["contact_R"][k],
+                    *(repr(float(x)) for x in nums)])
+    return buf.getvalue()
+
+
+def summary(sol: GaitSolution, extra: dict | None = None) -> dict:
+    """Everything a reader needs to trust and reproduce the gait."""
+    r, t = sol.result, sol.task
+    shares = cost_shares(sol) if r.cost_terms is not None else []
+    won = min((a for a in sol.attempts if a["success"] and a["intervals"] == t.intervals),
+              key=lambda a: a["cost"], default=None)
+    out = {
+        "knee": sol.model.knee, "gait": sol.gait.name, "speed": t.speed, "step": t.step,
+        "cost_criterion": t.cost, "params": sol.model.params.as_dict(),
+        "phases": [{"name": p.name, "start": p.start, "duration": p.duration,
+                    "contact_L": s.contact_L, "contact_R": s.contact_R, "intervals": n}
+                   for p, s, n in zip(r.phases, sol.gait.phases, r.intervals)],
+        "impacts": impacts(sol),
+        "cost": r.cost,
+        "cost_shares": dict(zip(JOINTS, shares)),
+        "ipopt_status": r.status, "success": r.success, "iterations": r.iterations,
+        "solve_time": r.solve_time, "nodes": t.intervals, "method": sol.method,
+        "max_constraint_violation": r.max_violation,
+        "winning_start": won["start"] if won else None,
+        "attempts": sol.attempts,
+    }
+    out.update(extra or {})
+    return out
+
+
+def write_outputs(sol: GaitSolution, out_dir: Path, name: str, extra: dict | None = None) -> dict[str, Path]:
+    """Write NAME.json and NAME.csv (NAME.failed.csv for a failed solve), atomically.
+
+    A failure never overwrites an earlier good NAME.csv.
+    """
+    out_dir = Path(out_dir)
+    csv_path = out_dir / (f"{name}.csv" if sol.success else f"{name}.failed.csv")
+    json_path = out_dir / f"{name}.json"
+    atomic_write_text(csv_path, csv_text(sol))
+    data = summary(sol, extra)
+    data["csv"] = csv_path.name
+    atomic_write_text(json_path, json.dumps(data, indent=2, allow_nan=False,
+                                            default=_jsonable) + "\n")
+    return {"csv": csv_path, "json": json_path}
+
+
+def _jsonable(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serializable: {type(x)}")
+
+
+def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a trajectory CSV, validated; raises :class:`InputFileError`."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: warm-start file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: cannot read warm-start file ({exc})") from None
+    if not rows:
+        raise InputFileError(f"{path}: warm-start file is empty")
+    header, body = rows[0], rows[1:]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        raise InputFileError(f"{path}: missing columns {', '.join(missing[:5])}"
+                             + (" …" if len(missing) > 5 else ""))
+    if len(body) < 4:
+        raise InputFileError(f"{path}: needs at least 4 rows to interpolate, got {len(body)}")
+    idx = {c: header.index(c) for c in COLUMNS}
+    data: dict[str, np.ndarray] = {}
+    for c in COLUMNS:
+        col = [r[idx[c]] if idx[c] < len(r) else "" for r in body]
+        if c in ("phase", "contact_L", "contact_R"):
+            data[c] = np.array(col)
+            continue
+        try:
+            vals = np.array([float(v) for v in col])
+        except ValueError:
+            raise InputFileError(f"{path}: column {c} has a non-numeric value") from None
+        if not np.all(np.isfinite(vals)):
+            raise InputFileError(f"{path}: column {c} has NaN or infinite values")
+        data[c] = vals
+    return data
+
+
+def guess_from_csv(path: str | Path, gait: Gait, model: BipedModel) -> Guess:
+    """A warm start from a previous solution's CSV of the same gait.
+
+    The impact impulses, which the CSV does not hold, are estimated from the momentum jump
+    between the last row and the relabeled first row.
+    """
+    data = read_trajectory(path)
+    phases = []
+    for spec in gait.phases:
+        rows = np.flatnonzero(data["phase"] == spec.name)
+        if len(rows) < 2:
+            raise InputFileError(f"{path}: phase {spec.name!r} of gait {gait.name!r} has {len(rows)} rows, needs >= 2")
+        t = data["t"][rows]
+        if np.any(np.diff(t) < 0):
+            raise InputFileError(f"{path}: column t is not in time order in phase {spec.name!r}")
+        T = t[-1] - t[0]
+        if not T > 0:
+            raise InputFileError(f"{path}: phase {spec.name!r} has zero duration")
+        col = lambda names: np.column_stack([data[n][rows] for n in names])  # noqa: E731
+        f_names = FORCES if spec.contact_R == "flat" else FORCES[:3]
+        values = dict(y=col(COORDINATES[1:7]), v=col(DX[1:7]), a=col(DDX[1:7]), u=col(TORQUES),
+                      f=col(f_names))
+        phases.append(PhaseGuess((t - t[0]) / T, values, float(T)))
+    state = lambda names, row: np.array([data[n][row] for n in names])  # noqa: E731
+    P = np.array(model.relabel())
+    lambdas = []
+    for i, tr in enumerate(gait.transitions):
+        if tr.kind != "impact":
+            lambdas.append(np.zeros(0))
+            continue
+        end = np.flatnonzero(data["phase"] == gait.phases[i].name)[-1]
+        nxt = np.flatnonzero(data["phase"] == gait.phases[(i + 1) % len(gait.phases)].name)[0]
+        lambdas.append(estimate_impulses(model, gait, state(COORDINATES, end), state(DX, end),
+                                         P @ state(DX, nxt), i))
+    return Guess(phases, lambdas, label=f"warm-start:{Path(path).name}")
+
+
+def is_finite_number(x: float) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)

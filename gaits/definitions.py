@@ -1,0 +1,170 @@
+"""Gaits as declarative data: phases, contacts, transitions, constraints and costs.
+
+Every phase is written in coordinates rooted at the *left* foot, which is flat on the
+ground at the origin: ``y = (q1 … q6)``, q0 = 0 and the hip follows from the stance
+leg.  At the end of a step the right foot lands at the step length d and the legs are
+relabeled, (q0, q1, q2) ↔ (q5, q4, q3), so that the next step is the same problem.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+CONTACTS = ("none", "flat", "heel", "toe")
+COSTS = ("torque", "energy", "joint-torque")
+
+
+class GaitError(ValueError):
+    """A gait definition or a gait option is invalid; the message names it."""
+
+
+@dataclass(frozen=True)
+class PhaseSpec:
+    """One phase of a step.
+
+    Attributes
+    ----------
+    name : label ('ss', 'ds', …)
+    contact_L, contact_R : contact mode of each foot, one of ``CONTACTS``
+    share : share of the step's mesh intervals given to this phase
+    duration : ``None`` for a fixed share of the step time ``d/v``, or the bounds
+        (lower, upper) of a free duration as fractions of the step time
+    time_share : the fixed share of the step time when ``duration`` is ``None``
+    """
+
+    name: str
+    contact_L: str
+    contact_R: str
+    share: float = 1.0
+    duration: tuple[float, float] | None = None
+    time_share: float = 1.0
+
+    def __post_init__(self) -> None:
+        for side in ("L", "R"):
+            mode = getattr(self, f"contact_{side}")
+            if mode not in CONTACTS:
+                raise GaitError(f"{self.name}: contact_{side} must be one of {CONTACTS}, got {mode!r}")
+        if self.contact_L != "flat":
+            raise GaitError(f"{self.name}: the left foot is the stance root and must be 'flat' "
+                            f"(heel or toe stance is not supported yet), got {self.contact_L!r}")
+        if self.contact_R not in ("none", "flat"):
+            raise GaitError(f"{self.name}: contact_R must be 'none' or 'flat', got {self.contact_R!r}")
+        if not 0 < self.share <= 1:
+            raise GaitError(f"{self.name}: share must be in (0, 1], got {self.share}")
+        if self.duration is not None:
+            lo, hi = self.duration
+            if not 0 < lo < hi <= 1:
+                raise GaitError(f"{self.name}: duration bounds must satisfy 0 < lo < hi <= 1, got {self.duration}")
+
+
+@dataclass(frozen=True)
+class TransitionSpec:
+    """The passage from one phase to the next.
+
+    ``kind`` is 'continuous' (a foot lifts off smoothly) or 'impact': the right foot lands
+    in ``landing`` mode at the step length, the left foot either leaves the ground
+    (``other=None``) or stays on it in mode ``other``; then the legs are relabeled.
+    """
+
+    kind: str
+    landing: str = "flat"
+    other: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("continuous", "impact"):
+            raise GaitError(f"transition kind must be 'continuous' or 'impact', got {self.kind!r}")
+        if self.kind == "impact" and self.landing != "flat":
+            raise GaitError(f"impact: only flat-foot landing is supported, got {self.landing!r}")
+        if self.other not in (None, "flat"):
+            raise GaitError(f"impact: the other foot must leave (None) or stay 'flat', got {self.other!r}")
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Switchable constraints of a gait, with their defaults.
+
+    Attributes
+    ----------
+    unilateral : normal force Fz ≥ 0 on every foot in contact, and impulse Λz ≥ 0
+    friction : |Fx| ≤ mu·Fz (and for impulses)
+    mu : Coulomb friction coefficient [-]
+    cop : centre of pressure inside the sole, −lp ≤ ξ ≤ Lp − lp, ξ = (M − hp·Fx)/Fz [m]
+    ground : swing heel and toe above the ground at every collocation point
+    clearance : swing heel and toe height at mid-step [m] (``None`` to switch off)
+    knee_limit : no knee hyperextension, θ2 ≥ 0 and θ5 ≥ 0
+    liftoff_up : the foot that leaves the ground at an impact moves up (heel and toe)
+    ankle_range : |θ1|, |θ6| ≤ ankle_range [rad]; keeps the swing foot from spinning
+        about its ankle, which a coarse mesh would otherwise exploit (``None`` to switch off)
+    torque_bound : |Γi| ≤ torque_bound [N·m], or ``None``.  The default, 200 N·m, is
+        above the peak joint torques of human walking and of every default gait here; it
+        makes physically absurd requests (say 20 m/s) fail instead of "succeeding" with
+        kilonewton-metre torques
+    joint_range : |θi| ≤ joint_range [rad] for every joint, or ``None``
+    """
+
+    unilateral: bool = True
+    friction: bool = True
+    mu: float = 0.7
+    cop: bool = True
+    ground: bool = True
+    clearance: float | None = 0.02
+    knee_limit: bool = True
+    liftoff_up: bool = True
+    ankle_range: float | None = 0.8
+    torque_bound: float | None = 200.0
+    joint_range: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.mu > 0:
+            raise GaitError(f"mu: must be > 0, got {self.mu}")
+        for name in ("clearance", "ankle_range", "torque_bound", "joint_range"):
+            v = getattr(self, name)
+            if v is not None and not v > 0:
+                raise GaitError(f"{name}: must be > 0 or None, got {v}")
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A cyclic gait: phases and the transitions after each (the last closes the cycle)."""
+
+    name: str
+    description: str
+    phases: tuple[PhaseSpec, ...]
+    transitions: tuple[TransitionSpec, ...]
+    constraints: Constraints = field(default_factory=Constraints)
+
+    def __post_init__(self) -> None:
+        if len(self.transitions) != len(self.phases):
+            raise GaitError(f"{self.name}: needs one transition per phase")
+        if self.transitions[-1].kind != "impact":
+            raise GaitError(f"{self.name}: the step must end with an impact")
+        for ph, tr in zip(self.phases, self.transitions):
+            if tr.kind == "impact" and ph.contact_R != "none":
+                raise GaitError(f"{ph.name}: an impact needs the right foot swinging")
+        fixed = sum(p.time_share for p in self.phases if p.duration is None)
+        if all(p.duration is None for p in self.phases) and abs(fixed - 1) > 1e-12:
+            raise GaitError(f"{self.name}: fixed time shares must add up to 1")
+
+
+SS = Gait(
+    name="ss",
+    description="single support on a flat foot, then a flat-foot impact; the rear foot lifts off",
+    phases=(PhaseSpec("ss", "flat", "none"),),
+    transitions=(TransitionSpec("impact", landing="flat", other=None),),
+)
+
+DS_SS = Gait(
+    name="ds-ss",
+    description="double support (both feet flat, free duration), single support, flat-foot impact",
+    phases=(PhaseSpec("ds", "flat", "flat", share=0.25, duration=(0.05, 0.4)),
+            PhaseSpec("ss", "flat", "none", share=0.75, duration=(0.5, 0.95))),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other="flat")),
+)
+
+GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS)}
+
+
+def get_gait(name: str) -> Gait:
+    try:
+        return GAITS[name]
+    except KeyError:
+        raise GaitError(f"gait: must be one of {', '.join(GAITS)}, got {name!r}") from None

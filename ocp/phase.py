@@ -1,0 +1,111 @@
+"""Declarative pieces of a multi-phase optimal control problem of a second-order system.
+
+Inside a phase the unknowns at every collocation point are the coordinates ``y``,
+their rates ``v = ẏ``, the accelerations ``a``, the controls ``u`` and the
+constraint forces ``f``; the dynamics are the implicit residual
+
+    r(y, v, a, u, f) = 0,
+
+enforced at every collocation point (no inverse of the mass matrix is needed).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+PATH_WHERE = ("all", "after_start", "nodes", "start", "end", "middle")
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """lb ≤ fn(…) ≤ ub.
+
+    Attributes
+    ----------
+    name : label used in reports
+    fn : Function of (y, v, a, u, f) for a phase, or of
+        (y_minus, v_minus, y_plus, v_plus, lam) for a transition
+    lb, ub : bounds (scalars broadcast to the output size); equal for an equality
+    where : for a phase, 'all' collocation points, all but the first node
+        ('after_start', for what the incoming transition already fixes), the mesh
+        'nodes', or the 'start', 'end' or 'middle' node
+    """
+
+    name: str
+    fn: ca.Function
+    lb: float | np.ndarray = 0.0
+    ub: float | np.ndarray = np.inf
+    where: str = "all"
+
+    def __post_init__(self) -> None:
+        if self.where not in PATH_WHERE:
+            raise ValueError(f"{self.name}: where must be one of {PATH_WHERE}, got {self.where!r}")
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        n = self.fn.size1_out(0)
+        return (np.broadcast_to(np.asarray(self.lb, float), (n,)).copy(),
+                np.broadcast_to(np.asarray(self.ub, float), (n,)).copy())
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase: implicit dynamics, running cost, path constraints and a mesh.
+
+    Attributes
+    ----------
+    name : label
+    ny, nu, nf : sizes of the coordinates, controls and constraint forces
+    dynamics : Function (y, v, a, u, f) → residual, zero on the motion
+    running_cost : Function (y, v, a, u, f) → L (scalar); the cost is ∫ L dt
+    intervals : number of mesh intervals
+    duration : fixed duration [s], or (lower, upper) bounds of a free one
+    constraints : path and point constraints
+    bounds : optional box bounds {'y'|'v'|'a'|'u'|'f': (lb, ub)}
+    """
+
+    name: str
+    ny: int
+    nu: int
+    nf: int
+    dynamics: ca.Function
+    running_cost: ca.Function
+    intervals: int
+    duration: float | tuple[float, float]
+    constraints: tuple[Constraint, ...] = ()
+    bounds: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.intervals < 1:
+            raise ValueError(f"{self.name}: intervals must be >= 1, got {self.intervals}")
+        sizes = (self.ny, self.ny, self.ny, self.nu, self.nf)
+        for fn in (self.dynamics, self.running_cost):
+            got = tuple(fn.size1_in(i) for i in range(fn.n_in()))
+            if got != sizes:
+                raise ValueError(f"{self.name}: {fn.name()} takes sizes {got}, expected {sizes}")
+
+    @property
+    def free_duration(self) -> bool:
+        return isinstance(self.duration, tuple)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Links the end of a phase to the start of the next (the last one to the first).
+
+    ``residual(y_minus, v_minus, y_plus, v_plus, lam) = 0`` with ``lam`` extra unknowns
+    (for example impact impulses).  A continuous transition is y⁺ = y⁻, v⁺ = v⁻.
+    """
+
+    name: str
+    residual: ca.Function
+    n_lambda: int = 0
+    constraints: tuple[Constraint, ...] = ()
+
+    @staticmethod
+    def continuous(name: str, ny: int) -> "Transition":
+        ym, vm, yp, vp = (ca.SX.sym(s, ny) for s in ("ym", "vm", "yp", "vp"))
+        lam = ca.SX.sym("lam", 0)
+        fn = ca.Function(name, [ym, vm, yp, vp, lam], [ca.vertcat(yp - ym, vp - vm)])
+        return Transition(name, fn, 0)

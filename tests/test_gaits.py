@@ -1,0 +1,146 @@
+"""Solved gaits checked against the model: every CSV row satisfies the equation of motion,
+the stance foot neither drifts nor slides, forces stay in the cone and the sole, the step
+is periodic, and both gaits converge for both knees."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biped.io import COLUMNS, csv_text, read_trajectory
+from gaits.builder import StepTask
+from gaits.definitions import get_gait
+from gaits.guess import STARTS
+from gaits.solve import impacts, solve_gait, trajectory
+from models import BipedModel
+
+N_TEST = 12
+
+
+@pytest.fixture(scope="module")
+def solutions(models):
+    """CK and RK solutions of both gaits on a small mesh (each solved once)."""
+    out = {}
+    for knee in ("CK", "RK"):
+        for gait in ("ss", "ds-ss"):
+            out[knee, gait] = solve_gait(models[knee], get_gait(gait), StepTask(0.75, 0.5, intervals=N_TEST),
+                                         starts=STARTS[:2])
+    return out
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+def test_converges_optimally(solutions, knee, gait):
+    sol = solutions[knee, gait]
+    assert sol.success and sol.result.status == "Solve_Succeeded"
+    assert sol.result.max_violation < 1e-6
+    assert sum(p.duration for p in sol.result.phases) == pytest.approx(0.5 / 0.75, rel=1e-9)
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+def test_every_row_satisfies_the_equation_of_motion(solutions, knee, gait):
+    sol = solutions[knee, gait]
+    m, tr = sol.model, trajectory(sol)
+    worst = 0.0
+    for k in range(len(tr["t"])):
+        X, dX, ddX = tr["X"][k], tr["dX"][k], tr["ddX"][k]
+        lhs = np.array(m.D(X) @ ddX + m.H(X, dX) + m.Q(X)).ravel()
+        rhs = np.array(m.B(X) @ tr["G"][k]).ravel()
+        rhs += np.array(m.contact_jacobian("L", "flat")(X)).T @ tr["FL"][k]
+        if tr["contact_R"][k] == "flat":
+            rhs += np.array(m.contact_jacobian("R", "flat")(X)).T @ tr["FR"][k]
+        else:
+            assert np.all(tr["FR"][k] == 0)
+        worst = max(worst, np.abs(lhs - rhs).max() / (1 + np.abs(lhs).max()))
+    assert worst < 1e-8
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+def test_contacts_hold_and_forces_are_admissible(solutions, knee, gait):
+    sol = solutions[knee, gait]
+    m, p, tr = sol.model, sol.model.params, trajectory(sol)
+    d = sol.task.step
+    for k in range(len(tr["t"])):
+        X, dX = tr["X"][k], tr["dX"][k]
+        feet = [("L", tr["FL"][k])] + ([("R", tr["FR"][k])] if tr["contact_R"][k] == "flat" else [])
+        # the stance root is exact by construction, at every collocation point
+        np.testing.assert_allclose(np.array(m.contact_point("L", "flat")(X)).ravel(), [0.0, p.hp], atol=1e-12)
+        np.testing.assert_allclose(np.array(m.contact_jacobian("L", "flat")(X)) @ dX, 0, atol=1e-12)
+        assert X[0] == 0.0
+        for side, F in feet:
+            Fx, Fz, M = F
+            assert Fz >= -1e-7
+            assert abs(Fx) <= 0.7 * Fz + 1e-7
+            xi_F = M - p.hp * Fx
+            assert -p.lp * Fz - 1e-7 <= xi_F <= (p.Lp - p.lp) * Fz + 1e-7
+        if tr["contact_R"][k] == "none":
+            for pt in ("heel_R", "toe_R"):
+                assert float(m.point(pt)(X)[1]) >= -1e-7
+        theta = np.array([X[2] - X[1], X[3] - X[4]])
+        assert np.all(theta >= -1e-7), "knee hyperextension"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 3: the double-support closure of the rear foot is imposed "
+                   "at the acceleration level and drifts by ~1e-5 m, 1e-4 m/s; not yet within 1e-6")
+def test_double_support_closure_within_micrometre(solutions):
+    sol = solutions["CK", "ds-ss"]
+    m, tr = sol.model, trajectory(sol)
+    ds = tr["contact_R"] == "flat"
+    for X, dX in zip(tr["X"][ds], tr["dX"][ds]):
+        np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(X)).ravel(),
+                                   [-sol.task.step, m.params.hp], atol=1e-6)
+        np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-6)
+
+
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+def test_step_is_periodic_with_relabeling(solutions, gait):
+    sol = solutions["CK", gait]
+    tr, m = trajectory(sol), sol.model
+    P = np.array(m.relabel())
+    X_end, X_start = tr["X"][-1], tr["X"][0]
+    shifted = P @ X_end - np.r_[np.zeros(7), sol.task.step, 0]
+    np.testing.assert_allclose(shifted, X_start, atol=1e-8)
+    imp = impacts(sol)[0]
+    # post-impact velocity, relabeled, is the start velocity of the next step
+    np.testing.assert_allclose(P @ np.array(imp["dX_plus"]), tr["dX"][0], atol=1e-8)
+    # the landing foot stops dead; the impulse pushes up
+    landing = np.array(m.contact_jacobian("R", "flat")(X_end)) @ np.array(imp["dX_plus"])
+    np.testing.assert_allclose(landing, 0, atol=1e-8)
+    assert imp["impulse_R"][1] >= -1e-7  # Ipopt's feasibility tolerance, as for the forces
+
+
+def test_csv_round_trip(solutions, tmp_path):
+    sol = solutions["CK", "ds-ss"]
+    path = tmp_path / "gait.csv"
+    path.write_text(csv_text(sol))
+    data = read_trajectory(path)
+    tr = trajectory(sol)
+    assert list(data) == COLUMNS
+    assert len(data["t"]) == len(tr["t"]) == sum(2 * n + 1 for n in sol.result.intervals)
+    assert np.all(np.diff(data["t"]) >= 0)
+    np.testing.assert_array_equal(data["q3"], tr["X"][:, 3])
+    np.testing.assert_array_equal(data["phase"], tr["phase"])
+    assert set(data["contact_R"]) == {"flat", "none"}
+    arr = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert arr["G1"].shape == data["t"].shape  # numpy loads it with no options
+
+
+def test_warm_start_from_csv_returns_the_same_optimum(solutions, tmp_path):
+    from biped.io import guess_from_csv
+    sol = solutions["CK", "ss"]
+    path = tmp_path / "ws.csv"
+    path.write_text(csv_text(sol))
+    again = solve_gait(sol.model, sol.gait, sol.task, warm_start=guess_from_csv(path, sol.gait, sol.model))
+    assert again.success
+    assert again.result.cost == pytest.approx(sol.result.cost, rel=1e-6)
+
+
+def test_mesh_refinement_moves_cost_little(solutions):
+    """With the contact exact, doubling the mesh (warm-started) moves the ss cost by a few per
+    cent; a formulation that exploits its own error moves it by 10-20 %."""
+    sol = solutions["CK", "ss"]
+    fine = solve_gait(sol.model, sol.gait, StepTask(0.75, 0.5, intervals=2 * N_TEST),
+                      warm_start=sol.result.as_guess())
+    assert fine.success
+    assert abs(fine.result.cost - sol.result.cost) / fine.result.cost < 0.05  # exploit: 10-20 %
