@@ -135,7 +135,11 @@ class GaitBuilder:
             res -= AcR.T @ f[3:]
             dcR = ca.jtimes(cR, self.y, self.v)
             ddcR = ca.jtimes(cR, self.y, self.a) + ca.jtimes(dcR, self.y, self.v)
-            res = ca.vertcat(res, ddcR)
+            closure = ca.vertcat(cR - ca.DM([-self.task.step, p.hp, 0.0]), dcR)
+            cons.append(Constraint("closure_R", ca.Function("closure_R", args, [closure]),
+                                   0.0, 0.0, where="after_start"))
+            cons.append(Constraint("closure_R_acc", ca.Function("closure_R_acc", args, [ddcR]),
+                                   0.0, 0.0, where="start"))
             cons += self._wrench_constraints("F_R", f[3:], args)
         else:
             heel_z, toe_z = m.point("heel_R")(X)[1], m.point("toe_R")(X)[1]

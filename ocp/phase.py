@@ -28,9 +28,9 @@ class Constraint:
     fn : Function of (y, v, a, u, f) for a phase, or of
         (y_minus, v_minus, y_plus, v_plus, lam) for a transition
     lb, ub : bounds (scalars broadcast to the output size); equal for an equality
-    where : for a phase, 'all' collocation points, all but the first node
-        ('after_start', for what the incoming transition already fixes), the mesh
-        'nodes', or the 'start', 'end' or 'middle' node
+    where : for a phase, 'all' collocation points, the mesh 'nodes', the nodes after
+        the first ('after_start', for what the incoming transition already fixes), or
+        the 'start', 'end' or 'middle' node
     """
 
     name: str

@@ -151,10 +151,9 @@ class MultiPhaseProblem:
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
                     add(c.fn(*pt), *c.bounds())
-        after_start = [c for c in ph.constraints if c.where == "after_start"]
-        for k, pt in enumerate(pts):  # at node 0 of interval i > 0: masked below
-            for c in after_start:
-                add(c.fn(*pt), *c.bounds())
+        for c in ph.constraints:  # masked at the phase's first node in _build
+            if c.where == "after_start":
+                add(c.fn(*p0), *c.bounds())
         L = [ph.running_cost(*pt) for pt in pts] + [ph.running_cost(*p1)]
         cost = tr.quadrature(h, L[0], L[1:-1], L[-1])
         if self.cost_terms is not None:
@@ -193,7 +192,7 @@ class MultiPhaseProblem:
             lb, ub = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
             n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
             if n_as:  # the first interval's node 0 is the phase start: free these rows
-                rows = lb.shape[0] - (ni + 1) * n_as
+                rows = lb.shape[0] - n_as
                 lb[rows:rows + n_as, 0], ub[rows:rows + n_as, 0] = -np.inf, np.inf
             out = fn.map(N)(T / N, *[node[k][:, :-1] for k in KINDS], *[node[k][:, 1:] for k in KINDS],
                             *[inner[k] for k in "auf"])
@@ -204,7 +203,7 @@ class MultiPhaseProblem:
             last = [node[k][:, -1] for k in KINDS]
             add_constraint(ph.dynamics(*last), 0, 0)
             for c in ph.constraints:
-                if c.where in ("all", "after_start", "nodes", "end"):
+                if c.where in ("all", "after_start", "nodes", "end"):  # the last node
                     add_constraint(c.fn(*last), *c.bounds())
                 elif c.where in ("start", "middle"):
                     k = 0 if c.where == "start" else N // 2

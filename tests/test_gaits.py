@@ -81,8 +81,8 @@ def test_contacts_hold_and_forces_are_admissible(solutions, knee, gait):
         assert np.all(theta >= -1e-7), "knee hyperextension"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3: the double-support closure of the rear foot is imposed "
-                   "at the acceleration level and drifts by ~1e-5 m, 1e-4 m/s; not yet within 1e-6")
+@pytest.mark.xfail(strict=True, reason="issue 3: the rear foot's closure in double support holds exactly at "
+                   "the mesh nodes, but the Hermite-Simpson midpoints miss it by ~1e-5 m, 1e-4 m/s")
 def test_double_support_closure_within_micrometre(solutions):
     sol = solutions["CK", "ds-ss"]
     m, tr = sol.model, trajectory(sol)
@@ -91,6 +91,17 @@ def test_double_support_closure_within_micrometre(solutions):
         np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(X)).ravel(),
                                    [-sol.task.step, m.params.hp], atol=1e-6)
         np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-6)
+
+
+def test_double_support_closure_exact_at_nodes(solutions):
+    sol = solutions["CK", "ds-ss"]
+    m, tr = sol.model, trajectory(sol)
+    ds = (tr["contact_R"] == "flat")
+    nodes = np.concatenate([ph.is_node for ph in sol.result.phases])
+    for X, dX in zip(tr["X"][ds & nodes], tr["dX"][ds & nodes]):
+        np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(X)).ravel(),
+                                   [-sol.task.step, m.params.hp], atol=1e-9)
+        np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-9)
 
 
 @pytest.mark.parametrize("gait", ["ss", "ds-ss"])
