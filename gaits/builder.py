@@ -41,20 +41,32 @@ class StepTask:
     speed: float
     step: float
     cost: str = "torque"
-    intervals: int = 20
+    intervals: int = 40
 
     @property
     def period(self) -> float:
         return self.step / self.speed
 
+    @property
+    def params(self) -> np.ndarray:
+        """The NLP parameter vector p = (v, d)."""
+        return np.array([self.speed, self.step])
+
 
 class GaitBuilder:
-    """Symbolic pieces shared by all phases of a gait for one biped model."""
+    """Symbolic pieces shared by all phases of a gait for one biped model.
 
-    def __init__(self, model: BipedModel, gait: Gait, task: StepTask) -> None:
+    Speed v and step length d are not constants of the expressions but the NLP parameters
+    p = (v, d), so that one solver serves a whole speed sweep.
+    """
+
+    def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque") -> None:
         if model.parameter_symbols.numel():
             raise GaitError("params: symbolic parameters are not supported by the gait builder yet")
-        self.model, self.gait, self.task, p = model, gait, task, model.params
+        self.model, self.gait, self.cost, p = model, gait, cost, model.params
+        self.prm = ca.SX.sym("p", 2)
+        self.speed, self.step = self.prm[0], self.prm[1]
+        self.period = ca.Function("period", [self.prm], [self.step / self.speed])
         self.weight = float(p.total_mass) * p.g
         y, v, a = ca.SX.sym("y", NY), ca.SX.sym("v", NY), ca.SX.sym("a", NY)
         self.y, self.v, self.a = y, v, a
@@ -101,21 +113,21 @@ class GaitBuilder:
                        (τ_knee = Γ_knee·r1/(r1+r2) for RK, τ = Γ for CK)
         energy:        L = 1/(M·g·d)·Σ (√((Γi·φ̇i)² + ε²) − ε),  φ̇ = Bᵀ·Ẋ the motor rates
         """
-        d, u, B = self.task.step, self.u, self.model.B(self.X)
-        if self.task.cost == "torque":
+        d, u, B = self.step, self.u, self.model.B(self.X)
+        if self.cost == "torque":
             terms = u**2 / d
-        elif self.task.cost == "joint-torque":
+        elif self.cost == "joint-torque":
             ratio = np.ones(NU)
             if self.model.knee == "RK":
                 p = self.model.params
                 ratio[[1, 4]] = p.r1 / (p.r1 + p.r2)
             terms = (u * ratio) ** 2 / d
-        elif self.task.cost == "energy":
+        elif self.cost == "energy":
             power = u * (B.T @ self.dX)
             eps = ENERGY_SMOOTHING
             terms = (ca.sqrt(power**2 + eps**2) - eps) / (self.weight * d)
         else:
-            raise GaitError(f"cost: must be torque, joint-torque or energy, got {self.task.cost!r}")
+            raise GaitError(f"cost: must be torque, joint-torque or energy, got {self.cost!r}")
         return ca.sum1(terms), terms
 
     # -------------------------------------------------------------- phases
@@ -126,7 +138,7 @@ class GaitBuilder:
         double = spec.contact_R == "flat"
         nf = 6 if double else 3
         f = ca.SX.sym("f", nf)
-        args = [self.y, self.v, self.a, u, f]
+        args = [self.y, self.v, self.a, u, f, self.prm]
         AcL, _ = self._contact("L")
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - AcL.T @ f[:3]
         cons = self._wrench_constraints("F_L", f[:3], args)
@@ -135,7 +147,7 @@ class GaitBuilder:
             res -= AcR.T @ f[3:]
             dcR = ca.jtimes(cR, self.y, self.v)
             ddcR = ca.jtimes(cR, self.y, self.a) + ca.jtimes(dcR, self.y, self.v)
-            closure = ca.vertcat(cR - ca.DM([-self.task.step, p.hp, 0.0]), dcR)
+            closure = ca.vertcat(cR - ca.vertcat(-self.step, p.hp, 0.0), dcR)
             cons.append(Constraint("closure_R", ca.Function("closure_R", args, [closure]),
                                    0.0, 0.0, where="after_start"))
             cons.append(Constraint("closure_R_acc", ca.Function("closure_R_acc", args, [ddcR]),
@@ -160,8 +172,7 @@ class GaitBuilder:
         L, terms = self.running_cost()
         dyn = ca.Function(f"dyn_{spec.name}", args, [res])
         cost = ca.Function(f"L_{spec.name}", args, [L])
-        T = self.task.period
-        duration = T * spec.time_share if spec.duration is None else (T * spec.duration[0], T * spec.duration[1])
+        duration = spec.time_share if spec.duration is None else spec.duration
         bounds = {}
         if c.torque_bound is not None:
             bounds["u"] = (-c.torque_bound, c.torque_bound)
@@ -171,8 +182,8 @@ class GaitBuilder:
     # --------------------------------------------------------- transitions
     def transition(self, spec: TransitionSpec, name: str) -> Transition:
         if spec.kind == "continuous":
-            return Transition.continuous(name, NY)
-        m, c, p, d = self.model, self.gait.constraints, self.model.params, self.task.step
+            return Transition.continuous(name, NY, 2)
+        m, c, p, d = self.model, self.gait.constraints, self.model.params, self.step
         ym, vm, yp, vp = (ca.SX.sym(s, NY) for s in ("ym", "vm", "yp", "vp"))
         stays = spec.other is not None
         lam = ca.SX.sym("lam", 6 if stays else 3)
@@ -187,7 +198,7 @@ class GaitBuilder:
         if stays:
             eqs[-1] = momentum - AcL.T @ lam[3:]
             eqs.append(AcL @ dXp)
-        args = [ym, vm, yp, vp, lam]
+        args = [ym, vm, yp, vp, lam, self.prm]
         cons = self._wrench_constraints("impulse_R", lam[:3], args)
         if stays:
             cons += self._wrench_constraints("impulse_L", lam[3:], args)

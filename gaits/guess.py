@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaits.builder import GaitBuilder
+from gaits.builder import GaitBuilder, StepTask
 from ocp.problem import Guess, PhaseGuess
 
 
@@ -37,9 +37,9 @@ def leg_ik(hip: np.ndarray, ankle: np.ndarray, l_thigh: float, l_shin: float) ->
     return psi + alpha, psi - beta
 
 
-def kinematic_guess(builder: GaitBuilder, shape: GuessShape, n: int = 41) -> Guess:
+def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: int = 41) -> Guess:
     """A guess for every phase of the builder's gait, sampled at ``n`` points per phase."""
-    p, task, gait = builder.model.params, builder.task, builder.gait
+    p, gait = builder.model.params, builder.gait
     d, T = task.step, task.period
     leg = p.l1 + p.l2
     z_hip = p.hp + np.sqrt(max((shape.extension * leg) ** 2 - (d / 2) ** 2, (0.5 * leg) ** 2))

@@ -50,10 +50,11 @@ def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPha
         ph, term = builder.phase(spec, n)
         phases.append(ph)
         terms.append(term)
-    transitions = [builder.transition(t, f"{gait.phases[i].name}_to_{gait.phases[(i + 1) % len(gait.phases)].name}")
+    names = [p.name for p in gait.phases]
+    transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % len(names)]}")
                    for i, t in enumerate(gait.transitions)]
-    return MultiPhaseProblem(phases, transitions, make_transcription(method),
-                             total_duration=builder.task.period, cyclic=True, cost_terms=terms)
+    return MultiPhaseProblem(phases, transitions, make_transcription(method), period=builder.period,
+                             n_params=2, cyclic=True, cost_terms=terms)
 
 
 def _attempt(label: str, mesh: int, res: Result) -> dict:
@@ -61,51 +62,73 @@ def _attempt(label: str, mesh: int, res: Result) -> dict:
                 cost=res.cost, iterations=res.iterations, solve_time=res.solve_time)
 
 
-def solve_gait(model: BipedModel, gait: Gait, task: StepTask, method: str = DEFAULT_METHOD,
-               warm_start: Guess | None = None, starts: tuple[GuessShape, ...] = STARTS,
-               coarse: int | None = None, ipopt: dict | None = None) -> GaitSolution:
-    """Minimum-cost periodic gait of ``model``.
+class GaitSolver:
+    """Solves one gait of one model at any speed and step, reusing its NLP solvers.
+
+    Strategy (continuation + multi-start): the periodic problem has several local optima
+    some 10 % apart, so without a warm start every kinematic start is solved on a coarse
+    mesh, and the best optimum is interpolated onto the requested mesh and solved again.
 
     Parameters
     ----------
-    warm_start : a previous solution's guess; if given, it is the only start and no
-        coarse pass is made
-    starts : kinematic starts tried on the coarse mesh when there is no warm start
+    intervals : mesh intervals of the step
     coarse : intervals of the coarse mesh (default: half the requested mesh, at least 10;
         with no coarser mesh than that, every start is solved on the requested mesh)
+    starts : the kinematic starts
     """
-    builder = GaitBuilder(model, gait, task)
-    fine = build_problem(builder, task.intervals, method)
-    attempts: list[dict] = []
-    if warm_start is not None:
-        res = fine.solve(warm_start, ipopt)
-        attempts.append(_attempt(warm_start.label, task.intervals, res))
-        return GaitSolution(model, gait, task, method, res, builder, attempts)
-    n_coarse = coarse or max(10, task.intervals // 2)
-    candidates: list[Result] = []
-    if n_coarse < task.intervals:
-        problem = build_problem(builder, n_coarse, method)
-        solver = problem.solver(ipopt)
-        for shape in starts:
-            res = problem.solve(kinematic_guess(builder, shape), solver=solver)
-            attempts.append(_attempt(shape.label, n_coarse, res))
-            if res.success:
-                candidates.append(res)
-        candidates.sort(key=lambda r: r.cost)
-        guesses = [c.as_guess() for c in candidates] or [kinematic_guess(builder, s) for s in starts]
-    else:
-        guesses = [kinematic_guess(builder, s) for s in starts]
-    solver, best = fine.solver(ipopt), None
-    for guess in guesses:
-        res = fine.solve(guess, solver=solver)
-        attempts.append(_attempt(guess.label, task.intervals, res))
-        if res.success and (best is None or res.cost < best.cost):
-            best = res
-        if best is not None and candidates:
-            break  # refined the best coarse optimum
-    if best is None:
-        best = res  # every start failed: report the last one as the failure
-    return GaitSolution(model, gait, task, method, best, builder, attempts)
+
+    def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
+                 method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
+                 coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
+                 ipopt: dict | None = None) -> None:
+        self.model, self.gait, self.cost, self.method = model, gait, cost, method
+        self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
+        self.coarse = coarse or max(10, intervals // 2)
+        self.builder = GaitBuilder(model, gait, cost)
+        self._cache: dict[int, tuple[MultiPhaseProblem, ca.Function]] = {}
+
+    def problem(self, intervals: int) -> tuple[MultiPhaseProblem, ca.Function]:
+        if intervals not in self._cache:
+            pr = build_problem(self.builder, intervals, self.method)
+            self._cache[intervals] = (pr, pr.solver(self.ipopt))
+        return self._cache[intervals]
+
+    def solve(self, speed: float, step: float, warm_start: Guess | None = None) -> GaitSolution:
+        """Minimum-cost periodic gait at mean speed ``speed`` [m/s] and step ``step`` [m]."""
+        task = StepTask(speed, step, self.cost, self.intervals)
+        p, b, attempts = task.params, self.builder, []
+        fine, fine_solver = self.problem(self.intervals)
+        if warm_start is not None:
+            res = fine.solve(warm_start, p, solver=fine_solver)
+            attempts.append(_attempt(warm_start.label, self.intervals, res))
+            return GaitSolution(self.model, self.gait, task, self.method, res, b, attempts)
+        candidates: list[Result] = []
+        if self.coarse < self.intervals:
+            problem, solver = self.problem(self.coarse)
+            for shape in self.starts:
+                res = problem.solve(kinematic_guess(b, task, shape), p, solver=solver)
+                attempts.append(_attempt(shape.label, self.coarse, res))
+                if res.success:
+                    candidates.append(res)
+            candidates.sort(key=lambda r: r.cost)
+        guesses = [c.as_guess() for c in candidates] or [kinematic_guess(b, task, s) for s in self.starts]
+        best = None
+        for guess in guesses:
+            res = fine.solve(guess, p, solver=fine_solver)
+            attempts.append(_attempt(guess.label, self.intervals, res))
+            if res.success and (best is None or res.cost < best.cost):
+                best = res
+            if best is not None and candidates:
+                break  # refined the best coarse optimum
+        return GaitSolution(self.model, self.gait, task, self.method, best or res, b, attempts)
+
+
+def solve_gait(model: BipedModel, gait: Gait, task: StepTask, method: str = DEFAULT_METHOD,
+               warm_start: Guess | None = None, starts: tuple[GuessShape, ...] = STARTS,
+               coarse: int | None = None, ipopt: dict | None = None) -> GaitSolution:
+    """One-off :class:`GaitSolver` solve of ``task``; failures are returned, not raised."""
+    solver = GaitSolver(model, gait, task.cost, method, task.intervals, coarse, starts, ipopt)
+    return solver.solve(task.speed, task.step, warm_start)
 
 
 def trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:

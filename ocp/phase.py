@@ -25,8 +25,8 @@ class Constraint:
     Attributes
     ----------
     name : label used in reports
-    fn : Function of (y, v, a, u, f) for a phase, or of
-        (y_minus, v_minus, y_plus, v_plus, lam) for a transition
+    fn : Function of (y, v, a, u, f, p) for a phase, or of
+        (y_minus, v_minus, y_plus, v_plus, lam, p) for a transition
     lb, ub : bounds (scalars broadcast to the output size); equal for an equality
     where : for a phase, 'all' collocation points, the mesh 'nodes', the nodes after
         the first ('after_start', for what the incoming transition already fixes), or
@@ -57,10 +57,11 @@ class Phase:
     ----------
     name : label
     ny, nu, nf : sizes of the coordinates, controls and constraint forces
-    dynamics : Function (y, v, a, u, f) → residual, zero on the motion
-    running_cost : Function (y, v, a, u, f) → L (scalar); the cost is ∫ L dt
+    dynamics : Function (y, v, a, u, f, p) → residual, zero on the motion
+    running_cost : Function (y, v, a, u, f, p) → L (scalar); the cost is ∫ L dt
     intervals : number of mesh intervals
-    duration : fixed duration [s], or (lower, upper) bounds of a free one
+    duration : fixed fraction of the problem's period, or (lower, upper) bounds of a
+        free fraction
     constraints : path and point constraints
     bounds : optional box bounds {'y'|'v'|'a'|'u'|'f': (lb, ub)}
     """
@@ -81,7 +82,7 @@ class Phase:
             raise ValueError(f"{self.name}: intervals must be >= 1, got {self.intervals}")
         sizes = (self.ny, self.ny, self.ny, self.nu, self.nf)
         for fn in (self.dynamics, self.running_cost):
-            got = tuple(fn.size1_in(i) for i in range(fn.n_in()))
+            got = tuple(fn.size1_in(i) for i in range(fn.n_in() - 1))
             if got != sizes:
                 raise ValueError(f"{self.name}: {fn.name()} takes sizes {got}, expected {sizes}")
 
@@ -94,7 +95,7 @@ class Phase:
 class Transition:
     """Links the end of a phase to the start of the next (the last one to the first).
 
-    ``residual(y_minus, v_minus, y_plus, v_plus, lam) = 0`` with ``lam`` extra unknowns
+    ``residual(y_minus, v_minus, y_plus, v_plus, lam, p) = 0`` with ``lam`` extra unknowns
     (for example impact impulses).  A continuous transition is y⁺ = y⁻, v⁺ = v⁻.
     """
 
@@ -104,8 +105,8 @@ class Transition:
     constraints: tuple[Constraint, ...] = ()
 
     @staticmethod
-    def continuous(name: str, ny: int) -> "Transition":
+    def continuous(name: str, ny: int, n_params: int = 0) -> "Transition":
         ym, vm, yp, vp = (ca.SX.sym(s, ny) for s in ("ym", "vm", "yp", "vp"))
-        lam = ca.SX.sym("lam", 0)
-        fn = ca.Function(name, [ym, vm, yp, vp, lam], [ca.vertcat(yp - ym, vp - vm)])
+        lam, p = ca.SX.sym("lam", 0), ca.SX.sym("p", n_params)
+        fn = ca.Function(name, [ym, vm, yp, vp, lam, p], [ca.vertcat(yp - ym, vp - vm)])
         return Transition(name, fn, 0)

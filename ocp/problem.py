@@ -107,19 +107,27 @@ class MultiPhaseProblem:
     transitions : ``len(phases)`` transitions if ``cyclic`` (the last closes the cycle),
         else ``len(phases) - 1``
     transcription : collocation scheme
-    total_duration : if given, Σ durations = total_duration [s]
-    cost_terms : optional Function (y, v, a, u, f) → vector whose integrals are reported
+    period : total duration [s], a number or a Function p → T of the parameters; phase
+        durations are fractions of it, and their sum is 1 when some are free
+    n_params : size of the parameter vector p that every Function takes last; one solver
+        then serves every value of p (for example every speed of a sweep)
+    cost_terms : optional Function (y, v, a, u, f, p) → vector whose integrals are reported
         (for example each joint's share of the cost); per phase, same output size
     """
 
     def __init__(self, phases: list[Phase], transitions: list[Transition],
-                 transcription: Transcription, total_duration: float | None = None,
-                 cyclic: bool = True, cost_terms: list[ca.Function] | None = None) -> None:
+                 transcription: Transcription, period: float | ca.Function = 1.0,
+                 n_params: int = 0, cyclic: bool = True,
+                 cost_terms: list[ca.Function] | None = None) -> None:
         expected = len(phases) if cyclic else len(phases) - 1
         if len(transitions) != expected:
             raise ValueError(f"transitions: expected {expected}, got {len(transitions)}")
         self.phases, self.transitions, self.tr = phases, transitions, transcription
-        self.total_duration, self.cyclic, self.cost_terms = total_duration, cyclic, cost_terms
+        self.period, self.n_params = period, n_params
+        self.cyclic, self.cost_terms = cyclic, cost_terms
+        self._p = ca.MX.sym("p", n_params)
+        self._period_fn = period if isinstance(period, ca.Function) else \
+            ca.Function("period", [self._p], [ca.MX(float(period))])
         self._build()
 
     # ------------------------------------------------------------------ build
@@ -135,8 +143,10 @@ class MultiPhaseProblem:
         p0 = [ca.SX.sym(f"{k}0", n[k]) for k in KINDS]
         p1 = [ca.SX.sym(f"{k}1", n[k]) for k in KINDS]
         inner = [ca.SX.sym(f"{k}_in", n[k], ni) for k in "auf"]
+        prm = ca.SX.sym("p", self.n_params)
         st = tr.inner_states(h, *p0[:3], *p1[:3])
-        pts = [p0] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] for j in range(ni)]
+        pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
+        p1 = p1 + [prm]
         g, lb, ub = [], [], []
 
         def add(expr, lo, hi):
@@ -153,7 +163,7 @@ class MultiPhaseProblem:
                     add(c.fn(*pt), *c.bounds())
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
-                add(c.fn(*p0), *c.bounds())
+                add(c.fn(*pts[0]), *c.bounds())
         L = [ph.running_cost(*pt) for pt in pts] + [ph.running_cost(*p1)]
         cost = tr.quadrature(h, L[0], L[1:-1], L[-1])
         if self.cost_terms is not None:
@@ -161,7 +171,7 @@ class MultiPhaseProblem:
             terms = tr.quadrature(h, T[0], T[1:-1], T[-1])
         else:
             terms = ca.SX.zeros(1)
-        fn = ca.Function(f"interval_{ph.name}", [h, *p0, *p1, *inner],
+        fn = ca.Function(f"interval_{ph.name}", [h, *p0, *p1[:-1], *inner, prm],
                          [ca.vertcat(*g), cost, terms])
         return fn, np.concatenate(lb), np.concatenate(ub)
 
@@ -169,6 +179,7 @@ class MultiPhaseProblem:
         tr, V = self.tr, _Vars()
         g, lbg, ubg, J, terms = [], [], [], 0, 0
         self._layout, ends, durations = [], [], []
+        prm, period, fractions = self._p, self._period_fn(self._p), []
 
         def add_constraint(expr, lb, ub):
             g.append(ca.vec(expr))
@@ -180,10 +191,9 @@ class MultiPhaseProblem:
         for i, ph in enumerate(self.phases):
             N, ni = ph.intervals, tr.n_inner
             sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
-            if ph.free_duration:
-                T = V.add(f"T{i}", (1, 1), *ph.duration)
-            else:
-                T = ca.MX(float(ph.duration))
+            frac = V.add(f"tau{i}", (1, 1), *ph.duration) if ph.free_duration else ca.MX(float(ph.duration))
+            fractions.append(frac)
+            T = frac * period
             durations.append(T)
             box = {k: ph.bounds.get(k, (-np.inf, np.inf)) for k in KINDS}
             node = {k: V.add(f"{ph.name}_{k}", (sizes[k], N + 1), *box[k]) for k in KINDS}
@@ -195,32 +205,32 @@ class MultiPhaseProblem:
                 rows = lb.shape[0] - n_as
                 lb[rows:rows + n_as, 0], ub[rows:rows + n_as, 0] = -np.inf, np.inf
             out = fn.map(N)(T / N, *[node[k][:, :-1] for k in KINDS], *[node[k][:, 1:] for k in KINDS],
-                            *[inner[k] for k in "auf"])
+                            *[inner[k] for k in "auf"], prm)
             add_constraint(out[0], lb, ub)
             J += ca.sum2(out[1])
             if self.cost_terms is not None:
                 terms += ca.sum2(out[2])
-            last = [node[k][:, -1] for k in KINDS]
+            last = [node[k][:, -1] for k in KINDS] + [prm]
             add_constraint(ph.dynamics(*last), 0, 0)
             for c in ph.constraints:
                 if c.where in ("all", "after_start", "nodes", "end"):  # the last node
                     add_constraint(c.fn(*last), *c.bounds())
                 elif c.where in ("start", "middle"):
                     k = 0 if c.where == "start" else N // 2
-                    add_constraint(c.fn(*[node[kind][:, k] for kind in KINDS]), *c.bounds())
+                    add_constraint(c.fn(*[node[kind][:, k] for kind in KINDS], prm), *c.bounds())
             self._layout.append(dict(node=node, inner=inner, T=T, N=N))
             ends.append({k: (node[k][:, 0], node[k][:, -1]) for k in ("y", "v")})
 
         for i, trn in enumerate(self.transitions):
             a, b = i, (i + 1) % len(self.phases)
             lam = V.add(f"lam_{trn.name}", (trn.n_lambda, 1))
-            targs = [ends[a]["y"][1], ends[a]["v"][1], ends[b]["y"][0], ends[b]["v"][0], lam]
+            targs = [ends[a]["y"][1], ends[a]["v"][1], ends[b]["y"][0], ends[b]["v"][0], lam, prm]
             add_constraint(trn.residual(*targs), 0, 0)
             for c in trn.constraints:
                 add_constraint(c.fn(*targs), *c.bounds())
             self._layout.append(dict(lam=lam))
-        if self.total_duration is not None and any(ph.free_duration for ph in self.phases):
-            add_constraint(sum(durations) - self.total_duration, 0, 0)
+        if any(ph.free_duration for ph in self.phases):
+            add_constraint(sum(fractions) - 1, 0, 0)
 
         self._vars = V
         self._x = ca.vertcat(*[ca.vec(s) for s in V.syms])
@@ -229,7 +239,7 @@ class MultiPhaseProblem:
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         self._J = J
         self._unpack = ca.Function("unpack", [self._x], V.syms)
-        self._eval = ca.Function("eval", [self._x], [J, terms if self.cost_terms else ca.MX(0)]
+        self._eval = ca.Function("eval", [self._x, prm], [J, terms if self.cost_terms else ca.MX(0)]
                                  + [ly["T"] for ly in self._layout[:len(self.phases)]])
 
     @property
@@ -241,13 +251,13 @@ class MultiPhaseProblem:
         return self._g.numel()
 
     # ----------------------------------------------------------------- guess
-    def _initial_point(self, guess: Guess) -> np.ndarray:
+    def _initial_point(self, guess: Guess, p: np.ndarray) -> np.ndarray:
         x0 = []
-        tr = self.tr
+        tr, period = self.tr, float(self._period_fn(p))
         for i, ph in enumerate(self.phases):
             pg, N, ni = guess.phases[i], ph.intervals, tr.n_inner
             if ph.free_duration:
-                x0.append(np.clip([pg.duration], *ph.duration))
+                x0.append(np.clip([pg.duration / period], *ph.duration))
             s_nodes = np.linspace(0, 1, N + 1)
             s_inner = np.concatenate([(k + np.array(tr.inner_tau)) / N for k in range(N)]) if ni else np.zeros(0)
             for kind in KINDS:
@@ -264,22 +274,27 @@ class MultiPhaseProblem:
     def solver(self, options: dict | None = None) -> ca.Function:
         opts = dict(DEFAULT_IPOPT, expand=True)
         opts.update(options or {})
-        return ca.nlpsol("nlp", "ipopt", {"x": self._x, "f": self._J, "g": self._g}, opts)
+        return ca.nlpsol("nlp", "ipopt", {"x": self._x, "p": self._p, "f": self._J, "g": self._g}, opts)
 
-    def solve(self, guess: Guess, options: dict | None = None, solver: ca.Function | None = None) -> Result:
-        """Solve from ``guess``; ``success`` is True only if Ipopt reports an optimal point."""
+    def solve(self, guess: Guess, p=(), options: dict | None = None,
+              solver: ca.Function | None = None) -> Result:
+        """Solve from ``guess`` for parameters ``p``; ``success`` is True only if Ipopt
+        reports an optimal point."""
+        p = np.asarray(p, float).ravel()
+        if p.size != self.n_params:
+            raise ValueError(f"p: expected {self.n_params} parameters, got {p.size}")
         solver = solver or self.solver(options)
-        x0 = self._initial_point(guess)
+        x0 = self._initial_point(guess, p)
         t0 = time.perf_counter()
-        sol = solver(x0=x0, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
-        return self._result(np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel(), stats, elapsed,
-                            guess.label)
+        return self._result(np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel(), p, stats,
+                            elapsed, guess.label)
 
-    def _result(self, x, gval, stats, elapsed, label) -> Result:
-        parts = [np.array(p) for p in self._unpack(x)]
-        J, terms, *Ts = (np.array(v, float).ravel() for v in self._eval(x))
+    def _result(self, x, gval, p, stats, elapsed, label) -> Result:
+        parts = [np.array(v) for v in self._unpack(x)]
+        J, terms, *Ts = (np.array(v, float).ravel() for v in self._eval(x, p))
         viol = max(np.max(np.maximum(self._lbg - gval, 0), initial=0),
                    np.max(np.maximum(gval - self._ubg, 0), initial=0),
                    np.max(np.maximum(self._lbx - x, 0), initial=0),

@@ -16,15 +16,15 @@ from ocp.transcription import make_transcription
 
 
 def pendulum_problem(method: str, intervals: int) -> MultiPhaseProblem:
-    y, v, a, u, f = (ca.SX.sym(n, 1) for n in "yvauf")
-    f = ca.SX.sym("f", 0)
-    args = [y, v, a, u, f]
+    y, v, a, u = (ca.SX.sym(n, 1) for n in "yvau")
+    f, p = ca.SX.sym("f", 0), ca.SX.sym("p", 0)
+    args = [y, v, a, u, f, p]
     dyn = ca.Function("dyn", args, [a - (u - ca.sin(y) - 0.1 * v)])
     cost = ca.Function("L", args, [u**2])
     start = Constraint("start", ca.Function("s", args, [ca.vertcat(y, v)]), 0.0, 0.0, where="start")
     end = Constraint("end", ca.Function("e", args, [ca.vertcat(y - 1, v)]), 0.0, 0.0, where="end")
-    ph = Phase("swing", 1, 1, 0, dyn, cost, intervals, 2.0, (start, end))
-    return MultiPhaseProblem([ph], [], make_transcription(method), cyclic=False)
+    ph = Phase("swing", 1, 1, 0, dyn, cost, intervals, 1.0, (start, end))
+    return MultiPhaseProblem([ph], [], make_transcription(method), period=2.0, cyclic=False)
 
 
 def solve_cost(method: str, intervals: int) -> float:
