@@ -25,13 +25,20 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from gaits.definitions import Gait, GaitError, PhaseSpec, TransitionSpec
+from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
 from models import BipedModel
 from models.kinematics import joint_angles, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
 
 NY, NU = 6, 6
-ENERGY_SMOOTHING = 0.05  # [W], smoothing of |power| in the energy criterion
+N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
+
+
+def family(cost: str) -> str:
+    """Criteria that share one NLP: the quadratic torque ones, or the energy one."""
+    return "energy" if cost == "energy" else "quadratic"
+ENERGY_SMOOTHING = 1.0  # [W], smoothing ε of |power| in the energy criterion
+ENERGY_REGULARIZATION = 1e-3  # [1/(N·m)·s], weight of Σ Γi² that makes the energy optimum unique
 
 
 @dataclass(frozen=True)
@@ -47,10 +54,7 @@ class StepTask:
     def period(self) -> float:
         return self.step / self.speed
 
-    @property
-    def params(self) -> np.ndarray:
-        """The NLP parameter vector p = (v, d)."""
-        return np.array([self.speed, self.step])
+
 
 
 class GaitBuilder:
@@ -64,8 +68,10 @@ class GaitBuilder:
         if model.parameter_symbols.numel():
             raise GaitError("params: symbolic parameters are not supported by the gait builder yet")
         self.model, self.gait, self.cost, p = model, gait, cost, model.params
-        self.prm = ca.SX.sym("p", 2)
-        self.speed, self.step = self.prm[0], self.prm[1]
+        if cost not in COSTS:
+            raise GaitError(f"cost: must be one of {', '.join(COSTS)}, got {cost!r}")
+        self.prm = ca.SX.sym("p", N_PARAMS)
+        self.speed, self.step, self.weights = self.prm[0], self.prm[1], self.prm[2:8]
         self.period = ca.Function("period", [self.prm], [self.step / self.speed])
         self.weight = float(p.total_mass) * p.g
         y, v, a = ca.SX.sym("y", NY), ca.SX.sym("v", NY), ca.SX.sym("a", NY)
@@ -105,29 +111,37 @@ class GaitBuilder:
                 f"{name}_cop", args, [ca.vertcat(moment + p.lp * Fz, (p.Lp - p.lp) * Fz - moment)]), 0.0))
         return out
 
-    def running_cost(self) -> tuple[ca.SX, ca.SX]:
-        """(L, per-joint terms) of the criterion.
+    def cost_weights(self, cost: str | None = None) -> np.ndarray:
+        """Joint weights w of a criterion (the last six NLP parameters).
 
-        torque:        L = (1/d)·ΓᵀΓ                           [N²·m·s/m per s]
-        joint-torque:  L = (1/d)·τᵀτ, τ = Γ scaled to the joint's relative rotation
-                       (τ_knee = Γ_knee·r1/(r1+r2) for RK, τ = Γ for CK)
-        energy:        L = 1/(M·g·d)·Σ (√((Γi·φ̇i)² + ε²) − ε),  φ̇ = Bᵀ·Ẋ the motor rates
+        torque and energy: w = 1.  joint-torque: w_knee = (r1/(r1+r2))² for RK, so that
+        w·Γ² = τ² with τ the torque about the knee's relative rotation θ (CK: w = 1).
         """
-        d, u, B = self.step, self.u, self.model.B(self.X)
-        if self.cost == "torque":
-            terms = u**2 / d
-        elif self.cost == "joint-torque":
-            ratio = np.ones(NU)
-            if self.model.knee == "RK":
-                p = self.model.params
-                ratio[[1, 4]] = p.r1 / (p.r1 + p.r2)
-            terms = (u * ratio) ** 2 / d
-        elif self.cost == "energy":
-            power = u * (B.T @ self.dX)
-            eps = ENERGY_SMOOTHING
-            terms = (ca.sqrt(power**2 + eps**2) - eps) / (self.weight * d)
+        cost = cost or self.cost
+        if family(cost) != family(self.cost):
+            raise GaitError(f"cost: {cost!r} needs another NLP than {self.cost!r}")
+        w = np.ones(NU)
+        if cost == "joint-torque" and self.model.knee == "RK":
+            p = self.model.params
+            w[[1, 4]] = (p.r1 / (p.r1 + p.r2)) ** 2
+        return w
+
+    def running_cost(self) -> tuple[ca.SX, ca.SX]:
+        """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
+
+        torque, joint-torque:  L = (1/d)·Σ wi·Γi²      [N²·m², per metre of step]
+        energy:  L = 1/(M·g·d)·Σ wi·(√((Γi·φ̇i)² + ε²) − ε + ρ·Γi²),  φ̇ = Bᵀ·Ẋ the motor
+                 rates: the smoothed absolute mechanical power per unit weight and distance
+                 [-], with a small torque regularization ρ (without it the optimum is not
+                 unique where a joint does not move, and Ipopt wanders)
+        """
+        d, u, w = self.step, self.u, self.weights
+        if family(self.cost) == "quadratic":
+            terms = w * u**2 / d
         else:
-            raise GaitError(f"cost: must be torque, joint-torque or energy, got {self.cost!r}")
+            power = u * (self.model.B(self.X).T @ self.dX)
+            eps = ENERGY_SMOOTHING
+            terms = w * (ca.sqrt(power**2 + eps**2) - eps + ENERGY_REGULARIZATION * u**2) / (self.weight * d)
         return ca.sum1(terms), terms
 
     # -------------------------------------------------------------- phases
@@ -182,7 +196,7 @@ class GaitBuilder:
     # --------------------------------------------------------- transitions
     def transition(self, spec: TransitionSpec, name: str) -> Transition:
         if spec.kind == "continuous":
-            return Transition.continuous(name, NY, 2)
+            return Transition.continuous(name, NY, N_PARAMS)
         m, c, p, d = self.model, self.gait.constraints, self.model.params, self.step
         ym, vm, yp, vp = (ca.SX.sym(s, NY) for s in ("ym", "vm", "yp", "vp"))
         stays = spec.other is not None

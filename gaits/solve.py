@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from gaits.builder import GaitBuilder, StepTask
+from gaits.builder import N_PARAMS, GaitBuilder, StepTask
 from gaits.definitions import Gait
 from gaits.guess import STARTS, GuessShape, kinematic_guess
 from models import BipedModel
@@ -54,7 +54,7 @@ def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPha
     transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % len(names)]}")
                    for i, t in enumerate(gait.transitions)]
     return MultiPhaseProblem(phases, transitions, make_transcription(method), period=builder.period,
-                             n_params=2, cyclic=True, cost_terms=terms)
+                             n_params=N_PARAMS, cyclic=True, cost_terms=terms)
 
 
 def _attempt(label: str, mesh: int, res: Result) -> dict:
@@ -93,10 +93,17 @@ class GaitSolver:
             self._cache[intervals] = (pr, pr.solver(self.ipopt))
         return self._cache[intervals]
 
-    def solve(self, speed: float, step: float, warm_start: Guess | None = None) -> GaitSolution:
-        """Minimum-cost periodic gait at mean speed ``speed`` [m/s] and step ``step`` [m]."""
-        task = StepTask(speed, step, self.cost, self.intervals)
-        p, b, attempts = task.params, self.builder, []
+    def solve(self, speed: float, step: float, warm_start: Guess | None = None,
+              cost: str | None = None) -> GaitSolution:
+        """Minimum-cost periodic gait at mean speed ``speed`` [m/s] and step ``step`` [m].
+
+        ``cost`` may name another criterion of the same family (torque, joint-torque),
+        solved with the same NLP and other joint weights.
+        """
+        cost = cost or self.cost
+        task = StepTask(speed, step, cost, self.intervals)
+        b, attempts = self.builder, []
+        p = np.concatenate([[speed, step], b.cost_weights(cost)])
         fine, fine_solver = self.problem(self.intervals)
         if warm_start is not None:
             res = fine.solve(warm_start, p, solver=fine_solver)
