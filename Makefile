@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/biped summary
+	$(VENV)/bin/biped compare
 
 test: $(STAMP)
 	$(PY) -m pytest -q

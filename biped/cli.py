@@ -107,6 +107,83 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def value_list(name: str):
+    """Parse 'a,b,c' or 'start:stop:step' (stop included) into finite floats."""
+    def parse(text: str) -> list[float]:
+        try:
+            if ":" in text:
+                start, stop, step = (float(x) for x in text.split(":"))
+                if not step > 0 or stop < start:
+                    raise ValueError
+                n = int(round((stop - start) / step)) + 1
+                vals = [round(start + i * step, 10) for i in range(n)]
+            else:
+                vals = [float(x) for x in text.split(",") if x.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a,b,c or start:stop:step, got {text!r}") from None
+        if not vals or not all(math.isfinite(v) for v in vals):
+            raise argparse.ArgumentTypeError(f"{name}: expected finite values, got {text!r}")
+        if len(vals) > 200:
+            raise argparse.ArgumentTypeError(f"{name}: at most 200 values, got {len(vals)}")
+        return vals
+    return parse
+
+
+def worker_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers: expected an integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--workers: expected >= 1, got {n}")
+    return n
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from biped.compare import comparison_series, run_all, write_summary
+    from biped.plots import comparison_figures
+
+    if any(v <= 0 for v in args.speeds):
+        raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
+    params = _load_params(args.params)
+    get_gait(args.gait)
+    out = _check_out_dir(Path(args.out))
+    series = comparison_series(args.gait, args.speeds, args.step, params, args.nodes, out)
+    rows = run_all(series, args.workers, args.dask)
+    write_summary(rows, out / "summary.csv")
+    figs = comparison_figures(out, params, args.figure_speed, args.step)
+    failed = [r for r in rows if not r["success"]]
+    print(f"wrote {out / 'summary.csv'} ({len(rows)} solves, {len(failed)} failed) and {len(figs)} figures")
+    for r in failed:
+        print(f"  FAILED {r['knee']} {r['criterion']} v={r['speed']:g}: {r['status']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from biped.compare import Series, run_all, write_summary
+    from biped.plots import param_sweep, read_summary
+
+    if args.param not in RobotParams.field_names():
+        raise UsageError(f"--param: unknown parameter {args.param!r} "
+                         f"(known: {', '.join(RobotParams.field_names())})")
+    base = _load_params(args.params)
+    for v in args.values:  # validate every value before solving anything
+        p = base.replace(**{args.param: v})
+        for knee in args.knee or ["CK", "RK"]:
+            BipedModel(knee, p)
+    get_gait(args.gait)
+    out = _check_out_dir(Path(args.out))
+    series = [Series(knee, "torque", args.gait, (args.speed,), args.step,
+                     base.replace(**{args.param: v}).as_dict(), args.nodes, str(out), args.param, v)
+              for v in args.values for knee in (args.knee or ["CK", "RK"])]
+    rows = run_all(series, args.workers, args.dask)
+    write_summary(rows, out / "summary.csv")
+    param_sweep(read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
+    failed = [r for r in rows if not r["success"]]
+    print(f"wrote {out / 'summary.csv'} ({len(rows)} solves, {len(failed)} failed)")
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
@@ -133,6 +210,31 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="results", help="output folder")
     s.add_argument("--name", help="output file stem (default KNEE_GAIT_vSPEED)")
     s.set_defaults(func=cmd_solve)
+
+    def sweep_options(s, default_out):
+        s.add_argument("--gait", choices=sorted(GAITS), default="ss")
+        s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
+        s.add_argument("--params", metavar="FILE.toml")
+        s.add_argument("--nodes", type=node_count, default=DEFAULT_INTERVALS)
+        s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+        s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+        s.add_argument("--out", default=default_out)
+
+    s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")
+    s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")("0.3:1.2:0.1"),
+                   help="a,b,c or start:stop:step [m/s] (default 0.3:1.2:0.1)")
+    s.add_argument("--figure-speed", type=positive_float("--figure-speed"), default=0.8,
+                   help="speed of the per-step figures [m/s]")
+    sweep_options(s, "results/compare")
+    s.set_defaults(func=cmd_compare)
+
+    s = sub.add_parser("sweep", help="sensitivity of the cost to one robot parameter")
+    s.add_argument("--param", required=True, help="a RobotParams field, e.g. r1, r2, m3, l1")
+    s.add_argument("--values", type=value_list("--values"), required=True, help="a,b,c or start:stop:step")
+    s.add_argument("--knee", choices=KNEES, action="append")
+    s.add_argument("--speed", type=positive_float("--speed"), default=0.75)
+    sweep_options(s, "results/sweep")
+    s.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -1,0 +1,140 @@
+"""CK-vs-RK speed sweeps and parameter sweeps, in parallel processes or on a Dask cluster.
+
+A *series* is one model and criterion solved at a sequence of speeds, each solve
+warm-started from its converged neighbour; a failure is retried from the kinematic
+starts, then reported as failed, never dropped.  Series are independent, so the
+results do not depend on how many workers run them.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from biped.io import write_outputs
+from gaits.definitions import get_gait
+from gaits.solve import GaitSolution, GaitSolver, cost_shares, trajectory
+from models import JOINTS, BipedModel, RobotParams
+from models._io import atomic_write_text
+
+SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "status", "success",
+                    "cost"] + [f"share_{j}" for j in JOINTS] + [f"peak_{j}" for j in JOINTS]
+                   + ["work", "iterations", "solve_time", "start", "csv"])
+
+
+@dataclass(frozen=True)
+class Series:
+    """One model and criterion over a list of speeds."""
+
+    knee: str
+    criterion: str
+    gait: str
+    speeds: tuple[float, ...]
+    step: float
+    params: dict
+    intervals: int
+    out: str
+    param: str = ""  # name of the swept robot parameter, if any
+    value: float | None = None
+
+    @property
+    def label(self) -> str:
+        tag = f"_{self.param}{self.value:g}" if self.param else ""
+        return f"{self.knee}_{self.criterion}{tag}"
+
+
+def mechanical_work(sol: GaitSolution) -> float:
+    """Absolute mechanical work of the motors over the step, ∫ Σ|Γi·φ̇i| dt [J]."""
+    tr, m = trajectory(sol), sol.model
+    power = np.array([np.abs(tr["G"][k] * (np.array(m.B(tr["X"][k])).T @ tr["dX"][k]))
+                      for k in range(len(tr["t"]))]).sum(axis=1)
+    t = tr["t"]
+    return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
+
+
+def _row(s: Series, sol: GaitSolution, start: str, csv_name: str) -> dict:
+    r = sol.result
+    shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
+    peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
+    row = dict(knee=s.knee, gait=s.gait, criterion=s.criterion, param=s.param, value=s.value,
+               speed=sol.task.speed, step=sol.task.step, status=r.status, success=r.success,
+               cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
+               solve_time=r.solve_time, start=start, csv=csv_name)
+    row.update({f"share_{j}": v for j, v in zip(JOINTS, shares)})
+    row.update({f"peak_{j}": float(v) for j, v in zip(JOINTS, peaks)})
+    return row
+
+
+def run_series(s: Series) -> list[dict]:
+    """Solve a series in order of speed; write each trajectory; return its summary rows."""
+    model = BipedModel(s.knee, RobotParams.from_dict(s.params))
+    cost = "torque" if s.criterion == "torque" else s.criterion
+    solver = GaitSolver(model, get_gait(s.gait), cost, intervals=s.intervals)
+    out = Path(s.out) / "trajectories"
+    out.mkdir(parents=True, exist_ok=True)
+    rows, previous = [], None
+    for v in s.speeds:
+        start = "neighbour" if previous is not None else "kinematic"
+        sol = solver.solve(v, s.step, warm_start=previous.result.as_guess() if previous else None)
+        if not sol.success and previous is not None:
+            start = "kinematic-retry"
+            sol = solver.solve(v, s.step)
+        name = f"{s.label}_{s.gait}_v{v:g}"
+        paths = write_outputs(sol, out, name, extra={"criterion": s.criterion, "start_kind": start})
+        rows.append(_row(s, sol, start, str(paths["csv"].relative_to(s.out))))
+        previous = sol if sol.success else previous
+    return rows
+
+
+def run_all(series: list[Series], workers: int | None = None, dask: str | None = None,
+            progress: bool = True) -> list[dict]:
+    """Run every series (in processes, or on the Dask scheduler at ``dask``); rows sorted."""
+    rows: list[dict] = []
+    if dask:
+        from distributed import Client
+        with Client(dask) as client:
+            for part in client.gather(client.map(run_series, series, pure=False)):
+                rows.extend(part)
+    else:
+        workers = workers or os.cpu_count() or 1
+        from tqdm import tqdm
+        bar = tqdm(total=len(series), desc="series", unit="series", disable=not progress)
+        if workers == 1:
+            for s in series:
+                rows.extend(run_series(s))
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=min(workers, len(series))) as pool:
+                for part in pool.map(run_series, series):
+                    rows.extend(part)
+                    bar.update()
+        bar.close()
+    key = lambda r: (r["param"], r["value"] or 0.0, r["knee"], r["criterion"], r["speed"])  # noqa: E731
+    return sorted(rows, key=key)
+
+
+def summary_csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, SUMMARY_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def write_summary(rows: list[dict], path: Path) -> None:
+    atomic_write_text(path, summary_csv(rows))
+
+
+def comparison_series(gait: str, speeds: list[float], step: float, params: RobotParams,
+                      intervals: int, out: Path) -> list[Series]:
+    """CK under the torque criterion; RK under the motor- and the joint-torque criteria."""
+    common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
+                  intervals=intervals, out=str(out))
+    return [Series("CK", "torque", **common), Series("RK", "torque", **common),
+            Series("RK", "joint-torque", **common)]

@@ -1,0 +1,218 @@
+"""Figures of the CK-vs-RK comparison (matplotlib, Agg backend, PNG and GIF)."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+
+from biped.io import read_trajectory  # noqa: E402
+from models import COORDINATES, JOINTS, BipedModel  # noqa: E402
+
+STYLE = {("CK", "torque"): dict(color="tab:blue", label="CK"),
+         ("RK", "torque"): dict(color="tab:red", label="RK, motor torque"),
+         ("RK", "joint-torque"): dict(color="tab:orange", ls="--", label="RK, joint torque")}
+JOINT_LABELS = ["ankle L (stance)", "knee L (stance)", "hip L (stance)", "hip R (swing)",
+                "knee R (swing)", "ankle R (swing)"]
+
+
+def read_summary(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def cost_vs_speed(rows: list[dict], path: Path) -> Path:
+    """Cost vs speed per knee and criterion, and RK's relative difference to CK [%]."""
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=[2, 1])
+    curves = {}
+    for key, style in STYLE.items():
+        pts = [(float(r["speed"]), float(r["cost"])) for r in rows
+               if (r["knee"], r["criterion"]) == key and r["success"] == "True"]
+        failed = [float(r["speed"]) for r in rows if (r["knee"], r["criterion"]) == key and r["success"] != "True"]
+        if pts:
+            v, c = np.array(sorted(pts)).T
+            curves[key] = dict(zip(v, c))
+            ax.plot(v, c, marker="o", **style)
+        if failed:
+            ax.plot(failed, np.zeros(len(failed)), "x", color=style["color"], label=f"{style['label']}: failed")
+    ax.set_ylabel("cost C = (1/d)∫ΓᵀΓ dt  [N²·m·s]")
+    ax.set_title("Minimum-torque walking: cost per step length")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    ck = curves.get(("CK", "torque"), {})
+    for key in (("RK", "torque"), ("RK", "joint-torque")):
+        common = sorted(set(ck) & set(curves.get(key, {})))
+        if common:
+            rel = [100 * (curves[key][v] - ck[v]) / ck[v] for v in common]
+            ax2.plot(common, rel, marker="o", **STYLE[key])
+    ax2.axhline(0, color="k", lw=0.8)
+    ax2.set_xlabel("speed v [m/s]")
+    ax2.set_ylabel("(RK − CK)/CK [%]")
+    ax2.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _load(out: Path, rows: list[dict], knee: str, criterion: str, speed: float) -> dict | None:
+    cands = [r for r in rows if r["knee"] == knee and r["criterion"] == criterion and r["success"] == "True"]
+    if not cands:
+        return None
+    r = min(cands, key=lambda r: abs(float(r["speed"]) - speed))
+    return read_trajectory(out / r["csv"]) | {"speed": float(r["speed"])}
+
+
+def _over_step(rows, out, speed, path, title, ylabel, series_fn, labels):
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
+    for key in STYLE:
+        data = _load(out, rows, *key, speed)
+        if data is None:
+            continue
+        s = data["t"] / data["t"][-1]
+        for j, ax in enumerate(axes.flat):
+            ax.plot(s, series_fn(data, j), **STYLE[key])
+    for j, ax in enumerate(axes.flat):
+        ax.set_title(labels[j], fontsize=10)
+        ax.grid(alpha=0.3)
+        if j >= 3:
+            ax.set_xlabel("fraction of the step [-]")
+        if j % 3 == 0:
+            ax.set_ylabel(ylabel)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(f"{title} at v = {speed:g} m/s")
+    return _save(fig, path)
+
+
+def torques(rows, out: Path, speed: float, path: Path) -> Path:
+    return _over_step(rows, out, speed, path, "Motor torques over one step", "Γ [N·m]",
+                      lambda d, j: d[f"G{j + 1}"], JOINT_LABELS)
+
+
+def joint_angles(rows, out: Path, speed: float, path: Path) -> Path:
+    pairs = [(1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5)]
+    return _over_step(rows, out, speed, path, "Joint angles θ over one step", "θ [rad]",
+                      lambda d, j: d[f"q{pairs[j][0]}"] - d[f"q{pairs[j][1]}"], JOINT_LABELS)
+
+
+def ground_reaction(rows, out: Path, speed: float, path: Path, hp: float) -> Path:
+    """Stance-foot forces and the centre of pressure ξ = (M − hp·Fx)/Fz."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for key in STYLE:
+        data = _load(out, rows, *key, speed)
+        if data is None:
+            continue
+        s = data["t"] / data["t"][-1]
+        st = STYLE[key]
+        a1.plot(s, data["FLz"], **st)
+        a1.plot(s, data["FLx"], color=st["color"], ls=":")
+        a2.plot(s, (data["FLm"] - hp * data["FLx"]) / data["FLz"], **st)
+    a1.set_title("stance foot force: Fz (solid), Fx (dotted)")
+    a1.set_ylabel("F [N]")
+    a2.set_title("centre of pressure ξ ahead of the ankle")
+    a2.set_ylabel("ξ [m]")
+    for a in (a1, a2):
+        a.set_xlabel("fraction of the step [-]")
+        a.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    fig.suptitle(f"Ground reaction at v = {speed:g} m/s")
+    return _save(fig, path)
+
+
+def _segments(model: BipedModel, X: np.ndarray) -> list[np.ndarray]:
+    pts = {n: np.array(v).ravel() for n, v in zip(model.points.name_out(), model.points(X))}
+    chains = [["trunk_top", "hip"], ["hip", "knee_L", "ankle_L", "heel_L", "toe_L", "ankle_L"],
+              ["hip", "knee_R", "ankle_R", "heel_R", "toe_R", "ankle_R"]]
+    return [np.array([pts[n] for n in c]) for c in chains]
+
+
+def _states(data: dict) -> np.ndarray:
+    return np.column_stack([data[c] for c in COORDINATES])
+
+
+def chronophotography(model: BipedModel, data: dict, path: Path, frames: int = 12) -> Path:
+    """Stick figures of one step at evenly spaced instants, left leg blue, right leg red."""
+    X = _states(data)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for k in np.linspace(0, len(X) - 1, frames).astype(int):
+        alpha = 0.25 + 0.75 * k / (len(X) - 1)
+        for seg, color in zip(_segments(model, X[k]), ("k", "tab:blue", "tab:red")):
+            ax.plot(seg[:, 0], seg[:, 1], color=color, alpha=alpha, lw=1.5)
+    ax.axhline(0, color="0.4", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_title(f"{model.knee}: one step at v = {data['speed']:g} m/s (later = darker)")
+    return _save(fig, path)
+
+
+def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: int = 3) -> Path:
+    """Animated GIF of a few steps, built from one step by relabeling and shifting."""
+    X = _states(data)
+    P = np.array(model.relabel())
+    frames = []
+    for i in range(steps):
+        Xi = X if i % 2 == 0 else X @ P.T
+        Xi = Xi + np.r_[np.zeros(7), i * step, 0]
+        frames.extend(Xi[::2])
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    lines = [ax.plot([], [], color=c, lw=2)[0] for c in ("k", "tab:blue", "tab:red")]
+    ax.axhline(0, color="0.4")
+    ax.set_xlim(-0.8, steps * step + 0.5)
+    ax.set_ylim(-0.05, 1.9)
+    ax.set_aspect("equal")
+    ax.set_title(f"{model.knee} walking at {data['speed']:g} m/s")
+
+    def draw(k):
+        for line, seg in zip(lines, _segments(model, frames[k])):
+            line.set_data(seg[:, 0], seg[:, 1])
+        return lines
+
+    anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
+    tmp = path.with_name(f".{path.name}.tmp.gif")
+    anim.save(tmp, writer=PillowWriter(fps=20))
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def param_sweep(rows: list[dict], path: Path, param: str) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for knee in ("CK", "RK"):
+        pts = sorted((float(r["value"]), float(r["cost"])) for r in rows if r["knee"] == knee and r["success"] == "True")
+        if pts:
+            v, c = np.array(pts).T
+            ax.plot(v, c, marker="o", label=knee, color=STYLE[(knee, "torque")]["color"])
+    ax.set_xlabel(param)
+    ax.set_ylabel("cost [N²·m·s]")
+    ax.set_title(f"Sensitivity of the cost to {param}")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def comparison_figures(out: Path, model_params, speed: float, step: float) -> list[Path]:
+    """Every figure of a comparison folder, from its summary.csv and trajectories."""
+    rows = read_summary(out / "summary.csv")
+    figs = [cost_vs_speed(rows, out / "cost_vs_speed.png"),
+            torques(rows, out, speed, out / "torques.png"),
+            joint_angles(rows, out, speed, out / "joint_angles.png"),
+            ground_reaction(rows, out, speed, out / "ground_reaction.png", model_params.hp)]
+    for knee in ("CK", "RK"):
+        data = _load(out, rows, knee, "torque", speed)
+        if data is not None:
+            model = BipedModel(knee, model_params)
+            figs.append(chronophotography(model, data, out / f"chronophotography_{knee}.png"))
+            figs.append(walking_gif(model, data, step, out / f"walking_{knee}.gif"))
+    return figs
