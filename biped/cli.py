@@ -173,7 +173,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             BipedModel(knee, p)
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
-    series = [Series(knee, "torque", args.gait, (args.speed,), args.step,
+    series = [Series(knee, ("torque",), args.gait, (args.speed,), args.step,
                      base.replace(**{args.param: v}).as_dict(), args.nodes, str(out), args.param, v)
               for v in args.values for knee in (args.knee or ["CK", "RK"])]
     rows = run_all(series, args.workers, args.dask)
@@ -185,7 +185,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
+    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, SWEEP_INTERVALS
 
     parser = _Parser(prog="biped", description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -215,7 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--gait", choices=sorted(GAITS), default="ss")
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")
-        s.add_argument("--nodes", type=node_count, default=DEFAULT_INTERVALS)
+        s.add_argument("--nodes", type=node_count, default=SWEEP_INTERVALS,
+                       help=f"mesh intervals per step (default {SWEEP_INTERVALS}: within 1%% of the "
+                            "mesh-converged cost, see benchmarks/mesh_study.py)")
         s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
         s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
         s.add_argument("--out", default=default_out)

@@ -29,10 +29,11 @@ SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "ste
 
 @dataclass(frozen=True)
 class Series:
-    """One model and criterion over a list of speeds."""
+    """One model over a list of speeds, under one or more criteria of one NLP family
+    (torque and joint-torque share a solver)."""
 
     knee: str
-    criterion: str
+    criteria: tuple[str, ...]
     gait: str
     speeds: tuple[float, ...]
     step: float
@@ -42,10 +43,9 @@ class Series:
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
 
-    @property
-    def label(self) -> str:
+    def label(self, criterion: str) -> str:
         tag = f"_{self.param}{self.value:g}" if self.param else ""
-        return f"{self.knee}_{self.criterion}{tag}"
+        return f"{self.knee}_{criterion}{tag}"
 
 
 def mechanical_work(sol: GaitSolution) -> float:
@@ -57,11 +57,11 @@ def mechanical_work(sol: GaitSolution) -> float:
     return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
 
 
-def _row(s: Series, sol: GaitSolution, start: str, csv_name: str) -> dict:
+def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str) -> dict:
     r = sol.result
     shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
-    row = dict(knee=s.knee, gait=s.gait, criterion=s.criterion, param=s.param, value=s.value,
+    row = dict(knee=s.knee, gait=s.gait, criterion=criterion, param=s.param, value=s.value,
                speed=sol.task.speed, step=sol.task.step, status=r.status, success=r.success,
                cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
                solve_time=r.solve_time, start=start, csv=csv_name)
@@ -73,21 +73,22 @@ def _row(s: Series, sol: GaitSolution, start: str, csv_name: str) -> dict:
 def run_series(s: Series) -> list[dict]:
     """Solve a series in order of speed; write each trajectory; return its summary rows."""
     model = BipedModel(s.knee, RobotParams.from_dict(s.params))
-    cost = "torque" if s.criterion == "torque" else s.criterion
-    solver = GaitSolver(model, get_gait(s.gait), cost, intervals=s.intervals)
+    solver = GaitSolver(model, get_gait(s.gait), s.criteria[0], intervals=s.intervals)
     out = Path(s.out) / "trajectories"
     out.mkdir(parents=True, exist_ok=True)
-    rows, previous = [], None
-    for v in s.speeds:
-        start = "neighbour" if previous is not None else "kinematic"
-        sol = solver.solve(v, s.step, warm_start=previous.result.as_guess() if previous else None)
-        if not sol.success and previous is not None:
-            start = "kinematic-retry"
-            sol = solver.solve(v, s.step)
-        name = f"{s.label}_{s.gait}_v{v:g}"
-        paths = write_outputs(sol, out, name, extra={"criterion": s.criterion, "start_kind": start})
-        rows.append(_row(s, sol, start, str(paths["csv"].relative_to(s.out))))
-        previous = sol if sol.success else previous
+    rows = []
+    for criterion in s.criteria:
+        previous = None
+        for v in s.speeds:
+            start = "neighbour" if previous is not None else "kinematic"
+            sol = solver.solve(v, s.step, previous.result.as_guess() if previous else None, criterion)
+            if not sol.success and previous is not None:
+                start = "kinematic-retry"
+                sol = solver.solve(v, s.step, None, criterion)
+            name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
+            paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start})
+            rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out))))
+            previous = sol if sol.success else previous
     return rows
 
 
@@ -136,5 +137,4 @@ def comparison_series(gait: str, speeds: list[float], step: float, params: Robot
     """CK under the torque criterion; RK under the motor- and the joint-torque criteria."""
     common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
                   intervals=intervals, out=str(out))
-    return [Series("CK", "torque", **common), Series("RK", "torque", **common),
-            Series("RK", "joint-torque", **common)]
+    return [Series("CK", ("torque",), **common), Series("RK", ("torque", "joint-torque"), **common)]

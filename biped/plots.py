@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from biped.io import read_trajectory  # noqa: E402
 from models import COORDINATES, JOINTS, BipedModel  # noqa: E402
@@ -162,27 +162,32 @@ def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: i
     X = _states(data)
     P = np.array(model.relabel())
     frames = []
+    stride = max(1, len(X) // 30)  # ~30 frames per step keep the GIF small and quick
     for i in range(steps):
         Xi = X if i % 2 == 0 else X @ P.T
         Xi = Xi + np.r_[np.zeros(7), i * step, 0]
-        frames.extend(Xi[::2])
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    lines = [ax.plot([], [], color=c, lw=2)[0] for c in ("k", "tab:blue", "tab:red")]
+        frames.extend(Xi[::stride])
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=80)
+    lines = [ax.plot([], [], color=c, lw=2, animated=True)[0] for c in ("k", "tab:blue", "tab:red")]
     ax.axhline(0, color="0.4")
     ax.set_xlim(-0.8, steps * step + 0.5)
     ax.set_ylim(-0.05, 1.9)
     ax.set_aspect("equal")
     ax.set_title(f"{model.knee} walking at {data['speed']:g} m/s")
 
-    def draw(k):
-        for line, seg in zip(lines, _segments(model, frames[k])):
+    images = []
+    fig.canvas.draw()  # axes once; each frame then blits only the stick figure
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    for X_k in frames:
+        fig.canvas.restore_region(background)
+        for line, seg in zip(lines, _segments(model, X_k)):
             line.set_data(seg[:, 0], seg[:, 1])
-        return lines
-
-    anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
-    tmp = path.with_name(f".{path.name}.tmp.gif")
-    anim.save(tmp, writer=PillowWriter(fps=20))
+            ax.draw_artist(line)
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).convert("P", palette=Image.Palette.ADAPTIVE, colors=16))
     plt.close(fig)
+    tmp = path.with_name(f".{path.name}.tmp.gif")
+    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // 15, loop=0)
     tmp.replace(path)
     return path
 

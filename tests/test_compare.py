@@ -65,7 +65,7 @@ def test_dask_local_cluster_gives_the_same_rows(compared, tmp_path):
 
 
 def test_failure_is_reported_not_dropped(tmp_path):
-    s = Series("CK", "torque", "ss", (0.6, 20.0), 0.5, RobotParams.default().as_dict(), NODES, str(tmp_path))
+    s = Series("CK", ("torque",), "ss", (0.6, 20.0), 0.5, RobotParams.default().as_dict(), NODES, str(tmp_path))
     rows = run_series(s)
     assert [r["speed"] for r in rows] == [0.6, 20.0]
     assert rows[0]["success"] and not rows[1]["success"]
