@@ -95,11 +95,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
     task = StepTask(args.speed, args.step, args.cost, args.nodes)
     sol = solve_gait(model, gait, task, args.method, warm_start=warm)
     name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
-    paths = write_outputs(sol, out, name, extra={"wall_time": time.perf_counter() - t_start})
+    extra = {}
+    if sol.success:
+        from gaits.solve import trajectory
+        from gaits.verify import Trajectory, verify
+        rep = verify(model, Trajectory.from_solution(trajectory(sol)), args.method, args.step,
+                     sol.builder.state_map)
+        extra["verification"] = dict(rep.figures, passed=rep.passed, failures=rep.failures)
+    extra["wall_time"] = time.perf_counter() - t_start
+    paths = write_outputs(sol, out, name, extra=extra)
     r = sol.result
     print(f"{args.knee} {args.gait} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={args.nodes}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
           f"  solve {r.solve_time:.2f} s  max violation {r.max_violation:.2e}")
+    if "verification" in extra:
+        v = extra["verification"]
+        print(f"  verification {'passed' if v['passed'] else 'FAILED: ' + '; '.join(v['failures'])}"
+              f"  (local error {v['local_error']:.1e}, closed loop {v['closed_loop_error']:.1e},"
+              f" contact drift {v['contact_drift']:.1e})")
     print(f"  wrote {paths['csv']} and {paths['json']}")
     if not r.success:
         print(f"biped: solve failed: Ipopt returned {r.status}", file=sys.stderr)
@@ -184,6 +197,41 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    import json
+
+    from biped.io import InputFileError, read_trajectory
+    from gaits.builder import GaitBuilder
+    from gaits.verify import Trajectory, verify
+
+    csv_path = Path(args.result)
+    json_path = Path(args.json) if args.json else csv_path.with_suffix(".json")
+    try:
+        meta = json.loads(json_path.read_text())
+        knee, gait_name, method, step = meta["knee"], meta["gait"], meta["method"], float(meta["step"])
+        params = RobotParams.from_dict(meta["params"])
+    except FileNotFoundError:
+        raise UsageError(f"{json_path}: summary JSON not found (give it with --json)") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise UsageError(f"{json_path}: not a biped solve summary ({exc})") from None
+    try:
+        data = read_trajectory(csv_path)
+    except InputFileError as exc:
+        raise UsageError(str(exc)) from None
+    model = BipedModel(knee, params)
+    builder = GaitBuilder(model, get_gait(gait_name))
+    thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
+                  "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance}
+    rep = verify(model, Trajectory.from_columns(data), method, step, builder.state_map, thresholds)
+    for k, v in rep.figures.items():
+        print(f"  {k:>20} {v: .3e}")
+    if not rep.passed:
+        print("biped: verification failed: " + "; ".join(rep.failures), file=sys.stderr)
+        return 1
+    print("verification passed")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, SWEEP_INTERVALS
 
@@ -221,6 +269,20 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
         s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
         s.add_argument("--out", default=default_out)
+
+    from gaits.verify import THRESHOLDS
+    s = sub.add_parser("verify", help="re-simulate a solved gait and check its constraints")
+    s.add_argument("result", metavar="RESULT.csv")
+    s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
+    s.add_argument("--max-local-error", type=positive_float("--max-local-error"),
+                   default=THRESHOLDS["local_error"], help="per-interval re-simulation error [rad or m]")
+    s.add_argument("--max-closed-loop-error", type=positive_float("--max-closed-loop-error"),
+                   default=THRESHOLDS["closed_loop_error"], help="PD-tracked deviation [rad or m]")
+    s.add_argument("--max-contact-drift", type=positive_float("--max-contact-drift"),
+                   default=THRESHOLDS["contact_drift"], help="contact position [m] and velocity [m/s]")
+    s.add_argument("--margin-tolerance", type=positive_float("--margin-tolerance"),
+                   default=-THRESHOLDS["margin"], help="allowed violation of the inequality margins")
+    s.set_defaults(func=cmd_verify)
 
     s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")
     s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")("0.3:1.2:0.1"),

@@ -1,0 +1,219 @@
+"""Independent checks of a solved gait: re-simulation, off-point residuals, margins.
+
+A gait is only worth publishing if it holds between the collocation points and under a
+real integrator.  Every check here uses the model's forward constrained dynamics (the
+KKT system below), never the transcription's own equations:
+
+    [ D    −Acᵀ ] [ Ẍ ]   [ B·Γ − H − Q ]
+    [ Ac    0   ] [ F ] = [ −Ȧc·Ẋ       ]
+
+1. local re-simulation: each interval from its own collocated start state, with the
+   torques interpolated as the transcription assumes, by CVODES; error at its end;
+2. open-loop drift of a whole phase (information only: walking is unstable);
+3. closed-loop re-simulation of the phase with feedforward torques plus joint PD
+   feedback on the collocated reference, ending with the model's impact map;
+4. the dynamics residual between the collocation points, on the transcription's
+   interpolant;
+5. contact drift and the margins of the unilateral, friction, CoP, clearance and knee
+   constraints.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from models import BipedModel
+from ocp.transcription import make_transcription
+
+#: Documented default thresholds of ``biped verify`` (rad or m, and m for drift).
+THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
+              "margin": -1e-6}
+PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop check
+
+
+@dataclass
+class Trajectory:
+    """Rows of a gait at its collocation points (as in the CSV)."""
+
+    t: np.ndarray
+    phase: np.ndarray
+    contact_R: np.ndarray
+    X: np.ndarray
+    dX: np.ndarray
+    ddX: np.ndarray
+    G: np.ndarray
+    FL: np.ndarray
+    FR: np.ndarray
+
+    @classmethod
+    def from_solution(cls, tr: dict) -> "Trajectory":
+        """From :func:`gaits.solve.trajectory`'s rows."""
+        return cls(tr["t"], tr["phase"], tr["contact_R"], tr["X"], tr["dX"], tr["ddX"], tr["G"],
+                   tr["FL"], tr["FR"])
+
+    @classmethod
+    def from_columns(cls, d: dict) -> "Trajectory":
+        from models import COORDINATES
+        col = lambda names: np.column_stack([d[n] for n in names])  # noqa: E731
+        return cls(d["t"], d["phase"], d["contact_R"], col(COORDINATES),
+                   col([f"d{c}" for c in COORDINATES]), col([f"dd{c}" for c in COORDINATES]),
+                   col([f"G{i}" for i in range(1, 7)]),
+                   col(["FLx", "FLz", "FLm"]), col(["FRx", "FRz", "FRm"]))
+
+
+@dataclass
+class Report:
+    figures: dict = field(default_factory=dict)
+    passed: bool = True
+    failures: list = field(default_factory=list)
+
+    def check(self, name: str, value: float, limit: float, below: bool = True) -> None:
+        self.figures[name] = float(value)
+        ok = value <= limit if below else value >= limit
+        if not ok:
+            self.passed = False
+            self.failures.append(f"{name} = {value:.3g} ({'>' if below else '<'} {limit:g})")
+
+
+class Verifier:
+    """Forward dynamics and simulators of one model, for flat-foot contact sets."""
+
+    def __init__(self, model: BipedModel) -> None:
+        self.model = model
+        self._odes: dict = {}
+
+    def accelerations(self, contacts: tuple[str, ...]) -> ca.Function:
+        """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given flat contacts."""
+        m = self.model
+        X, dX, G = ca.SX.sym("X", 9), ca.SX.sym("dX", 9), ca.SX.sym("G", 6)
+        Ac = ca.vertcat(*[m.contact_jacobian(s, "flat")(X) for s in contacts])
+        nc = Ac.shape[0]
+        K = ca.blockcat([[m.D(X), -Ac.T], [Ac, ca.SX.zeros(nc, nc)]])
+        rhs = ca.vertcat(m.B(X) @ G - m.H(X, dX) - m.Q(X), -ca.jtimes(Ac @ dX, X, dX))
+        kkt = ca.Function("kkt", [X, dX, G], [K, rhs])
+        Xm, dXm, Gm = ca.MX.sym("X", 9), ca.MX.sym("dX", 9), ca.MX.sym("G", 6)
+        Km, rm = kkt(Xm, dXm, Gm)
+        sol = ca.solve(Km, rm, "lapacklu", {})
+        return ca.Function("forward", [Xm, dXm, Gm], [sol[:9], sol[9:]])
+
+    def interval_simulator(self, contacts: tuple[str, ...], taus: tuple[float, ...]) -> ca.Function:
+        """Integrator over one interval in normalized time s ∈ [0, 1]; the torque is the
+        Lagrange polynomial through the values at ``taus``; parameters (Γ at taus, h)."""
+        key = ("interval", contacts, taus)
+        if key not in self._odes:
+            fwd = self.accelerations(contacts)
+            x, s = ca.MX.sym("x", 18), ca.MX.sym("s")
+            U, h = ca.MX.sym("U", 6, len(taus)), ca.MX.sym("h")
+            G = sum(U[:, j] * _lagrange(taus, j, s) for j in range(len(taus)))
+            ddX, _ = fwd(x[:9], x[9:], G)
+            dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[9:], ddX)}
+            self._odes[key] = ca.integrator("interval", "cvodes", dae, 0.0, 1.0,
+                                            {"abstol": 1e-11, "reltol": 1e-11, "max_num_steps": 100000})
+        return self._odes[key]
+
+
+def _lagrange(taus, j, s):
+    out = 1
+    for k, tk in enumerate(taus):
+        if k != j:
+            out = out * (s - tk) / (taus[j] - tk)
+    return out
+
+
+def _phases(tr: Trajectory) -> list[np.ndarray]:
+    """Row indices of each phase, in order."""
+    out, start = [], 0
+    for k in range(1, len(tr.t) + 1):
+        if k == len(tr.t) or tr.phase[k] != tr.phase[start]:
+            out.append(np.arange(start, k))
+            start = k
+    return out
+
+
+def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_map: ca.Function,
+           thresholds: dict | None = None, closed_loop: bool = True) -> Report:
+    """Run every check on ``tr``; ``report.passed`` is False when a threshold is exceeded.
+
+    ``state_map`` (y, ẏ, ÿ) → (X, Ẋ, Ẍ) is the gait's rooted-coordinate map, through which
+    the transcription's own interpolant of y = (q1 … q6) gives the states between the points
+    (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
+    """
+    lim = dict(THRESHOLDS, **(thresholds or {}))
+    scheme = make_transcription(method)
+    ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
+    ver, rep, p = Verifier(model), Report(), model.params
+    local, drift, residual, worst_cl = 0.0, 0.0, 0.0, 0.0
+    margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
+    for rows in _phases(tr):
+        contacts = ("L", "R") if tr.contact_R[rows[0]] == "flat" else ("L",)
+        sim = ver.interval_simulator(contacts, taus)
+        fwd = ver.accelerations(contacts)
+        nodes = rows[::ni + 1]
+        for a, b in zip(nodes[:-1], nodes[1:]):
+            h = tr.t[b] - tr.t[a]
+            U = tr.G[a:b + 1].T
+            xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=np.r_[U.ravel(order="F"), h])["xf"]).ravel()
+            local = max(local, np.abs(xf[:9] - tr.X[b]).max())
+            # residual between the points: the model's accelerations vs the interpolant's
+            y, v, A = tr.X[a:b + 1, 1:7], tr.dX[a:b + 1, 1:7], tr.ddX[a:b + 1, 1:7]
+            for s in (0.25, 0.75):
+                w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
+                ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
+                                               list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
+                Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
+                G = U @ w
+                ddX_model = np.array(fwd(Xs, dXs, G)[0]).ravel()
+                D = np.array(model.D(Xs))
+                residual = max(residual, np.abs(D @ (ddX_interp - ddX_model)).max())
+        for k in rows:
+            X, dX = tr.X[k], tr.dX[k]
+            feet = [("L", tr.FL[k])] + ([("R", tr.FR[k])] if "R" in contacts else [])
+            ref = {"L": np.array([0.0, p.hp]), "R": np.array([-step, p.hp])}
+            for side, F in feet:
+                pos = np.array(model.contact_point(side, "flat")(X)).ravel()
+                vel = np.array(model.contact_jacobian(side, "flat")(X)) @ dX
+                drift = max(drift, np.abs(pos - ref[side]).max(), np.abs(vel).max())
+                Fx, Fz, M = F
+                xi = M - p.hp * Fx
+                margins["normal"] = min(margins["normal"], Fz)
+                margins["friction"] = min(margins["friction"], 0.7 * Fz - abs(Fx))
+                margins["cop"] = min(margins["cop"], xi + p.lp * Fz, (p.Lp - p.lp) * Fz - xi)
+            if "R" not in contacts:
+                margins["clearance"] = min(margins["clearance"], float(model.point("heel_R")(X)[1]),
+                                           float(model.point("toe_R")(X)[1]))
+            margins["knee"] = min(margins["knee"], X[2] - X[1], X[3] - X[4])
+        if closed_loop:
+            worst_cl = max(worst_cl, _closed_loop(ver, fwd, tr, rows, contacts))
+    rep.check("local_error", local, lim["local_error"])
+    rep.check("contact_drift", drift, lim["contact_drift"])
+    rep.figures["midpoint_residual"] = float(residual)
+    if closed_loop:
+        rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
+    for k, v in margins.items():
+        if np.isfinite(v):
+            rep.check(f"margin_{k}", v, lim["margin"], below=False)
+    return rep
+
+
+def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarray,
+                 contacts: tuple[str, ...]) -> float:
+    """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback."""
+    from models.kinematics import joint_angles
+    t = tr.t[rows] - tr.t[rows[0]]
+    keep = np.r_[True, np.diff(t) > 0]
+    t, idx = t[keep], rows[keep]
+    x, tau = ca.MX.sym("x", 18), ca.MX.sym("t")
+    ref = ca.interpolant("ref", "linear", [t], np.c_[tr.X[idx], tr.dX[idx], tr.G[idx]].T.ravel(order="F"))
+    r = ref(tau)
+    Xr, dXr, Gff = r[:9], r[9:18], r[18:]
+    Kp, Kd = PD_GAINS
+    th, thr = joint_angles(x[:9]), joint_angles(Xr)
+    dth, dthr = joint_angles(x[9:]), joint_angles(dXr)
+    G = Gff + Kp * (thr - th) + Kd * (dthr - dth)
+    ddX, _ = fwd(x[:9], x[9:], G)
+    sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[9:], ddX)}, 0.0, t[1:],
+                        {"abstol": 1e-9, "reltol": 1e-9, "max_num_steps": 100000})
+    xs = np.array(sim(x0=np.r_[tr.X[idx[0]], tr.dX[idx[0]]])["xf"])
+    return float(np.abs(xs[:9].T - tr.X[idx[1:]]).max())

@@ -1,0 +1,72 @@
+"""Independent verification: an integrator, not the transcription, judges the gait."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from biped.cli import main
+from gaits.definitions import get_gait
+from gaits.solve import GaitSolver, trajectory
+from gaits.verify import Trajectory, verify
+
+
+@pytest.fixture(scope="module")
+def solved(models):
+    out = {}
+    for n in (12, 24):
+        s = GaitSolver(models["CK"], get_gait("ss"), intervals=n)
+        sol = s.solve(0.75, 0.5)
+        assert sol.success
+        out[n] = (sol, Trajectory.from_solution(trajectory(sol)))
+    return out
+
+
+def _verify(sol, tr, **kw):
+    return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.state_map, **kw)
+
+
+def test_contact_and_margins_hold(solved):
+    sol, tr = solved[24]
+    rep = _verify(sol, tr, closed_loop=False)
+    assert rep.figures["contact_drift"] < 1e-9
+    for k, v in rep.figures.items():
+        if k.startswith("margin_"):
+            assert v >= -1e-6, k
+
+
+def test_local_error_converges_at_the_transcription_order(solved):
+    """Halving h must shrink the re-simulation error of Hermite-Simpson by far more than 2x."""
+    e12 = _verify(*solved[12], closed_loop=False).figures["local_error"]
+    e24 = _verify(*solved[24], closed_loop=False).figures["local_error"]
+    assert e24 < e12 / 4
+
+
+def test_closed_loop_tracks_the_reference(solved):
+    rep = _verify(*solved[24])
+    assert rep.figures["closed_loop_error"] < 0.05
+
+
+def test_a_wrong_torque_is_caught(solved):
+    sol, tr = solved[24]
+    bad = dataclasses.replace(tr, G=tr.G * 1.25)  # a 25 % torque error, e.g. a wrong B
+    good = _verify(sol, tr, closed_loop=False).figures["local_error"]
+    rep = _verify(sol, bad, closed_loop=False, thresholds={"local_error": 10 * good})
+    assert not rep.passed and rep.figures["local_error"] > 10 * good
+
+
+def test_verify_cli(tmp_path, capsys):
+    assert main(["solve", "--nodes", "12", "--out", str(tmp_path), "--name", "g"]) == 0
+    data = json.loads((tmp_path / "g.json").read_text())
+    assert {"local_error", "closed_loop_error", "contact_drift", "midpoint_residual",
+            "passed"} <= set(data["verification"])
+    capsys.readouterr()
+    assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1",
+                 "--max-closed-loop-error", "1"]) == 0
+    assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1e-12"]) == 1
+    assert "local_error" in capsys.readouterr().err
+    (tmp_path / "g.json").unlink()
+    assert main(["verify", str(tmp_path / "g.csv")]) == 2
+    assert "summary JSON not found" in capsys.readouterr().err
