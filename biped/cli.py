@@ -78,8 +78,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from biped.io import InputFileError, guess_from_csv, write_outputs
-    from gaits.builder import StepTask
-    from gaits.solve import solve_gait
+    from gaits.solve import GaitSolver, refine
 
     t_start = time.perf_counter()
     params = _load_params(args.params)
@@ -92,8 +91,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
     except InputFileError as exc:
         raise UsageError(f"--warm-start: {exc}") from None
-    task = StepTask(args.speed, args.step, args.cost, args.nodes)
-    sol = solve_gait(model, gait, task, args.method, warm_start=warm)
+    solver = GaitSolver(model, gait, args.cost, args.method, args.nodes)
+    sol = solver.solve(args.speed, args.step, warm_start=warm)
+    if args.refine and sol.success:
+        sols = refine(solver, sol, args.refine_tol)
+        print(f"{'intervals':>9} {'cost':>12} {'change':>8} {'solve s':>8}  status")
+        for i, s in enumerate(sols):
+            change = "" if i == 0 else f"{100 * (s.result.cost - sols[i - 1].result.cost) / sols[i - 1].result.cost:+.2f}%"
+            print(f"{s.task.intervals:>9} {s.result.cost:>12.6g} {change:>8} "
+                  f"{sum(a['solve_time'] for a in s.attempts):>8.2f}  {s.result.status}")
+        sol = sols[-1]
     name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
     extra = {}
     if sol.success:
@@ -105,7 +112,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
     r = sol.result
-    print(f"{args.knee} {args.gait} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={args.nodes}")
+    print(f"{args.knee} {args.gait} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={sol.task.intervals}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
           f"  solve {r.solve_time:.2f} s  max violation {r.max_violation:.2e}")
     if "verification" in extra:
@@ -252,6 +259,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--nodes", type=node_count, default=DEFAULT_INTERVALS, help="mesh intervals per step")
     s.add_argument("--method", choices=sorted(TRANSCRIPTIONS), default=DEFAULT_METHOD)
     s.add_argument("--cost", choices=COSTS, default="torque")
+    s.add_argument("--refine", action="store_true",
+                   help="double the mesh (warm-started) until the cost changes by < 0.5 %%; keep the finest")
+    s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
+                   help="relative cost change that stops --refine (default 0.005)")
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")

@@ -131,6 +131,21 @@ class GaitSolver:
         return GaitSolution(self.model, self.gait, task, self.method, best or res, b, attempts)
 
 
+def refine(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,
+           max_intervals: int = MAX_INTERVALS) -> list[GaitSolution]:
+    """Double the mesh, warm-started from the previous optimum, until the cost changes by
+    less than ``rel_tol`` (relative) or a solve fails; returns every mesh's solution."""
+    sols, n = [first], solver.intervals
+    while sols[-1].success and 2 * n <= max_intervals:
+        n *= 2
+        finer = GaitSolver(solver.model, solver.gait, solver.cost, solver.method, n, ipopt=solver.ipopt)
+        sols.append(finer.solve(first.task.speed, first.task.step, sols[-1].result.as_guess()))
+        prev, last = sols[-2].result.cost, sols[-1].result.cost
+        if sols[-1].success and abs(last - prev) < rel_tol * abs(last):
+            break
+    return sols
+
+
 def solve_gait(model: BipedModel, gait: Gait, task: StepTask, method: str = DEFAULT_METHOD,
                warm_start: Guess | None = None, starts: tuple[GuessShape, ...] = STARTS,
                coarse: int | None = None, ipopt: dict | None = None) -> GaitSolution:

@@ -54,6 +54,39 @@ def test_bad_warm_start_exits_2(capsys, tmp_path, text, needle):
     assert code == 2 and "--warm-start" in err and needle in err
 
 
+def test_unreadable_params_exits_2(capsys, tmp_path):
+    code, _, err = run(capsys, "solve", "--params", str(tmp_path), "--out", str(tmp_path))
+    assert code == 2 and "cannot read params file" in err
+
+
+def _good_csv(tmp_path) -> str:
+    from biped.io import COLUMNS
+    header = ",".join(COLUMNS)
+    row = lambda t: ",".join([str(t), "ss", "flat", "none"] + ["0.1"] * (len(COLUMNS) - 4))  # noqa: E731
+    return header + "\n" + "\n".join(row(0.1 * k) for k in range(6)) + "\n"
+
+
+def test_warm_start_with_nan_exits_2(capsys, tmp_path):
+    path = tmp_path / "ws.csv"
+    path.write_text(_good_csv(tmp_path).replace("0.1,0.1,0.1\n", "0.1,nan,0.1\n", 1))
+    code, _, err = run(capsys, "solve", "--warm-start", str(path), "--out", str(tmp_path))
+    assert code == 2 and "NaN" in err
+
+
+def test_warm_start_with_too_few_rows_exits_2(capsys, tmp_path):
+    path = tmp_path / "ws.csv"
+    path.write_text("\n".join(_good_csv(tmp_path).splitlines()[:3]) + "\n")
+    code, _, err = run(capsys, "solve", "--warm-start", str(path), "--out", str(tmp_path))
+    assert code == 2 and "at least 4 rows" in err
+
+
+def test_warm_start_of_another_gait_exits_2(capsys, tmp_path):
+    path = tmp_path / "ws.csv"
+    path.write_text(_good_csv(tmp_path))
+    code, _, err = run(capsys, "solve", "--gait", "ds-ss", "--warm-start", str(path), "--out", str(tmp_path))
+    assert code == 2 and "phase 'ds'" in err
+
+
 def test_unwritable_out_exits_2(capsys, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
