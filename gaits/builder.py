@@ -190,7 +190,9 @@ class GaitBuilder:
         bounds = {}
         if c.torque_bound is not None:
             bounds["u"] = (-c.torque_bound, c.torque_bound)
-        phase = Phase(spec.name, NY, NU, nf, dyn, cost, intervals, duration, tuple(cons), bounds)
+        fine = max(1, intervals // 4)
+        mesh = (1.0,) * (intervals - fine) + (spec.end_grading,) * fine
+        phase = Phase(spec.name, NY, NU, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions

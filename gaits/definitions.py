@@ -29,6 +29,8 @@ class PhaseSpec:
     duration : ``None`` for a fixed share of the step time ``d/v``, or the bounds
         (lower, upper) of a free duration as fractions of the step time
     time_share : the fixed share of the step time when ``duration`` is ``None``
+    end_grading : relative width of the last quarter of the phase's intervals (1: uniform).
+        Before an impact the torques peak; 0.5 halves the intervals there.
     """
 
     name: str
@@ -37,6 +39,7 @@ class PhaseSpec:
     share: float = 1.0
     duration: tuple[float, float] | None = None
     time_share: float = 1.0
+    end_grading: float = 1.0
 
     def __post_init__(self) -> None:
         for side in ("L", "R"):
@@ -48,6 +51,8 @@ class PhaseSpec:
                             f"(heel or toe stance is not supported yet), got {self.contact_L!r}")
         if self.contact_R not in ("none", "flat"):
             raise GaitError(f"{self.name}: contact_R must be 'none' or 'flat', got {self.contact_R!r}")
+        if not 0 < self.end_grading <= 1:
+            raise GaitError(f"{self.name}: end_grading must be in (0, 1], got {self.end_grading}")
         if not 0 < self.share <= 1:
             raise GaitError(f"{self.name}: share must be in (0, 1], got {self.share}")
         if self.duration is not None:
@@ -148,7 +153,7 @@ class Gait:
 SS = Gait(
     name="ss",
     description="single support on a flat foot, then a flat-foot impact; the rear foot lifts off",
-    phases=(PhaseSpec("ss", "flat", "none"),),
+    phases=(PhaseSpec("ss", "flat", "none", end_grading=0.5),),
     transitions=(TransitionSpec("impact", landing="flat", other=None),),
 )
 
@@ -156,7 +161,7 @@ DS_SS = Gait(
     name="ds-ss",
     description="double support (both feet flat, free duration), single support, flat-foot impact",
     phases=(PhaseSpec("ds", "flat", "flat", share=0.25, duration=(0.05, 0.4)),
-            PhaseSpec("ss", "flat", "none", share=0.75, duration=(0.5, 0.95))),
+            PhaseSpec("ss", "flat", "none", share=0.75, duration=(0.5, 0.95), end_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other="flat")),
 )
 

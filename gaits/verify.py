@@ -10,8 +10,9 @@ KKT system below), never the transcription's own equations:
 1. local re-simulation: each interval from its own collocated start state, with the
    torques interpolated as the transcription assumes, by CVODES; error at its end;
 2. open-loop drift of a whole phase (information only: walking is unstable);
-3. closed-loop re-simulation of the phase with feedforward torques plus joint PD
-   feedback on the collocated reference, ending with the model's impact map;
+3. closed-loop re-simulation of the whole step, phase after phase, with feedforward
+   torques plus joint PD feedback on the collocated reference, then through the model's
+   impact map (the post-impact velocity error is reported);
 4. the dynamics residual between the collocation points, on the transcription's
    interpolant;
 5. contact drift and the margins of the unilateral, friction, CoP, clearance and knee
@@ -146,6 +147,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
     ver, rep, p = Verifier(model), Report(), model.params
     local, drift, residual, worst_cl = 0.0, 0.0, 0.0, 0.0
     margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
+    x_end = None
     for rows in _phases(tr):
         contacts = ("L", "R") if tr.contact_R[rows[0]] == "flat" else ("L",)
         sim = ver.interval_simulator(contacts, taus)
@@ -184,13 +186,19 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
                 margins["clearance"] = min(margins["clearance"], float(model.point("heel_R")(X)[1]),
                                            float(model.point("toe_R")(X)[1]))
             margins["knee"] = min(margins["knee"], X[2] - X[1], X[3] - X[4])
-        if closed_loop:
-            worst_cl = max(worst_cl, _closed_loop(ver, fwd, tr, rows, contacts))
+        if closed_loop:  # phases chained: each starts where the simulated previous one ended
+            err, x_end = _closed_loop(ver, fwd, tr, rows, x_end if rows[0] else None)
+            worst_cl = max(worst_cl, err)
     rep.check("local_error", local, lim["local_error"])
     rep.check("contact_drift", drift, lim["contact_drift"])
     rep.figures["midpoint_residual"] = float(residual)
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
+        # through the impact map: the simulated pre-impact state, landing flat on the right foot
+        other = "flat" if tr.contact_R[0] == "flat" else None
+        dXp = np.array(model.impact_map("R", "flat", other)(x_end[:9], x_end[9:])[0]).ravel()
+        P = np.array(model.relabel())
+        rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
     for k, v in margins.items():
         if np.isfinite(v):
             rep.check(f"margin_{k}", v, lim["margin"], below=False)
@@ -198,8 +206,9 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
 
 
 def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarray,
-                 contacts: tuple[str, ...]) -> float:
-    """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback."""
+                 x_start: np.ndarray | None) -> tuple[float, np.ndarray]:
+    """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback, from
+    ``x_start`` (default: the reference's first state), and the simulated final state."""
     from models.kinematics import joint_angles
     t = tr.t[rows] - tr.t[rows[0]]
     keep = np.r_[True, np.diff(t) > 0]
@@ -215,5 +224,6 @@ def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarr
     ddX, _ = fwd(x[:9], x[9:], G)
     sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[9:], ddX)}, 0.0, t[1:],
                         {"abstol": 1e-9, "reltol": 1e-9, "max_num_steps": 100000})
-    xs = np.array(sim(x0=np.r_[tr.X[idx[0]], tr.dX[idx[0]]])["xf"])
-    return float(np.abs(xs[:9].T - tr.X[idx[1:]]).max())
+    x0 = np.r_[tr.X[idx[0]], tr.dX[idx[0]]] if x_start is None else x_start
+    xs = np.array(sim(x0=x0)["xf"])
+    return float(np.abs(xs[:9].T - tr.X[idx[1:]]).max()), xs[:, -1]

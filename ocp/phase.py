@@ -64,6 +64,9 @@ class Phase:
         free fraction
     constraints : path and point constraints
     bounds : optional box bounds {'y'|'v'|'a'|'u'|'f': (lb, ub)}
+    mesh : optional relative widths of the ``intervals`` (any positive scale); uniform if
+        ``None``.  A mesh graded towards where the solution changes fast (say, before an
+        impact) cuts the integration error there.
     """
 
     name: str
@@ -76,15 +79,29 @@ class Phase:
     duration: float | tuple[float, float]
     constraints: tuple[Constraint, ...] = ()
     bounds: dict = field(default_factory=dict)
+    mesh: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.intervals < 1:
             raise ValueError(f"{self.name}: intervals must be >= 1, got {self.intervals}")
+        if self.mesh is not None and (len(self.mesh) != self.intervals or min(self.mesh) <= 0):
+            raise ValueError(f"{self.name}: mesh needs {self.intervals} positive widths")
         sizes = (self.ny, self.ny, self.ny, self.nu, self.nf)
         for fn in (self.dynamics, self.running_cost):
             got = tuple(fn.size1_in(i) for i in range(fn.n_in() - 1))
             if got != sizes:
                 raise ValueError(f"{self.name}: {fn.name()} takes sizes {got}, expected {sizes}")
+
+    @property
+    def widths(self) -> np.ndarray:
+        """Interval widths as fractions of the phase duration (they sum to 1)."""
+        w = np.ones(self.intervals) if self.mesh is None else np.asarray(self.mesh, float)
+        return w / w.sum()
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Normalized node times s_k ∈ [0, 1]."""
+        return np.concatenate([[0.0], np.cumsum(self.widths)])
 
     @property
     def free_duration(self) -> bool:

@@ -204,7 +204,7 @@ class MultiPhaseProblem:
             if n_as:  # the first interval's node 0 is the phase start: free these rows
                 rows = lb.shape[0] - n_as
                 lb[rows:rows + n_as, 0], ub[rows:rows + n_as, 0] = -np.inf, np.inf
-            out = fn.map(N)(T / N, *[node[k][:, :-1] for k in KINDS], *[node[k][:, 1:] for k in KINDS],
+            out = fn.map(N)(T * ca.DM(ph.widths).T, *[node[k][:, :-1] for k in KINDS], *[node[k][:, 1:] for k in KINDS],
                             *[inner[k] for k in "auf"], prm)
             add_constraint(out[0], lb, ub)
             J += ca.sum2(out[1])
@@ -216,7 +216,7 @@ class MultiPhaseProblem:
                 if c.where in ("all", "after_start", "nodes", "end"):  # the last node
                     add_constraint(c.fn(*last), *c.bounds())
                 elif c.where in ("start", "middle"):
-                    k = 0 if c.where == "start" else N // 2
+                    k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
                     add_constraint(c.fn(*[node[kind][:, k] for kind in KINDS], prm), *c.bounds())
             self._layout.append(dict(node=node, inner=inner, T=T, N=N))
             ends.append({k: (node[k][:, 0], node[k][:, -1]) for k in ("y", "v")})
@@ -258,8 +258,9 @@ class MultiPhaseProblem:
             pg, N, ni = guess.phases[i], ph.intervals, tr.n_inner
             if ph.free_duration:
                 x0.append(np.clip([pg.duration / period], *ph.duration))
-            s_nodes = np.linspace(0, 1, N + 1)
-            s_inner = np.concatenate([(k + np.array(tr.inner_tau)) / N for k in range(N)]) if ni else np.zeros(0)
+            s_nodes, w = ph.edges, ph.widths
+            s_inner = np.concatenate([s_nodes[k] + np.array(tr.inner_tau) * w[k] for k in range(N)]) \
+                if ni else np.zeros(0)
             for kind in KINDS:
                 x0.append(pg.at(s_nodes, kind).T.ravel(order="F"))
             for kind in "auf":
@@ -308,7 +309,7 @@ class MultiPhaseProblem:
             inner = {kind: parts[k + 5 + j] for j, kind in enumerate("auf")}
             k += 8
             N, T = ph.intervals, float(Ts[i][0])
-            h = T / N
+            h, edges = T * ph.widths, ph.edges
             y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
             y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
             st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
@@ -317,7 +318,7 @@ class MultiPhaseProblem:
             for kk in range(N + 1):
                 for kind in KINDS:
                     cols[kind].append(node[kind][:, kk])
-                s.append(kk / N)
+                s.append(edges[kk])
                 is_node.append(True)
                 if kk == N:
                     break
@@ -326,7 +327,7 @@ class MultiPhaseProblem:
                     cols["v"].append(st[j][1][:, kk])
                     for kind in "auf":
                         cols[kind].append(inner[kind][:, kk * ni + j])
-                    s.append((kk + tr.inner_tau[j]) / N)
+                    s.append(edges[kk] + tr.inner_tau[j] * (edges[kk + 1] - edges[kk]))
                     is_node.append(False)
             s = np.array(s)
             values = {kind: np.array(cols[kind]).reshape(len(s), -1) for kind in KINDS}
