@@ -317,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UsageError, ParameterError, GaitError) as exc:
+    except (UsageError, ParameterError, GaitError, ConnectionError) as exc:
         print(f"biped: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

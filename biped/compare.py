@@ -98,7 +98,11 @@ def run_all(series: list[Series], workers: int | None = None, dask: str | None =
     rows: list[dict] = []
     if dask:
         from distributed import Client
-        with Client(dask) as client:
+        try:
+            client = Client(dask, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConnectionError(f"--dask: cannot reach a Dask scheduler at {dask!r} ({exc})") from None
+        with client:
             for part in client.gather(client.map(run_series, series, pure=False)):
                 rows.extend(part)
     else:

@@ -64,6 +64,14 @@ def test_dask_local_cluster_gives_the_same_rows(compared, tmp_path):
     assert stable(rows) == stable(rows1)
 
 
+def test_unreachable_dask_scheduler_exits_2(capsys, tmp_path):
+    pytest.importorskip("distributed")
+    code = main(["compare", "--speeds", "0.6", "--nodes", "8", "--dask", "tcp://127.0.0.1:1",
+                 "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "--dask" in err and "Traceback" not in err
+
+
 def test_failure_is_reported_not_dropped(tmp_path):
     s = Series("CK", ("torque",), "ss", (0.6, 20.0), 0.5, RobotParams.default().as_dict(), NODES, str(tmp_path))
     rows = run_series(s)
