@@ -145,7 +145,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
     scheme = make_transcription(method)
     ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
     ver, rep, p = Verifier(model), Report(), model.params
-    local, drift, residual, worst_cl = 0.0, 0.0, 0.0, 0.0
+    local, drift, residual, worst_cl, open_drift = 0.0, 0.0, 0.0, 0.0, 0.0
     margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
     x_end = None
     for rows in _phases(tr):
@@ -153,11 +153,19 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
         sim = ver.interval_simulator(contacts, taus)
         fwd = ver.accelerations(contacts)
         nodes = rows[::ni + 1]
+        x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
         for a, b in zip(nodes[:-1], nodes[1:]):
             h = tr.t[b] - tr.t[a]
             U = tr.G[a:b + 1].T
-            xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=np.r_[U.ravel(order="F"), h])["xf"]).ravel()
+            pu = np.r_[U.ravel(order="F"), h]
+            xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
             local = max(local, np.abs(xf[:9] - tr.X[b]).max())
+            if np.all(np.isfinite(x_open)):
+                try:
+                    x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
+                except RuntimeError:  # the unstable open loop may leave the feasible region
+                    x_open = np.full(18, np.nan)
+                open_drift = max(open_drift, np.abs(x_open[:9] - tr.X[b]).max())
             # residual between the points: the model's accelerations vs the interpolant's
             y, v, A = tr.X[a:b + 1, 1:7], tr.dX[a:b + 1, 1:7], tr.ddX[a:b + 1, 1:7]
             for s in (0.25, 0.75):
@@ -192,6 +200,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
     rep.check("local_error", local, lim["local_error"])
     rep.check("contact_drift", drift, lim["contact_drift"])
     rep.figures["midpoint_residual"] = float(residual)
+    rep.figures["open_loop_phase_drift"] = float(open_drift)  # information only: walking is unstable
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
         # through the impact map: the simulated pre-impact state, landing flat on the right foot

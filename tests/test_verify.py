@@ -60,8 +60,10 @@ def test_a_wrong_torque_is_caught(solved):
 def test_verify_cli(tmp_path, capsys):
     assert main(["solve", "--nodes", "12", "--out", str(tmp_path), "--name", "g"]) == 0
     data = json.loads((tmp_path / "g.json").read_text())
+    v = data["verification"]
     assert {"local_error", "closed_loop_error", "contact_drift", "midpoint_residual",
-            "passed"} <= set(data["verification"])
+            "closed_loop_impact_velocity_error", "open_loop_phase_drift", "passed"} <= set(v)
+    assert v["open_loop_phase_drift"] >= v["local_error"]  # errors accumulate without feedback
     capsys.readouterr()
     assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1",
                  "--max-closed-loop-error", "1"]) == 0
