@@ -4,7 +4,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -159,7 +158,3 @@ def guess_from_csv(path: str | Path, gait: Gait, model: BipedModel) -> Guess:
         lambdas.append(estimate_impulses(model, gait, state(COORDINATES, end), state(DX, end),
                                          P @ state(DX, nxt), i))
     return Guess(phases, lambdas, label=f"warm-start:{Path(path).name}")
-
-
-def is_finite_number(x: float) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -178,7 +178,7 @@ class MultiPhaseProblem:
     def _build(self) -> None:
         tr, V = self.tr, _Vars()
         g, lbg, ubg, J, terms = [], [], [], 0, 0
-        self._layout, ends, durations = [], [], []
+        ends, durations = [], []
         prm, period, fractions = self._p, self._period_fn(self._p), []
 
         def add_constraint(expr, lb, ub):
@@ -218,7 +218,6 @@ class MultiPhaseProblem:
                 elif c.where in ("start", "middle"):
                     k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
                     add_constraint(c.fn(*[node[kind][:, k] for kind in KINDS], prm), *c.bounds())
-            self._layout.append(dict(node=node, inner=inner, T=T, N=N))
             ends.append({k: (node[k][:, 0], node[k][:, -1]) for k in ("y", "v")})
 
         for i, trn in enumerate(self.transitions):
@@ -228,11 +227,9 @@ class MultiPhaseProblem:
             add_constraint(trn.residual(*targs), 0, 0)
             for c in trn.constraints:
                 add_constraint(c.fn(*targs), *c.bounds())
-            self._layout.append(dict(lam=lam))
         if any(ph.free_duration for ph in self.phases):
             add_constraint(sum(fractions) - 1, 0, 0)
 
-        self._vars = V
         self._x = ca.vertcat(*[ca.vec(s) for s in V.syms])
         self._lbx, self._ubx = np.concatenate(V.lb), np.concatenate(V.ub)
         self._g = ca.vertcat(*g)
@@ -240,7 +237,7 @@ class MultiPhaseProblem:
         self._J = J
         self._unpack = ca.Function("unpack", [self._x], V.syms)
         self._eval = ca.Function("eval", [self._x, prm], [J, terms if self.cost_terms else ca.MX(0)]
-                                 + [ly["T"] for ly in self._layout[:len(self.phases)]])
+                                 + durations)
 
     @property
     def n_variables(self) -> int:
