@@ -10,9 +10,10 @@ y = (q1 … q6) the configuration is
 so the stance contact holds exactly, in position, velocity and acceleration, at every
 point of every transcription:  Ẋ = J(y)·ẏ and Ẍ = J(y)·ÿ + J̇(y, ẏ)·ẏ with J = ∂X/∂y.
 A single-support phase is then unconstrained in y.  In double support the right foot's
-closure c(y) = (ankle_R − a_R, q5) is imposed at the acceleration level,
-c̈ = J_c·ÿ + J̇_c·ẏ = 0, at every collocation point; its position and velocity are
-already fixed by the impact that starts the phase, so nothing is imposed twice.
+closure c(y) = (ankle_R − a_R, q5) is imposed in position and velocity, c = 0 and
+ċ = J_c·ẏ = 0, at every mesh node after the first, and in acceleration,
+c̈ = J_c·ÿ + J̇_c·ẏ = 0, at the first; the impact that starts the phase already fixes the
+first node's position and velocity, so nothing is imposed twice.
 
 The dynamics residual at every collocation point is the model's implicit equation
 
@@ -37,6 +38,8 @@ N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
 def family(cost: str) -> str:
     """Criteria that share one NLP: the quadratic torque ones, or the energy one."""
     return "energy" if cost == "energy" else "quadratic"
+
+
 ENERGY_SMOOTHING = 1.0  # [W], smoothing ε of |power| in the energy criterion
 ENERGY_REGULARIZATION = 1e-3  # [1/(N·m)·s], weight of Σ Γi² that makes the energy optimum unique
 
@@ -55,13 +58,12 @@ class StepTask:
         return self.step / self.speed
 
 
-
-
 class GaitBuilder:
     """Symbolic pieces shared by all phases of a gait for one biped model.
 
-    Speed v and step length d are not constants of the expressions but the NLP parameters
-    p = (v, d), so that one solver serves a whole speed sweep.
+    Speed v, step length d and the cost's joint weights w are not constants of the
+    expressions but the NLP parameters p = (v, d, w1 … w6), so that one solver serves a
+    whole speed sweep and both torque criteria.
     """
 
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque") -> None:
@@ -181,7 +183,7 @@ class GaitBuilder:
             cons.append(Constraint("ankle_range", ca.Function("ankles", args, [theta[[0, 5]]]),
                                    -c.ankle_range, c.ankle_range))
         if c.joint_range is not None:
-            cons.append(Constraint("joint_range", ca.Function("range", args, [joint_angles(X)]),
+            cons.append(Constraint("joint_range", ca.Function("range", args, [theta]),
                                    -c.joint_range, c.joint_range))
         L, terms = self.running_cost()
         dyn = ca.Function(f"dyn_{spec.name}", args, [res])
@@ -204,7 +206,7 @@ class GaitBuilder:
         stays = spec.other is not None
         lam = ca.SX.sym("lam", 6 if stays else 3)
         Xm, dXm, _ = self.state_map(ym, vm, ca.DM.zeros(NY))
-        Xp_rel, dXp_rel, _ = self.state_map(yp, vp, ca.DM.zeros(NY))
+        _, dXp_rel, _ = self.state_map(yp, vp, ca.DM.zeros(NY))
         dXp = self.P @ dXp_rel  # post-impact velocity in the pre-impact labels
         relabeled = self.P @ Xm
         touchdown = ca.vertcat(m.contact_point("R", "flat")(Xm) - ca.vertcat(d, p.hp), Xm[5])

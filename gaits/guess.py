@@ -56,8 +56,7 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         if spec.contact_R == "flat":
             ankle_R = np.tile([-d, p.hp], (n, 1))
         else:  # swing from behind to the landing point, lifted in between
-            swing = (frac - t0) / max(1 - t0, 1e-9) if len(gait.phases) > 1 else frac
-            swing = np.clip(swing, 0, 1)
+            swing = np.clip((frac - t0) / max(1 - t0, 1e-9), 0, 1)
             ankle_R = np.column_stack([-d + 2 * d * (3 * swing**2 - 2 * swing**3),
                                        p.hp + shape.lift * np.sin(np.pi * swing)])
         q2, q1 = leg_ik(hip, ankle_L, p.l2, p.l1)

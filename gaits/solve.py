@@ -19,8 +19,8 @@ from ocp.problem import Guess, MultiPhaseProblem, Result
 from ocp.transcription import make_transcription
 
 DEFAULT_METHOD = "hermite-simpson"
-DEFAULT_INTERVALS = 40  # ss cost 0.4 % below the 80-interval value (benchmarks/mesh_study.py)
-SWEEP_INTERVALS = 30  # 0.7 % below it: sweeps trade that for a quarter less time
+DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks/mesh_study.py)
+SWEEP_INTERVALS = 30  # 0.38 % below it: sweeps trade that for a quarter less time
 MIN_INTERVALS = 4
 MAX_INTERVALS = 400
 
