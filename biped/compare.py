@@ -50,7 +50,7 @@ class Series:
 
 def mechanical_work(sol: GaitSolution) -> float:
     """Absolute mechanical work of the motors over the step, ∫ Σ|Γi·φ̇i| dt [J]."""
-    tr, m = trajectory(sol), sol.model
+    tr, m = trajectory(sol), sol.model  # cached on the solution
     power = np.array([np.abs(tr["G"][k] * (np.array(m.B(tr["X"][k])).T @ tr["dX"][k]))
                       for k in range(len(tr["t"]))]).sum(axis=1)
     t = tr["t"]

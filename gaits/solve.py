@@ -7,6 +7,7 @@ the best optimal one is interpolated onto the requested mesh and solved again.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -40,6 +41,11 @@ class GaitSolution:
     @property
     def success(self) -> bool:
         return self.result.success
+
+    @cached_property
+    def rows(self) -> dict[str, np.ndarray]:
+        """See :func:`trajectory`."""
+        return _trajectory(self)
 
 
 def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPhaseProblem:
@@ -158,7 +164,13 @@ def trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
     """Rows at every collocation point, in time order, with the full-model quantities.
 
     Keys: t, phase, contact_L, contact_R, X (n,9), dX, ddX, G (n,6), FL (n,3), FR (n,3).
+    Computed once per solution (the CSV, the summary rows and the verification share it);
+    treat the arrays as read-only.
     """
+    return sol.rows
+
+
+def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
     b, rows = sol.builder, {k: [] for k in ("t", "phase", "contact_L", "contact_R", "X", "dX",
                                             "ddX", "G", "FL", "FR")}
     for spec, ph in zip(sol.gait.phases, sol.result.phases):
