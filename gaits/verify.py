@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from gaits.definitions import Constraints
 from models import BipedModel
 from ocp.transcription import make_transcription
 
@@ -84,9 +85,15 @@ class Verifier:
     def __init__(self, model: BipedModel) -> None:
         self.model = model
         self._odes: dict = {}
+        self._forward: dict = {}
 
     def accelerations(self, contacts: tuple[str, ...]) -> ca.Function:
         """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given flat contacts."""
+        if contacts not in self._forward:
+            self._forward[contacts] = self._kkt_forward(contacts)
+        return self._forward[contacts]
+
+    def _kkt_forward(self, contacts: tuple[str, ...]) -> ca.Function:
         m = self.model
         X, dX, G = ca.SX.sym("X", 9), ca.SX.sym("dX", 9), ca.SX.sym("G", 6)
         Ac = ca.vertcat(*[m.contact_jacobian(s, "flat")(X) for s in contacts])
@@ -134,9 +141,11 @@ def _phases(tr: Trajectory) -> list[np.ndarray]:
 
 
 def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_map: ca.Function,
-           thresholds: dict | None = None, closed_loop: bool = True) -> Report:
+           thresholds: dict | None = None, closed_loop: bool = True,
+           mu: float = Constraints.mu) -> Report:
     """Run every check on ``tr``; ``report.passed`` is False when a threshold is exceeded.
 
+    ``mu`` is the gait's friction coefficient (default: that of :class:`Constraints`).
     ``state_map`` (y, ẏ, ÿ) → (X, Ẋ, Ẍ) is the gait's rooted-coordinate map, through which
     the transcription's own interpolant of y = (q1 … q6) gives the states between the points
     (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
@@ -147,6 +156,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
     ver, rep, p = Verifier(model), Report(), model.params
     local, drift, residual, worst_cl, open_drift = 0.0, 0.0, 0.0, 0.0, 0.0
     margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
+    ref = {"L": np.array([0.0, p.hp]), "R": np.array([-step, p.hp])}  # flat-foot ankles
     x_end = None
     for rows in _phases(tr):
         contacts = ("L", "R") if tr.contact_R[rows[0]] == "flat" else ("L",)
@@ -180,7 +190,6 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
         for k in rows:
             X, dX = tr.X[k], tr.dX[k]
             feet = [("L", tr.FL[k])] + ([("R", tr.FR[k])] if "R" in contacts else [])
-            ref = {"L": np.array([0.0, p.hp]), "R": np.array([-step, p.hp])}
             for side, F in feet:
                 pos = np.array(model.contact_point(side, "flat")(X)).ravel()
                 vel = np.array(model.contact_jacobian(side, "flat")(X)) @ dX
@@ -188,7 +197,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
                 Fx, Fz, M = F
                 xi = M - p.hp * Fx
                 margins["normal"] = min(margins["normal"], Fz)
-                margins["friction"] = min(margins["friction"], 0.7 * Fz - abs(Fx))
+                margins["friction"] = min(margins["friction"], mu * Fz - abs(Fx))
                 margins["cop"] = min(margins["cop"], xi + p.lp * Fz, (p.Lp - p.lp) * Fz - xi)
             if "R" not in contacts:
                 margins["clearance"] = min(margins["clearance"], float(model.point("heel_R")(X)[1]),

@@ -103,6 +103,12 @@ class Phase:
         """Normalized node times s_k ∈ [0, 1]."""
         return np.concatenate([[0.0], np.cumsum(self.widths)])
 
+    def inner_times(self, taus: tuple[float, ...]) -> np.ndarray:
+        """Normalized times of the inner collocation points at ``taus`` of every interval,
+        interval by interval (the order of the inner decision variables)."""
+        e, w = self.edges, self.widths
+        return (e[:-1, None] + w[:, None] * np.asarray(taus, float)[None, :]).ravel()
+
     @property
     def free_duration(self) -> bool:
         return isinstance(self.duration, tuple)

@@ -252,12 +252,10 @@ class MultiPhaseProblem:
         x0 = []
         tr, period = self.tr, float(self._period_fn(p))
         for i, ph in enumerate(self.phases):
-            pg, N, ni = guess.phases[i], ph.intervals, tr.n_inner
+            pg = guess.phases[i]
             if ph.free_duration:
                 x0.append(np.clip([pg.duration / period], *ph.duration))
-            s_nodes, w = ph.edges, ph.widths
-            s_inner = np.concatenate([s_nodes[k] + np.array(tr.inner_tau) * w[k] for k in range(N)]) \
-                if ni else np.zeros(0)
+            s_nodes, s_inner = ph.edges, ph.inner_times(tr.inner_tau)
             for kind in KINDS:
                 x0.append(pg.at(s_nodes, kind).T.ravel(order="F"))
             for kind in "auf":
@@ -306,7 +304,7 @@ class MultiPhaseProblem:
             inner = {kind: parts[k + 5 + j] for j, kind in enumerate("auf")}
             k += 8
             N, T = ph.intervals, float(Ts[i][0])
-            h, edges = T * ph.widths, ph.edges
+            h, edges, s_inner = T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
             y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
             y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
             st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
@@ -324,7 +322,7 @@ class MultiPhaseProblem:
                     cols["v"].append(st[j][1][:, kk])
                     for kind in "auf":
                         cols[kind].append(inner[kind][:, kk * ni + j])
-                    s.append(edges[kk] + tr.inner_tau[j] * (edges[kk + 1] - edges[kk]))
+                    s.append(s_inner[kk * ni + j])
                     is_node.append(False)
             s = np.array(s)
             values = {kind: np.array(cols[kind]).reshape(len(s), -1) for kind in KINDS}
