@@ -8,12 +8,16 @@ duration when it is free.  Dynamics and path constraints are evaluated with
 """
 from __future__ import annotations
 
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from ocp.assembly import Block, BlockNLP
 from ocp.phase import Constraint, Phase, Transition
 from ocp.transcription import Transcription
 
@@ -79,23 +83,77 @@ class Result:
                      [lam.copy() for lam in self.lambdas], label=self.label)
 
 
+@contextmanager
+def _interruptible():
+    """Let Ctrl-C stop Ipopt and reach the caller as KeyboardInterrupt.
+
+    CasADi turns a KeyboardInterrupt raised while it evaluates the NLP into an Ipopt
+    failure (``NonIpopt_Exception_Thrown``), which would pass for an ordinary failed
+    solve; the SIGINT is recorded here and raised again once Ipopt has returned.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit = []
+
+    def handler(signum, frame):
+        hit.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if hit:
+        raise KeyboardInterrupt
+
+
 class _Vars:
-    """Collects decision variables with bounds and an initial guess."""
+    """Lays out the decision variables in x, with bounds and an initial guess."""
 
     def __init__(self) -> None:
-        self.syms, self.lb, self.ub, self.x0 = [], [], [], []
+        self.shapes, self.lb, self.ub, self.size = [], [], [], 0
 
-    def add(self, name: str, shape: tuple[int, int], lb=-np.inf, ub=np.inf) -> ca.MX:
-        sym = ca.MX.sym(name, *shape)
+    def add(self, shape: tuple[int, int], lb=-np.inf, ub=np.inf) -> np.ndarray:
+        """Append a (rows, cols) variable; returns its positions in x, column-major."""
         n = shape[0] * shape[1]
-        self.syms.append(sym)
+        self.shapes.append(shape)
         self.lb.append(np.broadcast_to(np.asarray(lb, float).reshape(-1, 1), shape).ravel(order="F"))
         self.ub.append(np.broadcast_to(np.asarray(ub, float).reshape(-1, 1), shape).ravel(order="F"))
-        self.x0.append(np.zeros(n))
-        return sym
+        index = self.size + np.arange(n).reshape(shape, order="F")
+        self.size += n
+        return index
 
-    def offsets(self) -> list[int]:
-        return list(np.cumsum([0] + [s.numel() for s in self.syms]))
+    def unpack(self, x: np.ndarray) -> list[np.ndarray]:
+        out, k = [], 0
+        for shape in self.shapes:
+            n = shape[0] * shape[1]
+            out.append(x[k:k + n].reshape(shape, order="F"))
+            k += n
+        return out
+
+
+class _Rows:
+    """Collects the constraint rows of one block: expressions with their bounds."""
+
+    def __init__(self) -> None:
+        self.g, self.lb, self.ub = [], [], []
+
+    def add(self, expr, lo, hi) -> None:
+        self.g.append(expr)
+        self.lb.append(np.broadcast_to(np.asarray(lo, float).ravel(), expr.shape[0]))
+        self.ub.append(np.broadcast_to(np.asarray(hi, float).ravel(), expr.shape[0]))
+
+    def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray, cost=0,
+              w: ca.SX | None = None, data: np.ndarray | None = None) -> Block:
+        w = ca.SX.sym("w", 0) if w is None else w
+        fn = ca.Function(name, [z, w, p], [ca.vertcat(*self.g), cost])
+        n = index.shape[1]
+        lb = np.concatenate(self.lb) if self.lb else np.zeros(0)
+        ub = np.concatenate(self.ub) if self.ub else np.zeros(0)
+        data = np.zeros((0, n)) if data is None else data
+        return Block(fn, index, data, np.tile(lb[:, None], (1, n)), np.tile(ub[:, None], (1, n)))
 
 
 class MultiPhaseProblem:
@@ -125,9 +183,8 @@ class MultiPhaseProblem:
         self.phases, self.transitions, self.tr = phases, transitions, transcription
         self.period, self.n_params = period, n_params
         self.cyclic, self.cost_terms = cyclic, cost_terms
-        self._p = ca.MX.sym("p", n_params)
         self._period_fn = period if isinstance(period, ca.Function) else \
-            ca.Function("period", [self._p], [ca.MX(float(period))])
+            ca.Function("period", [ca.SX.sym("p", n_params)], [ca.SX(float(period))])
         self._build()
 
     # ------------------------------------------------------------------ build
@@ -176,76 +233,103 @@ class MultiPhaseProblem:
         return fn, np.concatenate(lb), np.concatenate(ub)
 
     def _build(self) -> None:
-        tr, V = self.tr, _Vars()
-        g, lbg, ubg, J, terms = [], [], [], 0, 0
-        ends, durations = [], []
-        prm, period, fractions = self._p, self._period_fn(self._p), []
+        tr, V, ni, npar = self.tr, _Vars(), self.tr.n_inner, self.n_params
+        blocks: list[Block] = []
+        p = ca.SX.sym("p", npar)
+        terms_parts, layout = [], []
 
-        def add_constraint(expr, lb, ub):
-            g.append(ca.vec(expr))
-            for out, b in ((lbg, lb), (ubg, ub)):
-                b = np.asarray(b, float)
-                b = b if b.shape == expr.shape else b.reshape(-1, 1)
-                out.append(np.broadcast_to(b, expr.shape).ravel(order="F"))
+        def column(ix: dict, k: int) -> np.ndarray:
+            return np.concatenate([ix[kind][:, k] for kind in KINDS])
+
+        def point_syms() -> tuple[ca.SX, list[ca.SX]]:
+            parts = [ca.SX.sym(kind, n) for kind, n in zip(KINDS, sizes.values())]
+            return ca.vertcat(*parts), parts + [p]
 
         for i, ph in enumerate(self.phases):
-            N, ni = ph.intervals, tr.n_inner
+            N = ph.intervals
             sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
-            frac = V.add(f"tau{i}", (1, 1), *ph.duration) if ph.free_duration else ca.MX(float(ph.duration))
-            fractions.append(frac)
-            T = frac * period
-            durations.append(T)
+            frac = V.add((1, 1), *ph.duration) if ph.free_duration else None
             box = {k: ph.bounds.get(k, (-np.inf, np.inf)) for k in KINDS}
-            node = {k: V.add(f"{ph.name}_{k}", (sizes[k], N + 1), *box[k]) for k in KINDS}
-            inner = {k: V.add(f"{ph.name}_{k}_in", (sizes[k], N * ni), *box[k]) for k in "auf"}
+            node = {k: V.add((sizes[k], N + 1), *box[k]) for k in KINDS}
+            inner = {k: V.add((sizes[k], N * ni), *box[k]) for k in "auf"}
+            layout.append((frac, node, inner))
+            # the mesh intervals: one mapped block
             fn, lb, ub = self._interval_function(ph, i)
-            lb, ub = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
+            pieces = ([frac.reshape(1, 1).repeat(N, 1)] if frac is not None else []) \
+                + [node[k][:, :-1] for k in KINDS] + [node[k][:, 1:] for k in KINDS] \
+                + [inner[k].reshape(sizes[k] * ni, N, order="F") for k in "auf"]
+            index = np.vstack(pieces)
+            z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2)
+            parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
+            tau = parts.pop(0) if frac is not None else w[1]
+            h = tau * self._period_fn(p) * w[0]
+            args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
+            g, cost, terms = fn(h, *args, p)
+            lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
             n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
             if n_as:  # the first interval's node 0 is the phase start: free these rows
-                rows = lb.shape[0] - n_as
-                lb[rows:rows + n_as, 0], ub[rows:rows + n_as, 0] = -np.inf, np.inf
-            out = fn.map(N)(T * ca.DM(ph.widths).T, *[node[k][:, :-1] for k in KINDS], *[node[k][:, 1:] for k in KINDS],
-                            *[inner[k] for k in "auf"], prm)
-            add_constraint(out[0], lb, ub)
-            J += ca.sum2(out[1])
-            if self.cost_terms is not None:
-                terms += ca.sum2(out[2])
-            last = [node[k][:, -1] for k in KINDS] + [prm]
-            add_constraint(ph.dynamics(*last), 0, 0)
+                r0 = lbg.shape[0] - n_as
+                lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
+            data = np.vstack([ph.widths, np.full(N, 0.0 if frac is not None else float(ph.duration))])
+            blocks.append(Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]),
+                                index, data, lbg, ubg))
+            terms_parts.append((ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data))
+            # the last node, and the constraints imposed at one node
+            zl, args = point_syms()
+            rows = _Rows()
+            rows.add(ph.dynamics(*args), 0, 0)
             for c in ph.constraints:
-                if c.where in ("all", "after_start", "nodes", "end"):  # the last node
-                    add_constraint(c.fn(*last), *c.bounds())
-                elif c.where in ("start", "middle"):
+                if c.where in ("all", "after_start", "nodes", "end"):
+                    rows.add(c.fn(*args), *c.bounds())
+            blocks.append(rows.block(f"end_{ph.name}", zl, p, column(node, N)[:, None]))
+            for c in ph.constraints:
+                if c.where in ("start", "middle"):
                     k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
-                    add_constraint(c.fn(*[node[kind][:, k] for kind in KINDS], prm), *c.bounds())
-            ends.append({k: (node[k][:, 0], node[k][:, -1]) for k in ("y", "v")})
+                    rows = _Rows()
+                    rows.add(c.fn(*args), *c.bounds())
+                    blocks.append(rows.block(f"{c.name}_{ph.name}", zl, p, column(node, k)[:, None]))
 
         for i, trn in enumerate(self.transitions):
             a, b = i, (i + 1) % len(self.phases)
-            lam = V.add(f"lam_{trn.name}", (trn.n_lambda, 1))
-            targs = [ends[a]["y"][1], ends[a]["v"][1], ends[b]["y"][0], ends[b]["v"][0], lam, prm]
-            add_constraint(trn.residual(*targs), 0, 0)
+            lam = V.add((trn.n_lambda, 1))
+            na, nb = layout[a][1], layout[b][1]
+            index = np.concatenate([na["y"][:, -1], na["v"][:, -1], nb["y"][:, 0], nb["v"][:, 0],
+                                    lam[:, 0]])[:, None]
+            ny_a, ny_b = self.phases[a].ny, self.phases[b].ny
+            z = ca.SX.sym("z", index.shape[0])
+            targs = ca.vertsplit(z, np.cumsum([0, ny_a, ny_a, ny_b, ny_b, trn.n_lambda]).tolist()) + [p]
+            rows = _Rows()
+            rows.add(trn.residual(*targs), 0, 0)
             for c in trn.constraints:
-                add_constraint(c.fn(*targs), *c.bounds())
-        if any(ph.free_duration for ph in self.phases):
-            add_constraint(sum(fractions) - 1, 0, 0)
+                rows.add(c.fn(*targs), *c.bounds())
+            blocks.append(rows.block(trn.name, z, p, index))
+        free = [int(f[0, 0]) for f, _, _ in layout if f is not None]
+        if free:
+            z = ca.SX.sym("z", len(free))
+            rows = _Rows()
+            rows.add(ca.sum1(z) - 1, 0, 0)
+            blocks.append(rows.block("durations", z, p, np.array(free)[:, None]))
 
-        self._x = ca.vertcat(*[ca.vec(s) for s in V.syms])
+        self._vars, self._layout = V, layout
         self._lbx, self._ubx = np.concatenate(V.lb), np.concatenate(V.ub)
-        self._g = ca.vertcat(*g)
-        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self._J = J
-        self._unpack = ca.Function("unpack", [self._x], V.syms)
-        self._eval = ca.Function("eval", [self._x, prm], [J, terms if self.cost_terms else ca.MX(0)]
-                                 + durations)
+        self._nlp = BlockNLP(blocks, V.size, npar)
+        self._lbg, self._ubg = self._nlp.lbg, self._nlp.ubg
+        self._f, self._g = self._nlp.expressions()
+        x, pm = self._nlp.x, self._nlp.p
+        terms = 0
+        for fn, index, data in terms_parts:
+            terms += ca.sum2(fn.map(index.shape[1])(*self._nlp.local(index, data)))
+        durations = [(x[f[0, 0]] if f is not None else float(ph.duration)) * self._period_fn(pm)
+                     for ph, (f, _, _) in zip(self.phases, layout)]
+        self._eval = ca.Function("eval", [x, pm], [self._f, terms] + durations)
 
     @property
     def n_variables(self) -> int:
-        return self._x.numel()
+        return self._nlp.n_x
 
     @property
     def n_constraints(self) -> int:
-        return self._g.numel()
+        return self._nlp.n_g
 
     # ----------------------------------------------------------------- guess
     def _initial_point(self, guess: Guess, p: np.ndarray) -> np.ndarray:
@@ -268,9 +352,11 @@ class MultiPhaseProblem:
 
     # ----------------------------------------------------------------- solve
     def solver(self, options: dict | None = None) -> ca.Function:
-        opts = dict(DEFAULT_IPOPT, expand=True)
+        opts = dict(DEFAULT_IPOPT)
+        opts.update(self._nlp.derivatives())
         opts.update(options or {})
-        return ca.nlpsol("nlp", "ipopt", {"x": self._x, "p": self._p, "f": self._J, "g": self._g}, opts)
+        nlp = {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
+        return ca.nlpsol("nlp", "ipopt", nlp, opts)
 
     def solve(self, guess: Guess, p=(), options: dict | None = None,
               solver: ca.Function | None = None) -> Result:
@@ -282,14 +368,15 @@ class MultiPhaseProblem:
         solver = solver or self.solver(options)
         x0 = self._initial_point(guess, p)
         t0 = time.perf_counter()
-        sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        with _interruptible():
+            sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
         return self._result(np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel(), p, stats,
                             elapsed, guess.label)
 
     def _result(self, x, gval, p, stats, elapsed, label) -> Result:
-        parts = [np.array(v) for v in self._unpack(x)]
+        parts = self._vars.unpack(x)
         J, terms, *Ts = (np.array(v, float).ravel() for v in self._eval(x, p))
         viol = max(np.max(np.maximum(self._lbg - gval, 0), initial=0),
                    np.max(np.maximum(gval - self._ubg, 0), initial=0),

@@ -15,10 +15,10 @@ from biped.cli import main
 def test_killed_solve_keeps_previous_files(tmp_path, capsys, sig):
     assert main(["solve", "--nodes", "8", "--out", str(tmp_path), "--name", "g"]) == 0
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    proc = subprocess.Popen([sys.executable, "-m", "biped", "solve", "--nodes", "60", "--refine",
+    proc = subprocess.Popen([sys.executable, "-m", "biped", "solve", "--nodes", "150", "--refine",
                              "--out", str(tmp_path), "--name", "g"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(4.0)  # well inside the solve: building alone takes longer
+    time.sleep(3.0)  # well inside the solve: 150 then 300 intervals take far longer
     assert proc.poll() is None, "the solve finished before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)

@@ -1,0 +1,163 @@
+"""Exact sparse derivatives of a block-structured NLP, assembled from per-block ones.
+
+A direct-collocation NLP is a sum of many copies of one small function: every mesh
+interval evaluates the same dynamics, defects and cost on its own slice of the variables.
+Differentiating the expanded NLP symbolically rebuilds the same derivative once per
+interval; here each :class:`Block` is differentiated once, in SX, and its derivatives are
+evaluated with ``Function.map`` over the instances and scattered into the global sparse
+matrices by one constant 0/1 matrix:
+
+    g(x)      = [ g_b(z_bi, w_bi, p) ]_{b, i},      f(x) = Σ_{b,i} f_b(z_bi, w_bi, p)
+    ∂g/∂x     = the blocks ∂g_b/∂z placed at rows of (b, i) and columns index_b[:, i]
+    ∇²L       = Σ_{b,i} P_biᵀ · ∇²_z(σ·f_b + λ_biᵀ·g_b) · P_bi      (upper triangle)
+
+with z_bi = x[index_b[:, i]] = P_bi·x.  Ipopt receives these as its ``grad_f``,
+``jac_g`` and ``hess_lag`` Functions; the values are identical to CasADi's own
+(tests/test_assembly.py), only built in a fraction of the time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Block:
+    """``n`` instances of one small SX Function on slices of the NLP variables.
+
+    Parameters
+    ----------
+    fn : Function (z, w, p) → (g, f): the constraints g and the cost f of one instance,
+        from its local variables z, its numeric data w and the NLP parameters p
+    index : (nz, n) integer array, the position in x of every local variable, per instance
+        (no variable twice in one instance)
+    data : (nw, n) array of the numeric data w of every instance
+    lbg, ubg : (ng, n) bounds of g, per instance
+    """
+
+    fn: ca.Function
+    index: np.ndarray
+    data: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+    def __post_init__(self) -> None:
+        nz, n = self.index.shape
+        if self.fn.size1_in(0) != nz or self.data.shape != (self.fn.size1_in(1), n):
+            raise ValueError(f"block {self.fn.name()}: index {self.index.shape} or data "
+                             f"{self.data.shape} do not fit the function's inputs")
+        for col in self.index.T:
+            if len(set(col)) != nz:
+                raise ValueError(f"block {self.fn.name()}: a variable appears twice in one instance")
+
+    @property
+    def n(self) -> int:
+        return self.index.shape[1]
+
+    @property
+    def ng(self) -> int:
+        return self.fn.size1_out(0)
+
+
+def _nonzeros(expr: ca.SX) -> ca.SX:
+    return expr.nz[:] if expr.nnz() else ca.SX(0, 1)
+
+
+class _Scatter:
+    """Sums a stacked vector of local nonzeros into a global sparse matrix."""
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.shape, self.rows, self.cols, self.src, self.size = shape, [], [], [], 0
+
+    def add(self, rows: np.ndarray, cols: np.ndarray, keep: np.ndarray | None = None) -> None:
+        """Local nonzeros (rows, cols, both (nnz, n)) of one mapped block, stacked next."""
+        src = self.size + np.arange(rows.size).reshape(rows.shape, order="F")
+        keep = np.ones(rows.shape, bool) if keep is None else keep
+        self.rows.append(rows[keep])
+        self.cols.append(cols[keep])
+        self.src.append(src[keep])
+        self.size += rows.size
+
+    def matrix(self, stacked: ca.MX) -> ca.MX:
+        nr, nc = self.shape
+        rows, cols, src = (np.concatenate(v).astype(int) if v else np.zeros(0, int)
+                           for v in (self.rows, self.cols, self.src))
+        keys = cols * nr + rows
+        uniq, where = np.unique(keys, return_inverse=True)  # column-major order, as CasADi
+        sp = ca.Sparsity.triplet(nr, nc, (uniq % nr).tolist(), (uniq // nr).tolist())
+        M = ca.DM(ca.Sparsity.triplet(len(uniq), self.size, where.tolist(), src.tolist()),
+                  np.ones(len(src)))
+        return ca.MX(sp, ca.mtimes(M, stacked)) if len(uniq) else ca.MX(nr, nc)
+
+
+class BlockNLP:
+    """The NLP  min Σ f_b  s.t.  lbg ≤ g ≤ ubg  of a list of blocks, and its derivatives.
+
+    The rows of g are the blocks' in list order, instance-major within a block.
+    """
+
+    def __init__(self, blocks: list[Block], n_x: int, n_p: int) -> None:
+        self.blocks, self.n_x, self.n_p = blocks, n_x, n_p
+        self.x, self.p = ca.MX.sym("x", n_x), ca.MX.sym("p", n_p)
+        self.lbg = np.concatenate([b.lbg.ravel(order="F") for b in blocks])
+        self.ubg = np.concatenate([b.ubg.ravel(order="F") for b in blocks])
+        self.n_g = self.lbg.size
+
+    def local(self, index: np.ndarray, data: np.ndarray) -> list[ca.MX]:
+        """Mapped inputs (z, w, p) of the instances with variables ``index`` and ``data``."""
+        nz, n = index.shape
+        z = ca.reshape(self.x[index.ravel(order="F").tolist()], nz, n)
+        return [z, ca.DM(data), ca.repmat(self.p, 1, n)]
+
+    def expressions(self) -> tuple[ca.MX, ca.MX]:
+        """(f, g) as MX expressions of (x, p)."""
+        f, g = 0, []
+        for b in self.blocks:
+            gb, fb = b.fn.map(b.n)(*self.local(b.index, b.data))
+            g.append(ca.vec(gb))
+            f += ca.sum2(fb)
+        return f, ca.vertcat(*g)
+
+    def derivatives(self) -> dict[str, ca.Function]:
+        """Ipopt's ``grad_f``, ``jac_g`` and ``hess_lag`` Functions, assembled per block."""
+        f, g = self.expressions()
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.n_g)
+        grad, jac = _Scatter((self.n_x, 1)), _Scatter((self.n_g, self.n_x))
+        hess = _Scatter((self.n_x, self.n_x))
+        gnz, jnz, hnz, row = [], [], [], 0
+        for b in self.blocks:
+            z, w, p = (ca.SX.sym(s, b.fn.size1_in(k)) for k, s in enumerate("zwp"))
+            lam, sigma = ca.SX.sym("lam", b.ng), ca.SX.sym("sigma")
+            gb, fb = b.fn(z, w, p)
+            J = ca.jacobian(gb, z)
+            H = ca.hessian(sigma * fb + ca.dot(lam, gb), z)[0]
+            local = self.local(b.index, b.data)
+            name = b.fn.name()
+            grad_fn = ca.Function(f"{name}_grad", [z, w, p], [ca.densify(ca.gradient(fb, z))])
+            jac_fn = ca.Function(f"{name}_jac", [z, w, p], [_nonzeros(J)])
+            hess_fn = ca.Function(f"{name}_hess", [z, w, p, sigma, lam], [_nonzeros(H)])
+            lam_b = ca.reshape(lam_g[row:row + b.ng * b.n], b.ng, b.n)
+            gnz.append(ca.vec(grad_fn.map(b.n)(*local)))
+            jnz.append(ca.vec(jac_fn.map(b.n)(*local)))
+            hnz.append(ca.vec(hess_fn.map(b.n)(*local, ca.repmat(lam_f, 1, b.n), lam_b)))
+            idx = b.index
+            grad.add(idx, np.zeros_like(idx))
+            jr, jc = (np.array(v, int) for v in J.sparsity().get_triplet())
+            inst = np.arange(b.n)
+            jac.add(row + inst[None, :] * b.ng + jr[:, None], idx[jc, :])
+            hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
+            gr, gc = idx[hr, :], idx[hc, :]
+            hess.add(np.minimum(gr, gc), np.maximum(gr, gc), keep=gr <= gc)
+            row += b.ng * b.n
+        args, names = [self.x, self.p], ["x", "p"]
+        return {
+            "grad_f": ca.Function("nlp_grad_f", args, [f, grad.matrix(ca.vertcat(*gnz))],
+                                  names, ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", args, [g, jac.matrix(ca.vertcat(*jnz))],
+                                 names, ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", args + [lam_f, lam_g],
+                                    [hess.matrix(ca.vertcat(*hnz))],
+                                    names + ["lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        }

@@ -1,0 +1,69 @@
+"""The per-block derivatives equal CasADi's own derivatives of the whole NLP."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from ocp.assembly import Block, BlockNLP
+
+
+def _reference(nlp: BlockNLP) -> ca.Function:
+    """CasADi's gradient, Jacobian and upper-triangular Hessian of the expanded NLP."""
+    f, g = nlp.expressions()
+    lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", nlp.n_g)
+    F = ca.Function("F", [nlp.x, nlp.p, lam_f, lam_g], [f, g]).expand()
+    x, p, lf, lg = F.sx_in()
+    fx, gx = F(x, p, lf, lg)
+    H = ca.triu(ca.hessian(lf * fx + ca.dot(lg, gx), x)[0])
+    return ca.Function("ref", [x, p, lf, lg], [fx, ca.gradient(fx, x), gx, ca.jacobian(gx, x), H])
+
+
+def _compare(nlp: BlockNLP, rng: np.random.Generator, scale: float = 1.0) -> None:
+    d, ref = nlp.derivatives(), _reference(nlp)
+    for _ in range(3):
+        x = scale * rng.standard_normal(nlp.n_x)
+        p = rng.uniform(0.5, 1.5, nlp.n_p)
+        lf, lg = rng.uniform(0.5, 2.0), rng.standard_normal(nlp.n_g)
+        f0, grad0, g0, jac0, hess0 = (np.array(ca.densify(v)) for v in ref(x, p, lf, lg))
+        f1, grad1 = (np.array(ca.densify(v)) for v in d["grad_f"](x, p))
+        g1, jac1 = (np.array(ca.densify(v)) for v in d["jac_g"](x, p))
+        hess1 = np.array(ca.densify(d["hess_lag"](x, p, lf, lg)))
+        for a, b in ((f0, f1), (grad0, grad1), (g0, g1), (jac0, jac1), (hess0, hess1)):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(a).max()))
+        assert np.all(np.triu(hess1) == hess1), "hess_lag must be upper triangular"
+
+
+def test_toy_blocks_with_shared_and_permuted_variables():
+    """Overlapping instances (shared variables summed) and local orders that disagree with
+    the global one (entries moved to the upper triangle)."""
+    z, w, p = ca.SX.sym("z", 3), ca.SX.sym("w", 1), ca.SX.sym("p", 1)
+    chain = Block(ca.Function("chain", [z, w, p], [ca.vertcat(z[0] * ca.sin(z[1]) - w[0] * z[2] ** 2,
+                                                            p[0] * z[0] * z[2]),
+                                                  ca.exp(z[1] * z[2]) + p[0] * z[0] ** 4]),
+                  index=np.array([[0, 2, 4, 6], [1, 3, 5, 7], [2, 4, 6, 8]]),
+                  data=np.array([[1.0, 2.0, 3.0, 4.0]]), lbg=np.zeros((2, 4)), ubg=np.zeros((2, 4)))
+    u = ca.SX.sym("u", 2)
+    backwards = Block(ca.Function("back", [u, ca.SX.sym("w", 0), p], [ca.cos(u[0] * u[1]), u[0] * u[1] ** 3]),
+                      index=np.array([[8, 5], [1, 0]]), data=np.zeros((0, 2)),
+                      lbg=-np.ones((1, 2)), ubg=np.ones((1, 2)))
+    _compare(BlockNLP([chain, backwards], 9, 1), np.random.default_rng(1))
+
+
+def test_a_variable_twice_in_one_instance_is_refused():
+    z = ca.SX.sym("z", 2)
+    with pytest.raises(ValueError, match="twice"):
+        Block(ca.Function("f", [z, ca.SX.sym("w", 0), ca.SX.sym("p", 0)], [z, 0]),
+              np.array([[3], [3]]), np.zeros((0, 1)), np.zeros((2, 1)), np.zeros((2, 1)))
+
+
+@pytest.mark.parametrize("gait,method", [("ss", "hermite-simpson"), ("ss", "trapezoidal"),
+                                         ("ds-ss", "hermite-simpson")])
+def test_gait_nlp_derivatives_match_casadi(gait, method):
+    """Every block kind: intervals, end nodes, node constraints, impacts, free durations."""
+    from gaits.builder import GaitBuilder
+    from gaits.definitions import get_gait
+    from gaits.solve import build_problem
+    from models import BipedModel
+
+    problem = build_problem(GaitBuilder(BipedModel("RK"), get_gait(gait)), 6, method)
+    _compare(problem._nlp, np.random.default_rng(2), scale=0.3)
