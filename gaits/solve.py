@@ -79,7 +79,10 @@ class GaitSolver:
     Parameters
     ----------
     intervals : mesh intervals of the step
-    coarse : intervals of the coarse mesh (default: half the requested mesh, at least 10;
+    coarse : intervals of the coarse mesh (default: a quarter of the requested mesh, at
+        least 10; on the ss gait, at 0.3, 0.75 and 1.2 m/s and for both knees, the best
+        start on 10 intervals refined to an optimum as low as or lower than the best on 20,
+        in half the time;
         with no coarser mesh than that, every start is solved on the requested mesh)
     starts : the kinematic starts
     """
@@ -90,7 +93,7 @@ class GaitSolver:
                  ipopt: dict | None = None) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
-        self.coarse = coarse or max(10, intervals // 2)
+        self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost)
         self._cache: dict[int, tuple[MultiPhaseProblem, ca.Function]] = {}
 

@@ -26,6 +26,10 @@ DEFAULT_IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
     "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 3000,
     "ipopt.mu_strategy": "adaptive",
+    # keep the start as given (and its multipliers when warm-started): measured on the ss
+    # gait, it reaches lower optima from the same starts (CK 0.3 m/s: 447 vs 502) and
+    # refines a coarse optimum in about half the iterations
+    "ipopt.warm_start_init_point": "yes",
 }
 
 
