@@ -61,6 +61,50 @@ class Block:
         return self.fn.size1_out(0)
 
 
+@dataclass(frozen=True)
+class BlockDerivatives:
+    """A block function after common-subexpression elimination, and its derivatives.
+
+    grad (z, w, p) → ∇_z f;  jac (z, w, p) → nonzeros of ∂g/∂z (``jac_sparsity``);
+    hess (z, w, p, σ, λ) → nonzeros of ∇²_z(σ·f + λᵀ·g), both triangles (``hess_sparsity``).
+    """
+
+    fn: ca.Function
+    grad: ca.Function
+    jac: ca.Function
+    jac_sparsity: ca.Sparsity
+    hess: ca.Function
+    hess_sparsity: ca.Sparsity
+
+
+_CACHE: dict[str, BlockDerivatives] = {}
+
+
+def block_derivatives(fn: ca.Function) -> BlockDerivatives:
+    """Derivatives of a block function, built once per distinct function.
+
+    The coarse and the fine mesh of a phase share their block functions (the mesh enters
+    only through the data w), so the cache, keyed by the serialized function, builds them
+    once per process.  ``ca.cse`` before and after differentiating removes the repeated
+    subexpressions (measured on the biped's Hermite–Simpson interval: 33 k → 18 k
+    instructions in the CK Hessian, 61 k → 30 k in the RK one).
+    """
+    key = fn.serialize()
+    if key not in _CACHE:
+        name = fn.name()
+        z, w, p = (ca.SX.sym(s, fn.size1_in(k)) for k, s in enumerate("zwp"))
+        lam, sigma = ca.SX.sym("lam", fn.size1_out(0)), ca.SX.sym("sigma")
+        g, f = ca.cse(fn(z, w, p))
+        J = ca.jacobian(g, z)
+        H = ca.hessian(sigma * f + ca.dot(lam, g), z)[0]
+        _CACHE[key] = BlockDerivatives(
+            ca.Function(name, [z, w, p], [g, f]),
+            ca.Function(f"{name}_grad", [z, w, p], [ca.densify(ca.gradient(f, z))]),
+            ca.Function(f"{name}_jac", [z, w, p], [ca.cse(_nonzeros(J))]), J.sparsity(),
+            ca.Function(f"{name}_hess", [z, w, p, sigma, lam], [ca.cse(_nonzeros(H))]), H.sparsity())
+    return _CACHE[key]
+
+
 def _nonzeros(expr: ca.SX) -> ca.SX:
     return expr.nz[:] if expr.nnz() else ca.SX(0, 1)
 
@@ -115,7 +159,7 @@ class BlockNLP:
         """(f, g) as MX expressions of (x, p)."""
         f, g = 0, []
         for b in self.blocks:
-            gb, fb = b.fn.map(b.n)(*self.local(b.index, b.data))
+            gb, fb = block_derivatives(b.fn).fn.map(b.n)(*self.local(b.index, b.data))
             g.append(ca.vec(gb))
             f += ca.sum2(fb)
         return f, ca.vertcat(*g)
@@ -128,26 +172,19 @@ class BlockNLP:
         hess = _Scatter((self.n_x, self.n_x))
         gnz, jnz, hnz, row = [], [], [], 0
         for b in self.blocks:
-            z, w, p = (ca.SX.sym(s, b.fn.size1_in(k)) for k, s in enumerate("zwp"))
-            lam, sigma = ca.SX.sym("lam", b.ng), ca.SX.sym("sigma")
-            gb, fb = b.fn(z, w, p)
-            J = ca.jacobian(gb, z)
-            H = ca.hessian(sigma * fb + ca.dot(lam, gb), z)[0]
+            d = block_derivatives(b.fn)
             local = self.local(b.index, b.data)
-            name = b.fn.name()
-            grad_fn = ca.Function(f"{name}_grad", [z, w, p], [ca.densify(ca.gradient(fb, z))])
-            jac_fn = ca.Function(f"{name}_jac", [z, w, p], [_nonzeros(J)])
-            hess_fn = ca.Function(f"{name}_hess", [z, w, p, sigma, lam], [_nonzeros(H)])
             lam_b = ca.reshape(lam_g[row:row + b.ng * b.n], b.ng, b.n)
-            gnz.append(ca.vec(grad_fn.map(b.n)(*local)))
-            jnz.append(ca.vec(jac_fn.map(b.n)(*local)))
-            hnz.append(ca.vec(hess_fn.map(b.n)(*local, ca.repmat(lam_f, 1, b.n), lam_b)))
+            gnz.append(ca.vec(d.grad.map(b.n)(*local)))
+            jnz.append(ca.vec(d.jac.map(b.n)(*local)))
+            hnz.append(ca.vec(d.hess.map(b.n)(*local, ca.repmat(lam_f, 1, b.n), lam_b)))
+            J, H = d.jac_sparsity, d.hess_sparsity
             idx = b.index
             grad.add(idx, np.zeros_like(idx))
-            jr, jc = (np.array(v, int) for v in J.sparsity().get_triplet())
+            jr, jc = (np.array(v, int) for v in J.get_triplet())
             inst = np.arange(b.n)
             jac.add(row + inst[None, :] * b.ng + jr[:, None], idx[jc, :])
-            hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
+            hr, hc = (np.array(v, int) for v in H.get_triplet())
             gr, gc = idx[hr, :], idx[hc, :]
             hess.add(np.minimum(gr, gc), np.maximum(gr, gc), keep=gr <= gc)
             row += b.ng * b.n
