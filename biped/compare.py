@@ -1,9 +1,10 @@
 """CK-vs-RK speed sweeps and parameter sweeps, in parallel processes or on a Dask cluster.
 
-A *series* is one model and criterion solved at a sequence of speeds, each solve
-warm-started from its converged neighbour; a failure is retried from the kinematic
-starts, then reported as failed, never dropped.  Series are independent, so the
-results do not depend on how many workers run them.
+A *series* is one model and criterion solved at a sequence of speeds; every speed is
+solved from the kinematic starts and from the optima at the neighbouring speeds, and the
+best optimum is kept (:func:`continuation`).  A speed where nothing converges is reported
+as failed, never dropped.  Series are independent, so the results do not depend on how
+many workers run them.
 """
 from __future__ import annotations
 
@@ -70,25 +71,53 @@ def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str
     return row
 
 
+def _better(a: GaitSolution | None, b: GaitSolution) -> bool:
+    """Is ``b`` a better solution than ``a``: optimal where ``a`` is not, or cheaper."""
+    if a is None or (b.success and not a.success):
+        return True
+    return b.success and b.result.cost < a.result.cost
+
+
+def continuation(solver: GaitSolver, speeds: tuple[float, ...], step: float,
+                 criterion: str) -> list[tuple[str, GaitSolution]]:
+    """The best gait found at each speed, and how it was started.
+
+    The periodic problem has several local optima, and which one a solve reaches depends
+    on its start, so every speed is solved (1) from the kinematic starts, (2) from the
+    optimum at the speed below, and, in a second pass downwards, (3) from the optimum at
+    the speed above; the cheapest optimal solution wins ('kinematic', 'neighbour below',
+    'neighbour above').  A speed where nothing converges keeps its failed kinematic solve.
+    """
+    best: list[tuple[str, GaitSolution]] = []
+    for k, v in enumerate(speeds):
+        start, sol = "kinematic", solver.solve(v, step, None, criterion)
+        below = best[k - 1][1] if k else None
+        if below is not None and below.success:
+            warm = solver.solve(v, step, below.result.as_guess(), criterion)
+            if _better(sol, warm):
+                start, sol = "neighbour below", warm
+        best.append((start, sol))
+    for k in range(len(speeds) - 2, -1, -1):
+        above = best[k + 1][1]
+        if above.success:
+            warm = solver.solve(speeds[k], step, above.result.as_guess(), criterion)
+            if _better(best[k][1], warm):
+                best[k] = ("neighbour above", warm)
+    return best
+
+
 def run_series(s: Series) -> list[dict]:
-    """Solve a series in order of speed; write each trajectory; return its summary rows."""
+    """Solve a series by :func:`continuation`; write each trajectory; return its summary rows."""
     model = BipedModel(s.knee, RobotParams.from_dict(s.params))
     solver = GaitSolver(model, get_gait(s.gait), s.criteria[0], intervals=s.intervals)
     out = Path(s.out) / "trajectories"
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for criterion in s.criteria:
-        previous = None
-        for v in s.speeds:
-            start = "neighbour" if previous is not None else "kinematic"
-            sol = solver.solve(v, s.step, previous.result.as_guess() if previous else None, criterion)
-            if not sol.success and previous is not None:
-                start = "kinematic-retry"
-                sol = solver.solve(v, s.step, None, criterion)
+        for v, (start, sol) in zip(s.speeds, continuation(solver, s.speeds, s.step, criterion)):
             name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
             paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start})
             rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out))))
-            previous = sol if sol.success else previous
     return rows
 
 

@@ -35,7 +35,26 @@ def test_a_row_per_knee_criterion_and_speed(compared):
     assert keys == {(k, c, v) for k, c in (("CK", "torque"), ("RK", "torque"), ("RK", "joint-torque"))
                     for v in SPEEDS}
     assert all(r["success"] for r in rows)
-    assert [r["start"] for r in rows if r["knee"] == "CK"] == ["kinematic", "neighbour"]
+    assert {r["start"] for r in rows} <= {"kinematic", "neighbour below", "neighbour above"}
+
+
+def test_continuation_keeps_the_cheapest_optimum(tmp_path):
+    """Each speed's kept optimum is at or below a cold solve, and below a solve
+    warm-started from the kept optimum at the speed above (the last pass)."""
+    from biped.compare import continuation
+    from gaits.definitions import get_gait
+    from gaits.solve import GaitSolver
+    from models import BipedModel
+    speeds = (0.5, 0.8, 1.1)
+    solver = GaitSolver(BipedModel("CK"), get_gait("ss"), intervals=NODES)
+    best = continuation(solver, speeds, 0.5, "torque")
+    assert all(sol.success for _, sol in best)
+    for k, v in enumerate(speeds):
+        cost = best[k][1].result.cost
+        assert cost <= solver.solve(v, 0.5).result.cost + 1e-9 * cost
+        if k + 1 < len(speeds):
+            warm = solver.solve(v, 0.5, best[k + 1][1].result.as_guess())
+            assert not warm.success or cost <= warm.result.cost + 1e-9 * cost
 
 
 def test_rk_transmission_costs_motor_torque(compared):
@@ -77,7 +96,7 @@ def test_failure_is_reported_not_dropped(tmp_path):
     rows = run_series(s)
     assert [r["speed"] for r in rows] == [0.6, 20.0]
     assert rows[0]["success"] and not rows[1]["success"]
-    assert rows[1]["start"] == "kinematic-retry" and rows[1]["status"] != "Solve_Succeeded"
+    assert rows[1]["start"] == "kinematic" and rows[1]["status"] != "Solve_Succeeded"
     assert rows[1]["csv"].endswith(".failed.csv")
 
 
