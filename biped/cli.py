@@ -107,7 +107,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         from gaits.solve import trajectory
         from gaits.verify import Trajectory, verify
         rep = verify(model, Trajectory.from_solution(trajectory(sol)), args.method, args.step,
-                     sol.builder.state_map, mu=gait.constraints.mu)
+                     sol.builder.coordinate_maps(args.step), mu=gait.constraints.mu)
         extra["verification"] = dict(rep.figures, passed=rep.passed, failures=rep.failures)
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
@@ -229,7 +229,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     builder = GaitBuilder(model, get_gait(gait_name))
     thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
                   "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance}
-    rep = verify(model, Trajectory.from_columns(data), method, step, builder.state_map, thresholds,
+    rep = verify(model, Trajectory.from_columns(data), method, step, builder.coordinate_maps(step), thresholds,
                  mu=builder.gait.constraints.mu)
     for k, v in rep.figures.items():
         print(f"  {k:>20} {v: .3e}")

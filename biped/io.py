@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaits.builder import coordinates
 from gaits.definitions import Gait
 from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts, trajectory
 from models import COORDINATES, JOINTS, BipedModel
@@ -143,8 +144,9 @@ def guess_from_csv(path: str | Path, gait: Gait, model: BipedModel) -> Guess:
             raise InputFileError(f"{path}: phase {spec.name!r} has zero duration")
         col = lambda names: np.column_stack([data[n][rows] for n in names])  # noqa: E731
         f_names = FORCES if spec.contact_R == "flat" else FORCES[:3]
-        values = dict(y=col(COORDINATES[1:7]), v=col(DX[1:7]), a=col(DDX[1:7]), u=col(TORQUES),
-                      f=col(f_names))
+        sel = list(coordinates(spec))
+        values = dict(y=col([COORDINATES[c] for c in sel]), v=col([DX[c] for c in sel]),
+                      a=col([DDX[c] for c in sel]), u=col(TORQUES), f=col(f_names))
         phases.append(PhaseGuess((t - t[0]) / T, values, float(T)))
     state = lambda names, row: np.array([data[n][row] for n in names])  # noqa: E731
     P = np.array(model.relabel())

@@ -1,21 +1,22 @@
 """Turn a :class:`~gaits.definitions.Gait` and a biped model into ``ocp`` phases.
 
-Coordinates rooted at the stance contact
-----------------------------------------
-The left foot is flat at the origin, so its ankle is at a_L = (0, hp) and q0 = 0.  With
-y = (q1 … q6) the configuration is
+Coordinates in which the contacts hold by construction
+------------------------------------------------------
+Each contact set has its own chart, independent coordinates y whose configuration
+X(y) satisfies the contacts exactly, so that they hold in position, velocity and
+acceleration at every point of every transcription, midpoints included:
+Ẋ = J(y)·ẏ and Ẍ = J(y)·ÿ + J̇(y, ẏ)·ẏ with J = ∂X/∂y.
 
-    X(y) = [0, y, a_L − r(y)],   r(y) = ankle_L(X) − hip,
+* single support, y = (q1 … q6): the left foot is flat at the origin, its ankle at
+  a_L = (0, hp) and q0 = 0, and the hip is a_L minus the stance leg,
+  X(y) = [0, y, a_L − r(y)];
+* double support, y = (q1, q4, q6), the shins and the trunk: the right (rear) foot is
+  flat too, q5 = 0, its ankle at a_R = (−d, hp), and the thighs q2, q3 close the chain
+  (:func:`models.kinematics.closed_chain_thighs`).
 
-so the stance contact holds exactly, in position, velocity and acceleration, at every
-point of every transcription:  Ẋ = J(y)·ẏ and Ẍ = J(y)·ÿ + J̇(y, ẏ)·ẏ with J = ∂X/∂y.
-A single-support phase is then unconstrained in y.  In double support the right foot's
-closure c(y) = (ankle_R − a_R, q5) is imposed in position and velocity, c = 0 and
-ċ = J_c·ẏ = 0, at every mesh node after the first, and in acceleration,
-c̈ = J_c·ÿ + J̇_c·ẏ = 0, at the first; the impact that starts the phase already fixes the
-first node's position and velocity, so nothing is imposed twice.
-
-The dynamics residual at every collocation point is the model's implicit equation
+Both phases are then unconstrained in y: no closure constraint is imposed anywhere,
+so none is imposed twice.  The dynamics residual at every collocation point is the
+model's implicit equation
 
     D(X)·Ẍ + H(X, Ẋ) + Q(X) − B(X)·Γ − Ac_Lᵀ·F_L − [Ac_Rᵀ·F_R] = 0.
 """
@@ -28,10 +29,17 @@ import numpy as np
 
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
 from models import BipedModel
-from models.kinematics import joint_angles, relabel_matrix
+from models.kinematics import closed_chain_thighs, joint_angles, leg_offset, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
 
-NY, NU = 6, 6
+NY, NU = 6, 6  # single-support coordinates y = (q1 … q6), motor torques
+SINGLE = (1, 2, 3, 4, 5, 6)  # indices in X of the single-support coordinates (q1 … q6)
+DOUBLE = (1, 4, 6)  # indices in X of the double-support ones: the shins q1, q4, the trunk q6
+
+
+def coordinates(spec: PhaseSpec) -> tuple[int, ...]:
+    """Indices in X of a phase's coordinates y (see :class:`Chart`)."""
+    return DOUBLE if spec.contact_R == "flat" else SINGLE
 N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
 
 
@@ -58,6 +66,45 @@ class StepTask:
         return self.step / self.speed
 
 
+@dataclass(frozen=True)
+class Chart:
+    """Independent coordinates of one contact set.
+
+    coords : indices in X = [q0 … q6, xH, zH] of the coordinates y (so ẏ and ÿ are the
+        same components of Ẋ and Ẍ)
+    y, v, a : the SX symbols of y, ẏ, ÿ
+    X, dX, ddX : X(y), Ẋ and Ẍ as SX expressions of (y, v, a) and the NLP parameters p
+    state_map : Function (y, v, a, p) → (X, dX, ddX)
+    """
+
+    name: str
+    coords: tuple[int, ...]
+    y: ca.SX
+    v: ca.SX
+    a: ca.SX
+    X: ca.SX
+    dX: ca.SX
+    ddX: ca.SX
+    state_map: ca.Function
+
+    @property
+    def ny(self) -> int:
+        return len(self.coords)
+
+
+def _chart(name: str, coords: tuple[int, ...], configuration, prm: ca.SX) -> Chart:
+    """A chart from ``configuration(y) → X``, differentiated for Ẋ and Ẍ."""
+    n = len(coords)
+    y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
+    X = configuration(y)
+    J = ca.jacobian(X, y)
+    dX = J @ v
+    ddX = J @ a + ca.jtimes(dX, y, v)
+    fn = ca.Function(f"state_map_{name}", [y, v, a, prm], [X, dX, ddX], ["y", "v", "a", "p"],
+                     ["X", "dX", "ddX"])
+    return Chart(name, coords, y, v, a, X, dX, ddX, fn)
+
+
 class GaitBuilder:
     """Symbolic pieces shared by all phases of a gait for one biped model.
 
@@ -76,26 +123,43 @@ class GaitBuilder:
         self.speed, self.step, self.weights = self.prm[0], self.prm[1], self.prm[2:8]
         self.period = ca.Function("period", [self.prm], [self.step / self.speed])
         self.weight = float(p.total_mass) * p.g
-        y, v, a = ca.SX.sym("y", NY), ca.SX.sym("v", NY), ca.SX.sym("a", NY)
-        self.y, self.v, self.a = y, v, a
-        X0 = ca.vertcat(0, y, 0, 0)
-        hip = ca.vertcat(0, p.hp) - model.contact_point("L", "flat")(X0)
-        X = ca.vertcat(0, y, hip)
-        J = ca.jacobian(X, y)
-        dX = J @ v
-        ddX = J @ a + ca.jtimes(dX, y, v)
-        self.X, self.dX, self.ddX = X, dX, ddX
-        self.state_map = ca.Function("state_map", [y, v, a], [X, dX, ddX], ["y", "v", "a"],
-                                     ["X", "dX", "ddX"])
+        a_L = ca.vertcat(0, p.hp)
+
+        def single(y):
+            hip = a_L - model.contact_point("L", "flat")(ca.vertcat(0, y, 0, 0))
+            return ca.vertcat(0, y, hip)
+
+        def double(y):
+            q1, q4, q6 = y[0], y[1], y[2]
+            a_R = ca.vertcat(-self.step, p.hp)
+            q2, q3 = closed_chain_thighs(p, model.knee, a_L, a_R, q1, q4)
+            return ca.vertcat(0, q1, q2, q3, q4, 0, q6, a_L - leg_offset(p, model.knee, q2, q1))
+
+        self.single = _chart("single", SINGLE, single, self.prm)
+        self.double = _chart("double", DOUBLE, double, self.prm)
         self.P = np.array(relabel_matrix())
         self.u = ca.SX.sym("u", NU)
 
     # -------------------------------------------------------------- pieces
-    def _contact(self, side: str) -> tuple[ca.SX, ca.SX]:
-        """(Ac, closure coordinates c) of a flat foot at the current X."""
-        Ac = self.model.contact_jacobian(side, "flat")(self.X)
-        c = ca.vertcat(self.model.contact_point(side, "flat")(self.X), self.X[0 if side == "L" else 5])
-        return Ac, c
+    def chart(self, spec: PhaseSpec) -> Chart:
+        """The coordinates of a phase: double support if the right foot is down too."""
+        return self.double if coordinates(spec) == DOUBLE else self.single
+
+    def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
+        """Per phase name: (indices in X of its coordinates y, (y, ẏ, ÿ) → (X, Ẋ, Ẍ)) at step
+        length ``step`` [m] (the configuration does not depend on the speed)."""
+        p = np.concatenate([[1.0, step], np.ones(NU)])
+        out = {}
+        for spec in self.gait.phases:
+            ch = self.chart(spec)
+            fn = ca.Function(f"state_map_{spec.name}", [ch.y, ch.v, ch.a],
+                             ch.state_map(ch.y, ch.v, ch.a, p), ["y", "v", "a"], ["X", "dX", "ddX"])
+            out[spec.name] = (ch.coords, fn)
+        return out
+
+    def nlp_parameters(self, task: StepTask) -> np.ndarray:
+        """p = (v, d, w1 … w6) of a task."""
+        return np.concatenate([[task.speed, task.step], self.cost_weights(task.cost)])
 
     def _wrench_constraints(self, name: str, F: ca.SX, args: list) -> list[Constraint]:
         """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M)."""
@@ -128,7 +192,7 @@ class GaitBuilder:
             w[[1, 4]] = (p.r1 / (p.r1 + p.r2)) ** 2
         return w
 
-    def running_cost(self) -> tuple[ca.SX, ca.SX]:
+    def running_cost(self, chart: Chart) -> tuple[ca.SX, ca.SX]:
         """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
 
         torque, joint-torque:  L = (1/d)·Σ wi·Γi²      [N²·m², per metre of step]
@@ -141,7 +205,7 @@ class GaitBuilder:
         if family(self.cost) == "quadratic":
             terms = w * u**2 / d
         else:
-            power = u * (self.model.B(self.X).T @ self.dX)
+            power = u * (self.model.B(chart.X).T @ chart.dX)
             eps = ENERGY_SMOOTHING
             terms = w * (ca.sqrt(power**2 + eps**2) - eps + ENERGY_REGULARIZATION * u**2) / (self.weight * d)
         return ca.sum1(terms), terms
@@ -150,24 +214,17 @@ class GaitBuilder:
     def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
         m, c, p = self.model, self.gait.constraints, self.model.params
-        X, dX, ddX, u = self.X, self.dX, self.ddX, self.u
+        ch = self.chart(spec)
+        X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.u
         double = spec.contact_R == "flat"
         nf = 6 if double else 3
         f = ca.SX.sym("f", nf)
-        args = [self.y, self.v, self.a, u, f, self.prm]
-        AcL, _ = self._contact("L")
-        res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - AcL.T @ f[:3]
+        args = [ch.y, ch.v, ch.a, u, f, self.prm]
+        res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u \
+            - m.contact_jacobian("L", "flat")(X).T @ f[:3]
         cons = self._wrench_constraints("F_L", f[:3], args)
-        if double:
-            AcR, cR = self._contact("R")
-            res -= AcR.T @ f[3:]
-            dcR = ca.jtimes(cR, self.y, self.v)
-            ddcR = ca.jtimes(cR, self.y, self.a) + ca.jtimes(dcR, self.y, self.v)
-            closure = ca.vertcat(cR - ca.vertcat(-self.step, p.hp, 0.0), dcR)
-            cons.append(Constraint("closure_R", ca.Function("closure_R", args, [closure]),
-                                   0.0, 0.0, where="after_start"))
-            cons.append(Constraint("closure_R_acc", ca.Function("closure_R_acc", args, [ddcR]),
-                                   0.0, 0.0, where="start"))
+        if double:  # the closure holds by construction (chart); only the rear foot's wrench
+            res -= m.contact_jacobian("R", "flat")(X).T @ f[3:]
             cons += self._wrench_constraints("F_R", f[3:], args)
         else:
             heel_z, toe_z = m.point("heel_R")(X)[1], m.point("toe_R")(X)[1]
@@ -185,7 +242,7 @@ class GaitBuilder:
         if c.joint_range is not None:
             cons.append(Constraint("joint_range", ca.Function("range", args, [theta]),
                                    -c.joint_range, c.joint_range))
-        L, terms = self.running_cost()
+        L, terms = self.running_cost(ch)
         dyn = ca.Function(f"dyn_{spec.name}", args, [res])
         cost = ca.Function(f"L_{spec.name}", args, [L])
         duration = spec.time_share if spec.duration is None else spec.duration
@@ -193,29 +250,50 @@ class GaitBuilder:
         if c.torque_bound is not None:
             bounds["u"] = (-c.torque_bound, c.torque_bound)
         fine = max(1, intervals // 4)
-        mesh = (1.0,) * (intervals - fine) + (spec.end_grading,) * fine
-        phase = Phase(spec.name, NY, NU, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
+        first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
+        mesh = (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
+            + (spec.end_grading,) * fine
+        phase = Phase(spec.name, ch.ny, NU, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions
-    def transition(self, spec: TransitionSpec, name: str) -> Transition:
-        if spec.kind == "continuous":
-            return Transition.continuous(name, NY, N_PARAMS)
+    def transition(self, spec: TransitionSpec, name: str, before: PhaseSpec,
+                   after: PhaseSpec) -> Transition:
+        """The transition from phase ``before`` to phase ``after``.
+
+        continuous:  y⁺ = X(y⁻)[coords⁺], ẏ⁺ = Ẋ(y⁻, ẏ⁻)[coords⁺] (identity within a chart).
+        impact of the right foot landing flat at (d, hp), then the legs relabeled (P):
+            touchdown(X⁻) = 0,   y⁺ = (P·X⁻)[coords⁺],
+            D(X⁻)·(P·Ẋ⁺(y⁺, ẏ⁺) − Ẋ⁻) = Ac_Rᵀ·Λ_R [+ Ac_Lᵀ·Λ_L if the rear foot stays];
+        the post-impact velocity of the feet on the ground is zero by construction of the
+        next phase's chart, so it is not imposed.
+        """
         m, c, p, d = self.model, self.gait.constraints, self.model.params, self.step
-        ym, vm, yp, vp = (ca.SX.sym(s, NY) for s in ("ym", "vm", "yp", "vp"))
+        ca_, cb = self.chart(before), self.chart(after)
+        ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
+        yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
+        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
+        if spec.kind == "continuous":
+            if cb is self.double and ca_ is not cb:
+                raise GaitError(f"{name}: a foot touching down needs an impact transition")
+            if ca_ is cb:
+                return Transition.continuous(name, cb.ny, N_PARAMS)
+            idx = list(cb.coords)
+            res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
+            return Transition(name, ca.Function(name, [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm], [res]))
         stays = spec.other is not None
+        if stays != (cb is self.double):
+            raise GaitError(f"{name}: the rear foot {'stays' if stays else 'leaves'} at the impact, "
+                            f"but the next phase has contact_R={after.contact_R!r}")
         lam = ca.SX.sym("lam", 6 if stays else 3)
-        Xm, dXm, _ = self.state_map(ym, vm, ca.DM.zeros(NY))
-        _, dXp_rel, _ = self.state_map(yp, vp, ca.DM.zeros(NY))
+        _, dXp_rel, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm)
         dXp = self.P @ dXp_rel  # post-impact velocity in the pre-impact labels
         relabeled = self.P @ Xm
         touchdown = ca.vertcat(m.contact_point("R", "flat")(Xm) - ca.vertcat(d, p.hp), Xm[5])
-        AcR, AcL = m.contact_jacobian("R", "flat")(Xm), m.contact_jacobian("L", "flat")(Xm)
-        momentum = m.D(Xm) @ (dXp - dXm) - AcR.T @ lam[:3]
-        eqs = [touchdown, yp - relabeled[1:7], momentum]
+        momentum = m.D(Xm) @ (dXp - dXm) - m.contact_jacobian("R", "flat")(Xm).T @ lam[:3]
         if stays:
-            eqs[-1] = momentum - AcL.T @ lam[3:]
-            eqs.append(AcL @ dXp)
+            momentum -= m.contact_jacobian("L", "flat")(Xm).T @ lam[3:]
+        eqs = [touchdown, yp - relabeled[list(cb.coords)], momentum]
         args = [ym, vm, yp, vp, lam, self.prm]
         cons = self._wrench_constraints("impulse_R", lam[:3], args)
         if stays:

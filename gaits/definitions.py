@@ -31,6 +31,8 @@ class PhaseSpec:
     time_share : the fixed share of the step time when ``duration`` is ``None``
     end_grading : relative width of the last quarter of the phase's intervals (1: uniform).
         Before an impact the torques peak; 0.5 halves the intervals there.
+    start_grading : the same for the first quarter (after a lift-off the rear foot's
+        force drops to zero and the torques change fast).
     """
 
     name: str
@@ -40,6 +42,7 @@ class PhaseSpec:
     duration: tuple[float, float] | None = None
     time_share: float = 1.0
     end_grading: float = 1.0
+    start_grading: float = 1.0
 
     def __post_init__(self) -> None:
         for side in ("L", "R"):
@@ -51,8 +54,9 @@ class PhaseSpec:
                             f"(heel or toe stance is not supported yet), got {self.contact_L!r}")
         if self.contact_R not in ("none", "flat"):
             raise GaitError(f"{self.name}: contact_R must be 'none' or 'flat', got {self.contact_R!r}")
-        if not 0 < self.end_grading <= 1:
-            raise GaitError(f"{self.name}: end_grading must be in (0, 1], got {self.end_grading}")
+        for name in ("start_grading", "end_grading"):
+            if not 0 < getattr(self, name) <= 1:
+                raise GaitError(f"{self.name}: {name} must be in (0, 1], got {getattr(self, name)}")
         if not 0 < self.share <= 1:
             raise GaitError(f"{self.name}: share must be in (0, 1], got {self.share}")
         if self.duration is not None:
@@ -160,8 +164,9 @@ SS = Gait(
 DS_SS = Gait(
     name="ds-ss",
     description="double support (both feet flat, free duration), single support, flat-foot impact",
-    phases=(PhaseSpec("ds", "flat", "flat", share=0.25, duration=(0.05, 0.4)),
-            PhaseSpec("ss", "flat", "none", share=0.75, duration=(0.5, 0.95), end_grading=0.5)),
+    phases=(PhaseSpec("ds", "flat", "flat", share=0.1, duration=(0.05, 0.4)),
+            PhaseSpec("ss", "flat", "none", share=0.9, duration=(0.5, 0.95), end_grading=0.5,
+                      start_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other="flat")),
 )
 

@@ -71,7 +71,8 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         if nf == 6:
             f[:, 4] = builder.weight / 2
         u = np.zeros((n, 6))
-        phases.append(PhaseGuess(s, dict(y=y, v=v, a=a, u=u, f=f), share * T))
+        sel = [c - 1 for c in builder.chart(spec).coords]  # y holds X[1:7]
+        phases.append(PhaseGuess(s, dict(y=y[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
         t0 += share
     lambdas = []
     for tr in gait.transitions:

@@ -58,8 +58,9 @@ def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPha
         phases.append(ph)
         terms.append(term)
     names = [p.name for p in gait.phases]
-    transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % len(names)]}")
-                   for i, t in enumerate(gait.transitions)]
+    n = len(gait.phases)
+    transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % n]}", gait.phases[i],
+                                      gait.phases[(i + 1) % n]) for i, t in enumerate(gait.transitions)]
     return MultiPhaseProblem(phases, transitions, make_transcription(method), period=builder.period,
                              n_params=N_PARAMS, cyclic=True, cost_terms=terms)
 
@@ -113,7 +114,7 @@ class GaitSolver:
         cost = cost or self.cost
         task = StepTask(speed, step, cost, self.intervals)
         b, attempts = self.builder, []
-        p = np.concatenate([[speed, step], b.cost_weights(cost)])
+        p = b.nlp_parameters(task)
         fine, fine_solver = self.problem(self.intervals)
         if warm_start is not None:
             res = fine.solve(warm_start, p, solver=fine_solver)
@@ -176,10 +177,11 @@ def trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
 def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
     b, rows = sol.builder, {k: [] for k in ("t", "phase", "contact_L", "contact_R", "X", "dX",
                                             "ddX", "G", "FL", "FR")}
+    p = b.nlp_parameters(sol.task)
     for spec, ph in zip(sol.gait.phases, sol.result.phases):
-        vals = ph.values
+        vals, state_map = ph.values, b.chart(spec).state_map
         for k in range(len(ph.t)):
-            X, dX, ddX = (np.array(v).ravel() for v in b.state_map(vals["y"][k], vals["v"][k], vals["a"][k]))
+            X, dX, ddX = (np.array(v).ravel() for v in state_map(vals["y"][k], vals["v"][k], vals["a"][k], p))
             f = vals["f"][k]
             rows["t"].append(ph.t[k])
             rows["phase"].append(spec.name)
@@ -200,8 +202,10 @@ def impacts(sol: GaitSolution) -> list[dict]:
     for i, tr in enumerate(sol.gait.transitions):
         if tr.kind != "impact":
             continue
-        nxt = res.phases[(i + 1) % len(res.phases)]
-        _, dXp_rel, _ = b.state_map(nxt.values["y"][0], nxt.values["v"][0], np.zeros(6))
+        j = (i + 1) % len(res.phases)
+        nxt, chart = res.phases[j], b.chart(sol.gait.phases[j])
+        _, dXp_rel, _ = chart.state_map(nxt.values["y"][0], nxt.values["v"][0], np.zeros(chart.ny),
+                                        b.nlp_parameters(sol.task))
         lam = res.lambdas[i]
         out.append(dict(after_phase=sol.gait.phases[i].name, landing_foot="R", landing=tr.landing,
                         other=tr.other or "leaves", impulse_R=lam[:3].tolist(),

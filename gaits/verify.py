@@ -144,15 +144,17 @@ def _phases(tr: Trajectory) -> list[np.ndarray]:
     return out
 
 
-def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_map: ca.Function,
+def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
+           coordinate_maps: dict[str, tuple[tuple[int, ...], ca.Function]],
            thresholds: dict | None = None, closed_loop: bool = True,
            mu: float = Constraints.mu) -> Report:
     """Run every check on ``tr``; ``report.passed`` is False when a threshold is exceeded.
 
     ``mu`` is the gait's friction coefficient (default: that of :class:`Constraints`).
-    ``state_map`` (y, ẏ, ÿ) → (X, Ẋ, Ẍ) is the gait's rooted-coordinate map, through which
-    the transcription's own interpolant of y = (q1 … q6) gives the states between the points
-    (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
+    ``coordinate_maps`` gives per phase name the indices in X of the phase's coordinates y
+    and its map (y, ẏ, ÿ) → (X, Ẋ, Ẍ) (:meth:`gaits.builder.GaitBuilder.coordinate_maps`),
+    through which the transcription's own interpolant of y gives the states between the
+    points (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
     """
     lim = dict(THRESHOLDS, **(thresholds or {}))
     scheme = make_transcription(method)
@@ -166,6 +168,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
         contacts = ("L", "R") if tr.contact_R[rows[0]] == "flat" else ("L",)
         sim = ver.interval_simulator(contacts, taus)
         fwd = ver.accelerations(contacts)
+        coords, state_map = coordinate_maps[tr.phase[rows[0]]]
+        coords = list(coords)
         nodes = rows[::ni + 1]
         x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
         for a, b in zip(nodes[:-1], nodes[1:]):
@@ -181,7 +185,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float, state_ma
                     x_open = np.full(18, np.nan)
                 open_drift = max(open_drift, np.abs(x_open[:9] - tr.X[b]).max())
             # residual between the points: the model's accelerations vs the interpolant's
-            y, v, A = tr.X[a:b + 1, 1:7], tr.dX[a:b + 1, 1:7], tr.ddX[a:b + 1, 1:7]
+            y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
             for s in (0.25, 0.75):
                 w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
                 ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],

@@ -100,6 +100,45 @@ def leg_chain(p: RobotParams, knee: str, hip: ca.SX, q_thigh: ca.SX, q_shin: ca.
     )
 
 
+def leg_offset(p: RobotParams, knee: str, q_thigh: ca.SX, q_shin: ca.SX) -> ca.SX:
+    """ankle − hip [m] of a leg with segment angles (q_thigh, q_shin) [rad]."""
+    return leg_chain(p, knee, ca.SX.zeros(2), q_thigh, q_shin, ca.SX(0)).ankle
+
+
+def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rear: ca.SX,
+                        q_shin_front: ca.SX, q_shin_rear: ca.SX,
+                        newton_steps: int = 4) -> tuple[ca.SX, ca.SX]:
+    """Thigh angles [rad] that close a double support: both legs, from their ankles [m]
+    and shin angles, meet at one hip, above the knees.
+
+    The closure  ankle_f − o(q_tf, q_sf) = ankle_r − o(q_tr, q_sr),  o = :func:`leg_offset`,
+    is two equations in the two thigh angles.  For CK, o = l2·e(q_t) + l1·e(q_s), so with
+    w = (ankle_f − l1·e(q_sf)) − (ankle_r − l1·e(q_sr)) the knee-to-knee vector,
+    l2·(e(q_tf) − e(q_tr)) = w and, since e(a) − e(b) = 2·sin((a−b)/2)·(cos, sin)((a+b)/2),
+
+        (q_tf + q_tr)/2 = atan2(w_z, w_x),   q_tf − q_tr = 2·asin(|w| / (2·l2))
+
+    exactly (the hip-above-the-knees branch).  For RK that is the start of ``newton_steps``
+    Newton steps on the closure (the rolling knee moves the ankle by O(r·θ) from CK's;
+    measured closure error after 1…4 steps over wide shin ranges: 3e-3, 3e-5, 5e-9, 2e-16 m),
+    unrolled symbolically so that the result stays a smooth expression.
+    """
+    w = (ankle_front - p.l1 * e_down(q_shin_front)) - (ankle_rear - p.l1 * e_down(q_shin_rear))
+    mean = ca.atan2(w[1], w[0])
+    half = ca.asin(ca.norm_2(w) / (2 * p.l2))
+    qf, qr = mean + half, mean - half
+    if knee == "CK":
+        return qf, qr
+    q = ca.SX.sym("q", 2)
+    closure = ankle_front - leg_offset(p, knee, q[0], q_shin_front) \
+        - ankle_rear + leg_offset(p, knee, q[1], q_shin_rear)
+    newton = q - ca.solve(ca.jacobian(closure, q), closure)
+    qq = ca.vertcat(qf, qr)
+    for _ in range(newton_steps):
+        qq = ca.substitute(newton, q, qq)
+    return qq[0], qq[1]
+
+
 def legs(p: RobotParams, knee: str, X: ca.SX) -> dict[str, Leg]:
     """Both legs of configuration ``X`` (9×1), keyed by side 'L' and 'R'."""
     hip = X[7:9]

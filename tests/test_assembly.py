@@ -17,18 +17,18 @@ def _reference(nlp: BlockNLP) -> ca.Function:
     return ca.Function("ref", [x, p, lf, lg], [fx, ca.gradient(fx, x), gx, ca.jacobian(gx, x), H])
 
 
-def _compare(nlp: BlockNLP, rng: np.random.Generator, scale: float = 1.0) -> None:
+def _compare(nlp: BlockNLP, rng: np.random.Generator, scale: float = 1.0, p_fixed=None) -> None:
     d, ref = nlp.derivatives(), _reference(nlp)
     for _ in range(3):
         x = scale * rng.standard_normal(nlp.n_x)
-        p = rng.uniform(0.5, 1.5, nlp.n_p)
+        p = rng.uniform(0.5, 1.5, nlp.n_p) if p_fixed is None else np.asarray(p_fixed, float)
         lf, lg = rng.uniform(0.5, 2.0), rng.standard_normal(nlp.n_g)
         f0, grad0, g0, jac0, hess0 = (np.array(ca.densify(v)) for v in ref(x, p, lf, lg))
         f1, grad1 = (np.array(ca.densify(v)) for v in d["grad_f"](x, p))
         g1, jac1 = (np.array(ca.densify(v)) for v in d["jac_g"](x, p))
         hess1 = np.array(ca.densify(d["hess_lag"](x, p, lf, lg)))
         for a, b in ((f0, f1), (grad0, grad1), (g0, g1), (jac0, jac1), (hess0, hess1)):
-            assert a.shape == b.shape
+            assert a.shape == b.shape and np.all(np.isfinite(a))
             np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(a).max()))
         assert np.all(np.triu(hess1) == hess1), "hess_lag must be upper triangular"
 
@@ -66,4 +66,5 @@ def test_gait_nlp_derivatives_match_casadi(gait, method):
     from models import BipedModel
 
     problem = build_problem(GaitBuilder(BipedModel("RK"), get_gait(gait)), 6, method)
-    _compare(problem._nlp, np.random.default_rng(2), scale=0.3)
+    p = np.r_[0.8, 0.5, np.linspace(0.5, 1.5, 6)]  # (v, d, joint weights): a reachable step
+    _compare(problem._nlp, np.random.default_rng(2), scale=0.3, p_fixed=p)

@@ -3,6 +3,7 @@ the stance foot neither drifts nor slides, forces stay in the cone and the sole,
 is periodic, and both gaits converge for both knees."""
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -81,27 +82,23 @@ def test_contacts_hold_and_forces_are_admissible(solutions, knee, gait):
         assert np.all(theta >= -1e-7), "knee hyperextension"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3: the rear foot's closure in double support holds exactly at "
-                   "the mesh nodes, but the Hermite-Simpson midpoints miss it by ~1e-5 m, 1e-4 m/s")
-def test_double_support_closure_within_micrometre(solutions):
-    sol = solutions["CK", "ds-ss"]
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+def test_double_support_closure_at_every_point(solutions, knee):
+    """The rear foot stays flat at (−d, hp) at every collocation point, midpoints included:
+    position, velocity and acceleration (the double-support chart closes the chain)."""
+    sol = solutions[knee, "ds-ss"]
     m, tr = sol.model, trajectory(sol)
     ds = tr["contact_R"] == "flat"
-    for X, dX in zip(tr["X"][ds], tr["dX"][ds]):
-        np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(X)).ravel(),
-                                   [-sol.task.step, m.params.hp], atol=1e-6)
-        np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-6)
-
-
-def test_double_support_closure_exact_at_nodes(solutions):
-    sol = solutions["CK", "ds-ss"]
-    m, tr = sol.model, trajectory(sol)
-    ds = (tr["contact_R"] == "flat")
-    nodes = np.concatenate([ph.is_node for ph in sol.result.phases])
-    for X, dX in zip(tr["X"][ds & nodes], tr["dX"][ds & nodes]):
-        np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(X)).ravel(),
+    assert ds.sum() >= 3 and not np.all(np.concatenate([ph.is_node for ph in sol.result.phases])[ds])
+    X, dX, ddX = (ca.SX.sym(s, 9) for s in ("X", "dX", "ddX"))
+    vel = ca.Function("v", [X, dX], [m.contact_jacobian("R", "flat")(X) @ dX])
+    acc = ca.Function("a", [X, dX, ddX], [ca.jtimes(vel(X, dX), X, dX) + vel(X, ddX)])
+    for k in np.flatnonzero(ds):
+        np.testing.assert_allclose(np.array(m.contact_point("R", "flat")(tr["X"][k])).ravel(),
                                    [-sol.task.step, m.params.hp], atol=1e-9)
-        np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-9)
+        assert tr["X"][k][5] == pytest.approx(0, abs=1e-12)
+        np.testing.assert_allclose(np.array(vel(tr["X"][k], tr["dX"][k])).ravel(), 0, atol=1e-9)
+        np.testing.assert_allclose(np.array(acc(tr["X"][k], tr["dX"][k], tr["ddX"][k])).ravel(), 0, atol=1e-8)
 
 
 @pytest.mark.parametrize("gait", ["ss", "ds-ss"])

@@ -25,7 +25,7 @@ def solved(models):
 
 
 def _verify(sol, tr, **kw):
-    return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.state_map, **kw)
+    return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step), **kw)
 
 
 def test_contact_and_margins_hold(solved):
