@@ -31,6 +31,7 @@ from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
 from models import BipedModel
 from models.kinematics import closed_chain_thighs, joint_angles, leg_offset, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
+from ocp.problem import Guess, PhaseGuess
 
 NY, NU = 6, 6  # single-support coordinates y = (q1 … q6), motor torques
 SINGLE = (1, 2, 3, 4, 5, 6)  # indices in X of the single-support coordinates (q1 … q6)
@@ -48,7 +49,6 @@ def family(cost: str) -> str:
     return "energy" if cost == "energy" else "quadratic"
 
 
-ENERGY_SMOOTHING = 1.0  # [W], smoothing ε of |power| in the energy criterion
 ENERGY_REGULARIZATION = 1e-3  # [1/(N·m)·s], weight of Σ Γi² that makes the energy optimum unique
 
 
@@ -138,7 +138,11 @@ class GaitBuilder:
         self.single = _chart("single", SINGLE, single, self.prm)
         self.double = _chart("double", DOUBLE, double, self.prm)
         self.P = np.array(relabel_matrix())
-        self.u = ca.SX.sym("u", NU)
+        # controls: the motor torques Γ, and for the energy criterion the positive and
+        # negative parts of each motor's power, P⁺, P⁻ ≥ 0 with Γi·φ̇i = P⁺i − P⁻i
+        self.nu = NU if family(cost) == "quadratic" else 3 * NU
+        self.u = ca.SX.sym("u", self.nu)
+        self.torque = self.u[:NU]
 
     # -------------------------------------------------------------- pieces
     def chart(self, spec: PhaseSpec) -> Chart:
@@ -156,6 +160,26 @@ class GaitBuilder:
                              ch.state_map(ch.y, ch.v, ch.a, p), ["y", "v", "a"], ["X", "dX", "ddX"])
             out[spec.name] = (ch.coords, fn)
         return out
+
+    def fit_controls(self, guess: Guess, task: StepTask) -> Guess:
+        """The guess with controls of this NLP's width: torques only (cut), or torques and
+        the power split of the energy criterion, P± = max(±Γi·φ̇i, 0) (computed)."""
+        p, phases = self.nlp_parameters(task), []
+        for spec, pg in zip(self.gait.phases, guess.phases):
+            u = pg.values["u"]
+            if u.shape[1] != self.nu:
+                G = u[:, :NU]
+                if self.nu > NU:
+                    ch = self.chart(spec)
+                    power = np.array([G[k] * (np.array(self.model.B(X)).T @ np.array(dX)).ravel()
+                                      for k, (X, dX) in enumerate(
+                                          (ch.state_map(pg.values["y"][k], pg.values["v"][k],
+                                                        pg.values["a"][k], p)[:2])
+                                          for k in range(len(pg.s)))])
+                    G = np.hstack([G, np.maximum(power, 0), np.maximum(-power, 0)])
+                pg = PhaseGuess(pg.s, dict(pg.values, u=G), pg.duration)
+            phases.append(pg)
+        return Guess(phases, guess.lambdas, guess.label)
 
     def nlp_parameters(self, task: StepTask) -> np.ndarray:
         """p = (v, d, w1 … w6) of a task."""
@@ -196,18 +220,19 @@ class GaitBuilder:
         """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
 
         torque, joint-torque:  L = (1/d)·Σ wi·Γi²      [N²·m², per metre of step]
-        energy:  L = 1/(M·g·d)·Σ wi·(√((Γi·φ̇i)² + ε²) − ε + ρ·Γi²),  φ̇ = Bᵀ·Ẋ the motor
-                 rates: the smoothed absolute mechanical power per unit weight and distance
-                 [-], with a small torque regularization ρ (without it the optimum is not
-                 unique where a joint does not move, and Ipopt wanders)
+        energy:  L = 1/(M·g·d)·Σ wi·(P⁺i + P⁻i + ρ·Γi²), with P⁺, P⁻ ≥ 0 controls and
+                 Γi·φ̇i = P⁺i − P⁻i at every point (φ̇ = Bᵀ·Ẋ the motor rates): at the
+                 optimum one of the two vanishes, so P⁺ + P⁻ = |Γi·φ̇i|, the absolute
+                 mechanical power per unit weight and distance [-], without the kink of
+                 |·|; the small torque regularization ρ makes the optimum unique where a
+                 joint does not move
         """
-        d, u, w = self.step, self.u, self.weights
+        d, u, w = self.step, self.torque, self.weights
         if family(self.cost) == "quadratic":
             terms = w * u**2 / d
         else:
-            power = u * (self.model.B(chart.X).T @ chart.dX)
-            eps = ENERGY_SMOOTHING
-            terms = w * (ca.sqrt(power**2 + eps**2) - eps + ENERGY_REGULARIZATION * u**2) / (self.weight * d)
+            pos, neg = self.u[NU:2 * NU], self.u[2 * NU:]
+            terms = w * (pos + neg + ENERGY_REGULARIZATION * u**2) / (self.weight * d)
         return ca.sum1(terms), terms
 
     # -------------------------------------------------------------- phases
@@ -215,11 +240,11 @@ class GaitBuilder:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
         m, c, p = self.model, self.gait.constraints, self.model.params
         ch = self.chart(spec)
-        X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.u
+        X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
         double = spec.contact_R == "flat"
         nf = 6 if double else 3
         f = ca.SX.sym("f", nf)
-        args = [ch.y, ch.v, ch.a, u, f, self.prm]
+        args = [ch.y, ch.v, ch.a, self.u, f, self.prm]
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u \
             - m.contact_jacobian("L", "flat")(X).T @ f[:3]
         cons = self._wrench_constraints("F_L", f[:3], args)
@@ -247,13 +272,19 @@ class GaitBuilder:
         cost = ca.Function(f"L_{spec.name}", args, [L])
         duration = spec.time_share if spec.duration is None else spec.duration
         bounds = {}
-        if c.torque_bound is not None:
-            bounds["u"] = (-c.torque_bound, c.torque_bound)
+        tau = np.inf if c.torque_bound is None else c.torque_bound
+        if self.nu > NU:  # the power split of the energy criterion
+            split = u * (m.B(X).T @ dX) - self.u[NU:2 * NU] + self.u[2 * NU:]
+            cons.append(Constraint("power_split", ca.Function("power_split", args, [split]), 0.0, 0.0))
+            bounds["u"] = (np.r_[np.full(NU, -tau), np.zeros(2 * NU)],
+                           np.r_[np.full(NU, tau), np.full(2 * NU, np.inf)])
+        elif c.torque_bound is not None:
+            bounds["u"] = (-tau, tau)
         fine = max(1, intervals // 4)
         first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
         mesh = (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
             + (spec.end_grading,) * fine
-        phase = Phase(spec.name, ch.ny, NU, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
+        phase = Phase(spec.name, ch.ny, self.nu, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions

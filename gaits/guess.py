@@ -70,7 +70,7 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         f[:, 1] = builder.weight / (2 if nf == 6 else 1)
         if nf == 6:
             f[:, 4] = builder.weight / 2
-        u = np.zeros((n, 6))
+        u = np.zeros((n, builder.nu))
         sel = [c - 1 for c in builder.chart(spec).coords]  # y holds X[1:7]
         phases.append(PhaseGuess(s, dict(y=y[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
         t0 += share

@@ -117,7 +117,7 @@ class GaitSolver:
         p = b.nlp_parameters(task)
         fine, fine_solver = self.problem(self.intervals)
         if warm_start is not None:
-            res = fine.solve(warm_start, p, solver=fine_solver)
+            res = fine.solve(b.fit_controls(warm_start, task), p, solver=fine_solver)
             attempts.append(_attempt(warm_start.label, self.intervals, res))
             return GaitSolution(self.model, self.gait, task, self.method, res, b, attempts)
         candidates: list[Result] = []
@@ -190,7 +190,7 @@ def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
             rows["X"].append(X)
             rows["dX"].append(dX)
             rows["ddX"].append(ddX)
-            rows["G"].append(vals["u"][k])
+            rows["G"].append(vals["u"][k][:6])
             rows["FL"].append(f[:3])
             rows["FR"].append(f[3:6] if len(f) == 6 else np.zeros(3))
     return {k: np.array(v) for k, v in rows.items()}

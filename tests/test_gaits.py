@@ -152,3 +152,26 @@ def test_mesh_refinement_moves_cost_little(solutions):
                       warm_start=sol.result.as_guess())
     assert fine.success
     assert abs(fine.result.cost - sol.result.cost) / fine.result.cost < 0.05  # exploit: 10-20 %
+
+
+def test_energy_criterion_converges_and_prices_absolute_work(models):
+    """The energy NLP converges from the kinematic starts, its power split is exact
+    (P⁺ − P⁻ = Γ·φ̇ with one of the two zero), and its cost is the absolute motor work
+    per unit weight and step length, plus the small torque regularization."""
+    from gaits.builder import ENERGY_REGULARIZATION
+    m = models["CK"]
+    sol = solve_gait(m, get_gait("ss"), StepTask(0.75, 0.5, "energy", intervals=10))
+    assert sol.success, sol.result.status
+    tr, u = trajectory(sol), np.vstack([ph.values["u"] for ph in sol.result.phases])
+    pos, neg = u[:, 6:12], u[:, 12:]
+    power = np.array([tr["G"][k] * (np.array(m.B(tr["X"][k])).T @ tr["dX"][k]).ravel()
+                      for k in range(len(tr["t"]))])
+    np.testing.assert_allclose(pos - neg, power, atol=1e-6 * np.abs(power).max())
+    assert np.minimum(pos, neg).max() < 1e-5 * np.abs(power).max()
+    weight, d = float(m.params.total_mass) * m.params.g, 0.5
+    # the same integrand, |power| + rho*Gamma^2, by Simpson on every interval
+    integrand = (np.abs(power) + ENERGY_REGULARIZATION * tr["G"] ** 2).sum(axis=1) / (weight * d)
+    t = tr["t"]
+    simpson = sum((t[k + 2] - t[k]) / 6 * (integrand[k] + 4 * integrand[k + 1] + integrand[k + 2])
+                  for k in range(0, len(t) - 2, 2))
+    assert sol.result.cost == pytest.approx(simpson, rel=1e-6)
