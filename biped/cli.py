@@ -78,7 +78,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from biped.io import InputFileError, guess_from_csv, write_outputs
-    from gaits.solve import GaitSolver, refine
+    from gaits.solve import GaitSolver, default_intervals, refine
 
     t_start = time.perf_counter()
     params = _load_params(args.params)
@@ -91,7 +91,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
     except InputFileError as exc:
         raise UsageError(f"--warm-start: {exc}") from None
-    solver = GaitSolver(model, gait, args.cost, args.method, args.nodes)
+    nodes = args.nodes or default_intervals(args.speed, args.step)
+    solver = GaitSolver(model, gait, args.cost, args.method, nodes)
     sol = solver.solve(args.speed, args.step, warm_start=warm)
     if args.refine and sol.success:
         sols = refine(solver, sol, args.refine_tol)
@@ -257,7 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75, help="mean speed [m/s]")
     s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
-    s.add_argument("--nodes", type=node_count, default=DEFAULT_INTERVALS, help="mesh intervals per step")
+    s.add_argument("--nodes", type=node_count, default=None,
+                   help=f"mesh intervals per step (default {DEFAULT_INTERVALS}, more for step times "
+                        "over 0.67 s so that the mean interval stays at most 16.7 ms)")
     s.add_argument("--method", choices=sorted(TRANSCRIPTIONS), default=DEFAULT_METHOD)
     s.add_argument("--cost", choices=COSTS, default="torque")
     s.add_argument("--refine", action="store_true",

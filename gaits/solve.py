@@ -22,6 +22,8 @@ from ocp.transcription import make_transcription
 DEFAULT_METHOD = "hermite-simpson"
 DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks/mesh_study.py)
 SWEEP_INTERVALS = 30  # 0.38 % below it: sweeps trade that for a quarter less time
+#: [s] mean interval of the default mesh at the reference step (0.5 m at 0.75 m/s)
+REFERENCE_INTERVAL = 0.5 / 0.75 / DEFAULT_INTERVALS
 MIN_INTERVALS = 4
 MAX_INTERVALS = 400
 
@@ -46,6 +48,17 @@ class GaitSolution:
     def rows(self) -> dict[str, np.ndarray]:
         """See :func:`trajectory`."""
         return _trajectory(self)
+
+
+def default_intervals(speed: float, step: float) -> int:
+    """Mesh of a solve when none is asked for: DEFAULT_INTERVALS, or more for a longer
+    step time, so that the mean interval stays at most REFERENCE_INTERVAL (16.7 ms).
+
+    Measured (CK, ss, 0.3 m/s, a 1.67 s step): 40 intervals re-simulate to 1.2e-3 and fail
+    the verification, 80 to 6.2e-5 and 100 to 2.0e-5.
+    """
+    n = int(np.ceil(step / speed / REFERENCE_INTERVAL - 1e-9))
+    return int(min(MAX_INTERVALS, max(DEFAULT_INTERVALS, n)))
 
 
 def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPhaseProblem:

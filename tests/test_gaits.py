@@ -175,3 +175,12 @@ def test_energy_criterion_converges_and_prices_absolute_work(models):
     simpson = sum((t[k + 2] - t[k]) / 6 * (integrand[k] + 4 * integrand[k + 1] + integrand[k + 2])
                   for k in range(0, len(t) - 2, 2))
     assert sol.result.cost == pytest.approx(simpson, rel=1e-6)
+
+
+def test_default_mesh_keeps_the_mean_interval_for_long_steps():
+    from gaits.solve import DEFAULT_INTERVALS, MAX_INTERVALS, REFERENCE_INTERVAL, default_intervals
+    assert default_intervals(0.75, 0.5) == DEFAULT_INTERVALS
+    assert default_intervals(1.2, 0.5) == DEFAULT_INTERVALS
+    n = default_intervals(0.3, 0.5)
+    assert n == 100 and (0.5 / 0.3) / n <= REFERENCE_INTERVAL * (1 + 1e-12)
+    assert default_intervals(0.01, 0.5) == MAX_INTERVALS
