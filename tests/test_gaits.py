@@ -184,3 +184,20 @@ def test_default_mesh_keeps_the_mean_interval_for_long_steps():
     n = default_intervals(0.3, 0.5)
     assert n == 100 and (0.5 / 0.3) / n <= REFERENCE_INTERVAL * (1 + 1e-12)
     assert default_intervals(0.01, 0.5) == MAX_INTERVALS
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+def test_why_ds_ss_lands_softly(solutions, knee):
+    """With the rear foot flat and staying flat, an inelastic landing would have to pull the
+    rear foot down: applied to the ss optimum's touchdown, the double-support impact map
+    needs a negative normal impulse under the rear foot.  The unilateral impulse forbids
+    it, so the ds-ss optimum lands with zero velocity and zero impulses."""
+    m = solutions[knee, "ss"].model
+    tr = trajectory(solutions[knee, "ss"])
+    _, landing, rear = (np.array(v).ravel() for v in m.impact_map("R", "flat", "flat")(tr["X"][-1], tr["dX"][-1]))
+    assert landing[1] > 0 and rear[1] < -1.0  # [N·s]
+    ds = solutions[knee, "ds-ss"]
+    (imp,) = impacts(ds)
+    assert np.abs(imp["impulse_R"]).max() < 1e-6 and np.abs(imp["impulse_L"]).max() < 1e-6
+    X, dX = trajectory(ds)["X"][-1], trajectory(ds)["dX"][-1]
+    np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-6)
