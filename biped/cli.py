@@ -242,7 +242,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, SWEEP_INTERVALS
+    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
     parser = _Parser(prog="biped", description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -278,9 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--gait", choices=sorted(GAITS), default="ss")
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")
-        s.add_argument("--nodes", type=node_count, default=SWEEP_INTERVALS,
-                       help=f"mesh intervals per step (default {SWEEP_INTERVALS}: within 1%% of the "
-                            "mesh-converged cost, see benchmarks/mesh_study.py)")
+        s.add_argument("--nodes", type=node_count, default=None,
+                       help="mesh intervals per step (default: as biped solve, per speed)")
         s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
         s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
         s.add_argument("--out", default=default_out)

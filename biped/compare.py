@@ -12,6 +12,7 @@ import csv
 import io
 import os
 from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,13 +20,16 @@ import numpy as np
 
 from biped.io import write_outputs
 from gaits.definitions import get_gait
-from gaits.solve import GaitSolution, GaitSolver, cost_shares, trajectory
+from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
+from gaits.verify import Trajectory, verify
 from models import JOINTS, BipedModel, RobotParams
 from models._io import atomic_write_text
 
-SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "status", "success",
+SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "intervals", "status",
+                    "success",
                     "cost"] + [f"share_{j}" for j in JOINTS] + [f"peak_{j}" for j in JOINTS]
-                   + ["work", "iterations", "solve_time", "start", "csv"])
+                   + ["work", "iterations", "solve_time", "start", "verified", "local_error",
+                      "closed_loop_error", "csv"])
 
 
 @dataclass(frozen=True)
@@ -39,7 +43,7 @@ class Series:
     speeds: tuple[float, ...]
     step: float
     params: dict
-    intervals: int
+    intervals: int | None  # mesh intervals per step; None: gaits.solve.default_intervals per speed
     out: str
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
@@ -58,14 +62,26 @@ def mechanical_work(sol: GaitSolution) -> float:
     return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
 
 
+def _verification(sol: GaitSolution) -> dict:
+    """`biped verify`'s verdict and main figures for a row (empty for a failed solve)."""
+    if not sol.success:
+        return dict(verified="", local_error="", closed_loop_error="")
+    rep = verify(sol.model, Trajectory.from_solution(trajectory(sol)), sol.method, sol.task.step,
+                 sol.builder.coordinate_maps(sol.task.step), mu=sol.gait.constraints.mu)
+    return dict(verified=rep.passed, local_error=rep.figures["local_error"],
+                closed_loop_error=rep.figures["closed_loop_error"])
+
+
 def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str) -> dict:
     r = sol.result
     shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
     row = dict(knee=s.knee, gait=s.gait, criterion=criterion, param=s.param, value=s.value,
-               speed=sol.task.speed, step=sol.task.step, status=r.status, success=r.success,
+               speed=sol.task.speed, step=sol.task.step, intervals=sol.task.intervals,
+               status=r.status, success=r.success,
                cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
                solve_time=r.solve_time, start=start, csv=csv_name)
+    row.update(_verification(sol))
     row.update({f"share_{j}": v for j, v in zip(JOINTS, shares)})
     row.update({f"peak_{j}": float(v) for j, v in zip(JOINTS, peaks)})
     return row
@@ -78,9 +94,12 @@ def _better(a: GaitSolution | None, b: GaitSolution) -> bool:
     return b.success and b.result.cost < a.result.cost
 
 
-def continuation(solver: GaitSolver, speeds: tuple[float, ...], step: float,
+def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float, ...], step: float,
                  criterion: str) -> list[tuple[str, GaitSolution]]:
     """The best gait found at each speed, and how it was started.
+
+    ``solver_for(v)`` is the solver used at speed v (its mesh may depend on v); a warm
+    start from another mesh is interpolated onto it.
 
     The periodic problem has several local optima, and which one a solve reaches depends
     on its start, so every speed is solved (1) from the kinematic starts, (2) from the
@@ -90,6 +109,7 @@ def continuation(solver: GaitSolver, speeds: tuple[float, ...], step: float,
     """
     best: list[tuple[str, GaitSolution]] = []
     for k, v in enumerate(speeds):
+        solver = solver_for(v)
         start, sol = "kinematic", solver.solve(v, step, None, criterion)
         below = best[k - 1][1] if k else None
         if below is not None and below.success:
@@ -100,7 +120,7 @@ def continuation(solver: GaitSolver, speeds: tuple[float, ...], step: float,
     for k in range(len(speeds) - 2, -1, -1):
         above = best[k + 1][1]
         if above.success:
-            warm = solver.solve(speeds[k], step, above.result.as_guess(), criterion)
+            warm = solver_for(speeds[k]).solve(speeds[k], step, above.result.as_guess(), criterion)
             if _better(best[k][1], warm):
                 best[k] = ("neighbour above", warm)
     return best
@@ -108,13 +128,20 @@ def continuation(solver: GaitSolver, speeds: tuple[float, ...], step: float,
 
 def run_series(s: Series) -> list[dict]:
     """Solve a series by :func:`continuation`; write each trajectory; return its summary rows."""
-    model = BipedModel(s.knee, RobotParams.from_dict(s.params))
-    solver = GaitSolver(model, get_gait(s.gait), s.criteria[0], intervals=s.intervals)
+    model, gait = BipedModel(s.knee, RobotParams.from_dict(s.params)), get_gait(s.gait)
+    solvers: dict[int, GaitSolver] = {}
+
+    def solver_for(v: float) -> GaitSolver:
+        n = s.intervals or default_intervals(v, s.step)
+        if n not in solvers:
+            solvers[n] = GaitSolver(model, gait, s.criteria[0], intervals=n)
+        return solvers[n]
+
     out = Path(s.out) / "trajectories"
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for criterion in s.criteria:
-        for v, (start, sol) in zip(s.speeds, continuation(solver, s.speeds, s.step, criterion)):
+        for v, (start, sol) in zip(s.speeds, continuation(solver_for, s.speeds, s.step, criterion)):
             name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
             paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start})
             rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out))))
@@ -166,7 +193,7 @@ def write_summary(rows: list[dict], path: Path) -> None:
 
 
 def comparison_series(gait: str, speeds: list[float], step: float, params: RobotParams,
-                      intervals: int, out: Path) -> list[Series]:
+                      intervals: int | None, out: Path) -> list[Series]:
     """CK under the torque criterion; RK under the motor- and the joint-torque criteria."""
     common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
                   intervals=intervals, out=str(out))

@@ -21,7 +21,6 @@ from ocp.transcription import make_transcription
 
 DEFAULT_METHOD = "hermite-simpson"
 DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks/mesh_study.py)
-SWEEP_INTERVALS = 30  # 0.38 % below it: sweeps trade that for a quarter less time
 #: [s] mean interval of the default mesh at the reference step (0.5 m at 0.75 m/s)
 REFERENCE_INTERVAL = 0.5 / 0.75 / DEFAULT_INTERVALS
 MIN_INTERVALS = 4

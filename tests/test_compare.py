@@ -47,7 +47,7 @@ def test_continuation_keeps_the_cheapest_optimum(tmp_path):
     from models import BipedModel
     speeds = (0.5, 0.8, 1.1)
     solver = GaitSolver(BipedModel("CK"), get_gait("ss"), intervals=NODES)
-    best = continuation(solver, speeds, 0.5, "torque")
+    best = continuation(lambda v: solver, speeds, 0.5, "torque")
     assert all(sol.success for _, sol in best)
     for k, v in enumerate(speeds):
         cost = best[k][1].result.cost
@@ -116,8 +116,10 @@ def test_summary_csv_columns(compared):
         got = list(csv.DictReader(fh))
     assert len(got) == len(rows)
     for col in ("knee", "gait", "speed", "step", "status", "cost", "share_knee_L", "peak_hip_L",
-                "work", "iterations", "solve_time"):
+                "work", "iterations", "solve_time", "verified", "local_error"):
         assert col in got[0]
+    assert all(r["verified"] in ("True", "False") for r in got)
+    assert all(float(r["local_error"]) > 0 for r in got)
 
 
 @pytest.mark.parametrize("argv,needle", [
