@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaits.builder import coordinates
+from gaits.builder import coordinates, force_sizes
 from gaits.definitions import Gait
 from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts, trajectory
 from models import COORDINATES, JOINTS, BipedModel
@@ -143,7 +143,8 @@ def guess_from_csv(path: str | Path, gait: Gait, model: BipedModel) -> Guess:
         if not T > 0:
             raise InputFileError(f"{path}: phase {spec.name!r} has zero duration")
         col = lambda names: np.column_stack([data[n][rows] for n in names])  # noqa: E731
-        f_names = FORCES if spec.contact_R == "flat" else FORCES[:3]
+        nL, nR = force_sizes(spec)
+        f_names = FORCES[:nL] + FORCES[3:3 + nR]
         sel = list(coordinates(spec))
         values = dict(y=col([COORDINATES[c] for c in sel]), v=col([DX[c] for c in sel]),
                       a=col([DDX[c] for c in sel]), u=col(TORQUES), f=col(f_names))

@@ -12,7 +12,10 @@ acceleration at every point of every transcription, midpoints included:
   X(y) = [0, y, a_L − r(y)];
 * double support, y = (q1, q4, q6), the shins and the trunk: the right (rear) foot is
   flat too, q5 = 0, its ankle at a_R = (−d, hp), and the thighs q2, q3 close the chain
-  (:func:`models.kinematics.closed_chain_thighs`).
+  (:func:`models.kinematics.closed_chain_thighs`);
+* single support on the left heel or toe, y = (q0 … q6): the foot turns about that point,
+  fixed where it is when the foot is flat at the origin (heel (−lp, 0), toe (Lp − lp, 0)),
+  X(y) = [y, c − r_c(y)].
 
 Both phases are then unconstrained in y: no closure constraint is imposed anywhere,
 so none is imposed twice.  The dynamics residual at every collocation point is the
@@ -36,11 +39,21 @@ from ocp.problem import Guess, PhaseGuess
 NY, NU = 6, 6  # single-support coordinates y = (q1 … q6), motor torques
 SINGLE = (1, 2, 3, 4, 5, 6)  # indices in X of the single-support coordinates (q1 … q6)
 DOUBLE = (1, 4, 6)  # indices in X of the double-support ones: the shins q1, q4, the trunk q6
+POINT = (0, 1, 2, 3, 4, 5, 6)  # indices in X on a heel or toe: the foot angle q0 too
 
 
 def coordinates(spec: PhaseSpec) -> tuple[int, ...]:
     """Indices in X of a phase's coordinates y (see :class:`Chart`)."""
+    if spec.contact_L != "flat":
+        return POINT
     return DOUBLE if spec.contact_R == "flat" else SINGLE
+
+
+def force_sizes(spec: PhaseSpec) -> tuple[int, int]:
+    """Sizes of the left and right contact forces: 3 for a flat foot (Fx, Fz, M), 2 for a
+    heel or toe (Fx, Fz), 0 for a foot in the air."""
+    size = {"none": 0, "flat": 3, "heel": 2, "toe": 2}
+    return size[spec.contact_L], size[spec.contact_R]
 N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
 
 
@@ -66,7 +79,7 @@ class StepTask:
         return self.step / self.speed
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Chart:
     """Independent coordinates of one contact set.
 
@@ -135,8 +148,13 @@ class GaitBuilder:
             q2, q3 = closed_chain_thighs(p, model.knee, a_L, a_R, q1, q4)
             return ca.vertcat(0, q1, q2, q3, q4, 0, q6, a_L - leg_offset(p, model.knee, q2, q1))
 
+        def on_point(mode):
+            c = {"heel": ca.vertcat(-p.lp, 0), "toe": ca.vertcat(p.Lp - p.lp, 0)}[mode]
+            return lambda y: ca.vertcat(y, c - model.contact_point("L", mode)(ca.vertcat(y, 0, 0)))
+
         self.single = _chart("single", SINGLE, single, self.prm)
         self.double = _chart("double", DOUBLE, double, self.prm)
+        self.point = {mode: _chart(mode, POINT, on_point(mode), self.prm) for mode in ("heel", "toe")}
         self.P = np.array(relabel_matrix())
         # controls: the motor torques Γ, and for the energy criterion the positive and
         # negative parts of each motor's power, P⁺, P⁻ ≥ 0 with Γi·φ̇i = P⁺i − P⁻i
@@ -146,7 +164,9 @@ class GaitBuilder:
 
     # -------------------------------------------------------------- pieces
     def chart(self, spec: PhaseSpec) -> Chart:
-        """The coordinates of a phase: double support if the right foot is down too."""
+        """The coordinates of a phase: on a heel or toe, in double support, or on a flat foot."""
+        if spec.contact_L != "flat":
+            return self.point[spec.contact_L]
         return self.double if coordinates(spec) == DOUBLE else self.single
 
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
@@ -186,17 +206,18 @@ class GaitBuilder:
         return np.concatenate([[task.speed, task.step], self.cost_weights(task.cost)])
 
     def _wrench_constraints(self, name: str, F: ca.SX, args: list) -> list[Constraint]:
-        """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M)."""
+        """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M);
+        unilateral and friction only on a heel or toe force F = (Fx, Fz)."""
         c, p = self.gait.constraints, self.model.params
-        Fx, Fz, M = F[0], F[1], F[2]
+        Fx, Fz = F[0], F[1]
         out = []
         if c.unilateral:
             out.append(Constraint(f"{name}_normal", ca.Function(f"{name}_normal", args, [Fz]), 0.0))
         if c.friction:
             out.append(Constraint(f"{name}_friction", ca.Function(
                 f"{name}_friction", args, [ca.vertcat(c.mu * Fz - Fx, c.mu * Fz + Fx)]), 0.0))
-        if c.cop:
-            moment = M - p.hp * Fx  # = ξ·Fz
+        if c.cop and F.numel() == 3:
+            moment = F[2] - p.hp * Fx  # = ξ·Fz
             out.append(Constraint(f"{name}_cop", ca.Function(
                 f"{name}_cop", args, [ca.vertcat(moment + p.lp * Fz, (p.Lp - p.lp) * Fz - moment)]), 0.0))
         return out
@@ -242,15 +263,18 @@ class GaitBuilder:
         ch = self.chart(spec)
         X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
         double = spec.contact_R == "flat"
-        nf = 6 if double else 3
-        f = ca.SX.sym("f", nf)
+        nL, nR = force_sizes(spec)
+        f = ca.SX.sym("f", nL + nR)
         args = [ch.y, ch.v, ch.a, self.u, f, self.prm]
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u \
-            - m.contact_jacobian("L", "flat")(X).T @ f[:3]
-        cons = self._wrench_constraints("F_L", f[:3], args)
+            - m.contact_jacobian("L", spec.contact_L)(X).T @ f[:nL]
+        cons = self._wrench_constraints("F_L", f[:nL], args)
+        if spec.contact_L != "flat" and c.ground:  # the rest of the stance sole stays up
+            other = m.point("toe_L" if spec.contact_L == "heel" else "heel_L")(X)[1]
+            cons.append(Constraint("stance_sole", ca.Function("stance_sole", args, [other]), 0.0))
         if double:  # the closure holds by construction (chart); only the rear foot's wrench
-            res -= m.contact_jacobian("R", "flat")(X).T @ f[3:]
-            cons += self._wrench_constraints("F_R", f[3:], args)
+            res -= m.contact_jacobian("R", "flat")(X).T @ f[nL:]
+            cons += self._wrench_constraints("F_R", f[nL:], args)
         else:
             heel_z, toe_z = m.point("heel_R")(X)[1], m.point("toe_R")(X)[1]
             feet = ca.Function("swing_sole", args, [ca.vertcat(heel_z, toe_z)])
@@ -284,7 +308,8 @@ class GaitBuilder:
         first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
         mesh = (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
             + (spec.end_grading,) * fine
-        phase = Phase(spec.name, ch.ny, self.nu, nf, dyn, cost, intervals, duration, tuple(cons), bounds, mesh)
+        phase = Phase(spec.name, ch.ny, self.nu, nL + nR, dyn, cost, intervals, duration, tuple(cons),
+                      bounds, mesh)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions
@@ -305,14 +330,20 @@ class GaitBuilder:
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
         Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
         if spec.kind == "continuous":
-            if cb is self.double and ca_ is not cb:
-                raise GaitError(f"{name}: a foot touching down needs an impact transition")
+            lifting = {(self.double, self.single), (self.single, self.point["heel"]),
+                       (self.single, self.point["toe"])}
+            if ca_ is not cb and (ca_, cb) not in lifting:
+                raise GaitError(f"{name}: from {before.name!r} to {after.name!r} a foot or part of it "
+                                "touches down, which needs an impact transition")
             if ca_ is cb:
                 return Transition.continuous(name, cb.ny, N_PARAMS)
             idx = list(cb.coords)
             res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
             return Transition(name, ca.Function(name, [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm], [res]))
         stays = spec.other is not None
+        if spec.landing != "flat" or spec.other not in (None, "flat"):
+            raise GaitError(f"{name}: only flat-foot landings with the rear foot leaving or staying "
+                            "flat are supported")
         if stays != (cb is self.double):
             raise GaitError(f"{name}: the rear foot {'stays' if stays else 'leaves'} at the impact, "
                             f"but the next phase has contact_R={after.contact_R!r}")

@@ -49,11 +49,13 @@ class PhaseSpec:
             mode = getattr(self, f"contact_{side}")
             if mode not in CONTACTS:
                 raise GaitError(f"{self.name}: contact_{side} must be one of {CONTACTS}, got {mode!r}")
-        if self.contact_L != "flat":
-            raise GaitError(f"{self.name}: the left foot is the stance root and must be 'flat' "
-                            f"(heel or toe stance is not supported yet), got {self.contact_L!r}")
+        if self.contact_L == "none":
+            raise GaitError(f"{self.name}: the left foot is the stance foot and must be on the ground")
         if self.contact_R not in ("none", "flat"):
             raise GaitError(f"{self.name}: contact_R must be 'none' or 'flat', got {self.contact_R!r}")
+        if self.contact_L != "flat" and self.contact_R != "none":
+            raise GaitError(f"{self.name}: double support on a heel or toe is not supported yet "
+                            f"(contact_L={self.contact_L!r}, contact_R={self.contact_R!r})")
         for name in ("start_grading", "end_grading"):
             if not 0 < getattr(self, name) <= 1:
                 raise GaitError(f"{self.name}: {name} must be in (0, 1], got {getattr(self, name)}")
@@ -168,6 +170,19 @@ DS_SS = Gait(
             PhaseSpec("ss", "flat", "none", share=0.9, duration=(0.5, 0.95), end_grading=0.5,
                       start_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other="flat")),
+)
+
+#: Experimental, not in GAITS (so not on the command line): the heel/toe stance machinery's
+#: example.  Its optima depend strongly on the start (CK, 0.75 m/s, 40 intervals: 2844 from
+#: the kinematic starts, 1257 from the RK optimum), and the toe phase sits at its lower bound:
+#: under the torque criterion heel-off only costs, as the toe cannot take an ankle moment.
+SS_TOE = Gait(
+    name="ss-toe",
+    description="single support on a flat foot, then on its toe (heel off), then a flat-foot "
+                "impact; the rear foot leaves from its toe",
+    phases=(PhaseSpec("ss", "flat", "none", share=0.6, duration=(0.2, 0.9)),
+            PhaseSpec("toe", "toe", "none", share=0.4, duration=(0.1, 0.8), end_grading=0.5)),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other=None)),
 )
 
 GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS)}

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaits.builder import GaitBuilder, StepTask
+from gaits.builder import GaitBuilder, StepTask, force_sizes
 from ocp.problem import Guess, PhaseGuess
 
 
@@ -61,18 +61,18 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
                                        p.hp + shape.lift * np.sin(np.pi * swing)])
         q2, q1 = leg_ik(hip, ankle_L, p.l2, p.l1)
         q3, q4 = leg_ik(hip, ankle_R, p.l2, p.l1)
-        y = np.column_stack([q1, q2, q3, q4, np.zeros(n), np.full(n, shape.lean)])
+        q = np.column_stack([np.zeros(n), q1, q2, q3, q4, np.zeros(n), np.full(n, shape.lean)])
         dt = share * T / (n - 1)
-        v = np.gradient(y, dt, axis=0)
+        v = np.gradient(q, dt, axis=0)
         a = np.gradient(v, dt, axis=0)
-        nf = 6 if spec.contact_R == "flat" else 3
-        f = np.zeros((n, nf))
-        f[:, 1] = builder.weight / (2 if nf == 6 else 1)
-        if nf == 6:
-            f[:, 4] = builder.weight / 2
+        nL, nR = force_sizes(spec)
+        f = np.zeros((n, nL + nR))
+        f[:, 1] = builder.weight / (2 if nR else 1)  # Fz under each foot on the ground
+        if nR:
+            f[:, nL + 1] = builder.weight / 2
         u = np.zeros((n, builder.nu))
-        sel = [c - 1 for c in builder.chart(spec).coords]  # y holds X[1:7]
-        phases.append(PhaseGuess(s, dict(y=y[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
+        sel = list(builder.chart(spec).coords)  # q holds X[0:7]
+        phases.append(PhaseGuess(s, dict(y=q[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
         t0 += share
     lambdas = []
     for tr in gait.transitions:

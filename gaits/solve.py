@@ -12,7 +12,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from gaits.builder import N_PARAMS, GaitBuilder, StepTask
+from gaits.builder import N_PARAMS, GaitBuilder, StepTask, force_sizes
 from gaits.definitions import Gait
 from gaits.guess import STARTS, GuessShape, kinematic_guess
 from models import BipedModel
@@ -192,6 +192,7 @@ def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
     p = b.nlp_parameters(sol.task)
     for spec, ph in zip(sol.gait.phases, sol.result.phases):
         vals, state_map = ph.values, b.chart(spec).state_map
+        nL, nR = force_sizes(spec)
         for k in range(len(ph.t)):
             X, dX, ddX = (np.array(v).ravel() for v in state_map(vals["y"][k], vals["v"][k], vals["a"][k], p))
             f = vals["f"][k]
@@ -203,8 +204,8 @@ def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
             rows["dX"].append(dX)
             rows["ddX"].append(ddX)
             rows["G"].append(vals["u"][k][:6])
-            rows["FL"].append(f[:3])
-            rows["FR"].append(f[3:6] if len(f) == 6 else np.zeros(3))
+            rows["FL"].append(np.r_[f[:nL], np.zeros(3 - nL)])  # a heel or toe has no moment
+            rows["FR"].append(np.r_[f[nL:nL + nR], np.zeros(3 - nR)])
     return {k: np.array(v) for k, v in rows.items()}
 
 

@@ -45,6 +45,7 @@ class Trajectory:
 
     t: np.ndarray
     phase: np.ndarray
+    contact_L: np.ndarray
     contact_R: np.ndarray
     X: np.ndarray
     dX: np.ndarray
@@ -56,14 +57,14 @@ class Trajectory:
     @classmethod
     def from_solution(cls, tr: dict) -> "Trajectory":
         """From :func:`gaits.solve.trajectory`'s rows."""
-        return cls(tr["t"], tr["phase"], tr["contact_R"], tr["X"], tr["dX"], tr["ddX"], tr["G"],
+        return cls(tr["t"], tr["phase"], tr["contact_L"], tr["contact_R"], tr["X"], tr["dX"], tr["ddX"], tr["G"],
                    tr["FL"], tr["FR"])
 
     @classmethod
     def from_columns(cls, d: dict) -> "Trajectory":
         from models import COORDINATES
         col = lambda names: np.column_stack([d[n] for n in names])  # noqa: E731
-        return cls(d["t"], d["phase"], d["contact_R"], col(COORDINATES),
+        return cls(d["t"], d["phase"], d["contact_L"], d["contact_R"], col(COORDINATES),
                    col([f"d{c}" for c in COORDINATES]), col([f"dd{c}" for c in COORDINATES]),
                    col([f"G{i}" for i in range(1, 7)]),
                    col(["FLx", "FLz", "FLm"]), col(["FRx", "FRz", "FRm"]))
@@ -84,23 +85,23 @@ class Report:
 
 
 class Verifier:
-    """Forward dynamics and simulators of one model, for flat-foot contact sets."""
+    """Forward dynamics and simulators of one model, for contact sets ((side, mode), …)."""
 
     def __init__(self, model: BipedModel) -> None:
         self.model = model
         self._odes: dict = {}
         self._forward: dict = {}
 
-    def accelerations(self, contacts: tuple[str, ...]) -> ca.Function:
-        """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given flat contacts."""
+    def accelerations(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given contacts."""
         if contacts not in self._forward:
             self._forward[contacts] = self._kkt_forward(contacts)
         return self._forward[contacts]
 
-    def _kkt_forward(self, contacts: tuple[str, ...]) -> ca.Function:
+    def _kkt_forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
         m = self.model
         X, dX, G = ca.SX.sym("X", 9), ca.SX.sym("dX", 9), ca.SX.sym("G", 6)
-        Ac = ca.vertcat(*[m.contact_jacobian(s, "flat")(X) for s in contacts])
+        Ac = ca.vertcat(*[m.contact_jacobian(side, mode)(X) for side, mode in contacts])
         nc = Ac.shape[0]
         K = ca.blockcat([[m.D(X), -Ac.T], [Ac, ca.SX.zeros(nc, nc)]])
         rhs = ca.vertcat(m.B(X) @ G - m.H(X, dX) - m.Q(X), -ca.jtimes(Ac @ dX, X, dX))
@@ -110,7 +111,8 @@ class Verifier:
         sol = ca.solve(Km, rm, "lapacklu", {})
         return ca.Function("forward", [Xm, dXm, Gm], [sol[:9], sol[9:]])
 
-    def interval_simulator(self, contacts: tuple[str, ...], taus: tuple[float, ...]) -> ca.Function:
+    def interval_simulator(self, contacts: tuple[tuple[str, str], ...],
+                           taus: tuple[float, ...]) -> ca.Function:
         """Integrator over one interval in normalized time s ∈ [0, 1]; the torque is the
         Lagrange polynomial through the values at ``taus``; parameters (Γ at taus, h)."""
         key = ("interval", contacts, taus)
@@ -162,10 +164,12 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     ver, rep, p = Verifier(model), Report(), model.params
     local, drift, residual, worst_cl, open_drift = 0.0, 0.0, 0.0, 0.0, 0.0
     margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
-    ref = {"L": np.array([0.0, p.hp]), "R": np.array([-step, p.hp])}  # flat-foot ankles
+    ref = {("L", "flat"): np.array([0.0, p.hp]), ("R", "flat"): np.array([-step, p.hp]),  # ankles
+           ("L", "heel"): np.array([-p.lp, 0.0]), ("L", "toe"): np.array([p.Lp - p.lp, 0.0])}
     x_end = None
     for rows in _phases(tr):
-        contacts = ("L", "R") if tr.contact_R[rows[0]] == "flat" else ("L",)
+        contacts = (("L", str(tr.contact_L[rows[0]])),) \
+            + ((("R", "flat"),) if tr.contact_R[rows[0]] == "flat" else ())
         sim = ver.interval_simulator(contacts, taus)
         fwd = ver.accelerations(contacts)
         coords, state_map = coordinate_maps[tr.phase[rows[0]]]
@@ -197,17 +201,20 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
                 residual = max(residual, np.abs(D @ (ddX_interp - ddX_model)).max())
         for k in rows:
             X, dX = tr.X[k], tr.dX[k]
-            feet = [("L", tr.FL[k])] + ([("R", tr.FR[k])] if "R" in contacts else [])
-            for side, F in feet:
-                pos = np.array(model.contact_point(side, "flat")(X)).ravel()
-                vel = np.array(model.contact_jacobian(side, "flat")(X)) @ dX
-                drift = max(drift, np.abs(pos - ref[side]).max(), np.abs(vel).max())
+            for (side, mode), F in zip(contacts, (tr.FL[k], tr.FR[k])):
+                pos = np.array(model.contact_point(side, mode)(X)).ravel()
+                vel = np.array(model.contact_jacobian(side, mode)(X)) @ dX
+                drift = max(drift, np.abs(pos - ref[side, mode]).max(), np.abs(vel).max())
                 Fx, Fz, M = F
-                xi = M - p.hp * Fx
                 margins["normal"] = min(margins["normal"], Fz)
                 margins["friction"] = min(margins["friction"], mu * Fz - abs(Fx))
-                margins["cop"] = min(margins["cop"], xi + p.lp * Fz, (p.Lp - p.lp) * Fz - xi)
-            if "R" not in contacts:
+                if mode == "flat":
+                    xi = M - p.hp * Fx
+                    margins["cop"] = min(margins["cop"], xi + p.lp * Fz, (p.Lp - p.lp) * Fz - xi)
+                else:  # the rest of the sole above the ground
+                    rest = "toe_L" if mode == "heel" else "heel_L"
+                    margins["clearance"] = min(margins["clearance"], float(model.point(rest)(X)[1]))
+            if len(contacts) == 1:
                 margins["clearance"] = min(margins["clearance"], float(model.point("heel_R")(X)[1]),
                                            float(model.point("toe_R")(X)[1]))
             margins["knee"] = min(margins["knee"], X[2] - X[1], X[3] - X[4])

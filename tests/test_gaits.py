@@ -9,7 +9,7 @@ import pytest
 
 from biped.io import COLUMNS, csv_text, read_trajectory
 from gaits.builder import StepTask
-from gaits.definitions import get_gait
+from gaits.definitions import SS_TOE, get_gait
 from gaits.guess import STARTS
 from gaits.solve import impacts, solve_gait, trajectory
 from models import BipedModel
@@ -22,14 +22,18 @@ def solutions(models):
     """CK and RK solutions of both gaits on a small mesh (each solved once)."""
     out = {}
     for knee in ("CK", "RK"):
-        for gait in ("ss", "ds-ss"):
-            out[knee, gait] = solve_gait(models[knee], get_gait(gait), StepTask(0.75, 0.5, intervals=N_TEST),
+        for gait in ("ss", "ds-ss", "ss-toe"):
+            g = SS_TOE if gait == "ss-toe" else get_gait(gait)
+            out[knee, gait] = solve_gait(models[knee], g, StepTask(0.75, 0.5, intervals=N_TEST),
                                          starts=STARTS[:2])
     return out
 
 
+GAITS = ["ss", "ds-ss", "ss-toe"]
+
+
 @pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", GAITS)
 def test_converges_optimally(solutions, knee, gait):
     sol = solutions[knee, gait]
     assert sol.success and sol.result.status == "Solve_Succeeded"
@@ -38,7 +42,7 @@ def test_converges_optimally(solutions, knee, gait):
 
 
 @pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", GAITS)
 def test_every_row_satisfies_the_equation_of_motion(solutions, knee, gait):
     sol = solutions[knee, gait]
     m, tr = sol.model, trajectory(sol)
@@ -47,7 +51,10 @@ def test_every_row_satisfies_the_equation_of_motion(solutions, knee, gait):
         X, dX, ddX = tr["X"][k], tr["dX"][k], tr["ddX"][k]
         lhs = np.array(m.D(X) @ ddX + m.H(X, dX) + m.Q(X)).ravel()
         rhs = np.array(m.B(X) @ tr["G"][k]).ravel()
-        rhs += np.array(m.contact_jacobian("L", "flat")(X)).T @ tr["FL"][k]
+        mode = tr["contact_L"][k]
+        nL = 3 if mode == "flat" else 2
+        rhs += np.array(m.contact_jacobian("L", mode)(X)).T @ tr["FL"][k][:nL]
+        assert np.all(tr["FL"][k][nL:] == 0)  # no moment column on a heel or toe
         if tr["contact_R"][k] == "flat":
             rhs += np.array(m.contact_jacobian("R", "flat")(X)).T @ tr["FR"][k]
         else:
@@ -57,24 +64,31 @@ def test_every_row_satisfies_the_equation_of_motion(solutions, knee, gait):
 
 
 @pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", GAITS)
 def test_contacts_hold_and_forces_are_admissible(solutions, knee, gait):
     sol = solutions[knee, gait]
     m, p, tr = sol.model, sol.model.params, trajectory(sol)
     d = sol.task.step
     for k in range(len(tr["t"])):
         X, dX = tr["X"][k], tr["dX"][k]
-        feet = [("L", tr["FL"][k])] + ([("R", tr["FR"][k])] if tr["contact_R"][k] == "flat" else [])
+        mode = tr["contact_L"][k]
+        feet = [(mode, tr["FL"][k])] + ([("flat", tr["FR"][k])] if tr["contact_R"][k] == "flat" else [])
         # the stance root is exact by construction, at every collocation point
-        np.testing.assert_allclose(np.array(m.contact_point("L", "flat")(X)).ravel(), [0.0, p.hp], atol=1e-12)
-        np.testing.assert_allclose(np.array(m.contact_jacobian("L", "flat")(X)) @ dX, 0, atol=1e-12)
-        assert X[0] == 0.0
-        for side, F in feet:
+        root = {"flat": [0.0, p.hp], "heel": [-p.lp, 0.0], "toe": [p.Lp - p.lp, 0.0]}[mode]
+        np.testing.assert_allclose(np.array(m.contact_point("L", mode)(X)).ravel(), root, atol=1e-12)
+        np.testing.assert_allclose(np.array(m.contact_jacobian("L", mode)(X)) @ dX, 0, atol=1e-12)
+        if mode == "flat":
+            assert X[0] == 0.0
+        else:  # turning about the toe: the heel stays above the ground
+            rest = "toe_L" if mode == "heel" else "heel_L"
+            assert float(m.point(rest)(X)[1]) >= -1e-7
+        for foot_mode, F in feet:
             Fx, Fz, M = F
             assert Fz >= -1e-7
             assert abs(Fx) <= 0.7 * Fz + 1e-7
-            xi_F = M - p.hp * Fx
-            assert -p.lp * Fz - 1e-7 <= xi_F <= (p.Lp - p.lp) * Fz + 1e-7
+            if foot_mode == "flat":
+                xi_F = M - p.hp * Fx
+                assert -p.lp * Fz - 1e-7 <= xi_F <= (p.Lp - p.lp) * Fz + 1e-7
         if tr["contact_R"][k] == "none":
             for pt in ("heel_R", "toe_R"):
                 assert float(m.point(pt)(X)[1]) >= -1e-7
@@ -101,7 +115,7 @@ def test_double_support_closure_at_every_point(solutions, knee):
         np.testing.assert_allclose(np.array(acc(tr["X"][k], tr["dX"][k], tr["ddX"][k])).ravel(), 0, atol=1e-8)
 
 
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", GAITS)
 def test_step_is_periodic_with_relabeling(solutions, gait):
     sol = solutions["CK", gait]
     tr, m = trajectory(sol), sol.model
@@ -134,9 +148,10 @@ def test_csv_round_trip(solutions, tmp_path):
     assert arr["G1"].shape == data["t"].shape  # numpy loads it with no options
 
 
-def test_warm_start_from_csv_returns_the_same_optimum(solutions, tmp_path):
+@pytest.mark.parametrize("gait", GAITS)
+def test_warm_start_from_csv_returns_the_same_optimum(solutions, tmp_path, gait):
     from biped.io import guess_from_csv
-    sol = solutions["CK", "ss"]
+    sol = solutions["CK", gait]
     path = tmp_path / "ws.csv"
     path.write_text(csv_text(sol))
     again = solve_gait(sol.model, sol.gait, sol.task, warm_start=guess_from_csv(path, sol.gait, sol.model))

@@ -9,6 +9,7 @@ import pytest
 
 from biped.cli import main
 from gaits.definitions import get_gait
+from gaits.guess import STARTS
 from gaits.solve import GaitSolver, trajectory
 from gaits.verify import Trajectory, verify
 
@@ -72,3 +73,15 @@ def test_verify_cli(tmp_path, capsys):
     (tmp_path / "g.json").unlink()
     assert main(["verify", str(tmp_path / "g.csv")]) == 2
     assert "summary JSON not found" in capsys.readouterr().err
+
+
+def test_toe_stance_is_verified_with_its_own_contact(models):
+    """On a toe the re-simulation uses the toe's constraint, the drift is measured at the
+    toe, and the heel's height enters the clearance margin (no CoP on a point)."""
+    from gaits.definitions import SS_TOE
+    sol = GaitSolver(models["CK"], SS_TOE, intervals=40, starts=STARTS[:1]).solve(0.75, 0.5)
+    assert sol.success
+    rep = _verify(sol, Trajectory.from_solution(trajectory(sol)))
+    assert rep.figures["contact_drift"] < 1e-12
+    assert rep.figures["local_error"] < 1e-3  # measured 5.4e-4; with a flat-foot model 9.3e-3
+    assert rep.figures["margin_clearance"] > -1e-6
