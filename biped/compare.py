@@ -66,8 +66,11 @@ def _verification(sol: GaitSolution) -> dict:
     """`biped verify`'s verdict and main figures for a row (empty for a failed solve)."""
     if not sol.success:
         return dict(verified="", local_error="", closed_loop_error="")
-    rep = verify(sol.model, Trajectory.from_solution(trajectory(sol)), sol.method, sol.task.step,
-                 sol.builder.coordinate_maps(sol.task.step), mu=sol.gait.constraints.mu)
+    try:
+        rep = verify(sol.model, Trajectory.from_solution(trajectory(sol)), sol.method, sol.task.step,
+                     sol.builder.coordinate_maps(sol.task.step), mu=sol.gait.constraints.mu)
+    except RuntimeError:  # an integrator gave up: the gait does not re-simulate
+        return dict(verified=False, local_error=float("nan"), closed_loop_error=float("nan"))
     return dict(verified=rep.passed, local_error=rep.figures["local_error"],
                 closed_loop_error=rep.figures["closed_loop_error"])
 
@@ -103,26 +106,29 @@ def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float,
 
     The periodic problem has several local optima, and which one a solve reaches depends
     on its start, so every speed is solved (1) from the kinematic starts, (2) from the
-    optimum at the speed below, and, in a second pass downwards, (3) from the optimum at
-    the speed above; the cheapest optimal solution wins ('kinematic', 'neighbour below',
-    'neighbour above').  A speed where nothing converges keeps its failed kinematic solve.
+    optimum at the nearest speed below that has one, and, in a second pass downwards, (3)
+    from the optimum at the nearest speed above that has one; the cheapest optimal
+    solution wins ('kinematic', 'neighbour below', 'neighbour above').  A speed where
+    nothing converges keeps its failed kinematic solve.
     """
     best: list[tuple[str, GaitSolution]] = []
     for k, v in enumerate(speeds):
         solver = solver_for(v)
         start, sol = "kinematic", solver.solve(v, step, None, criterion)
-        below = best[k - 1][1] if k else None
-        if below is not None and below.success:
+        below = next((s for _, s in reversed(best) if s.success), None)  # the last optimum below
+        if below is not None:
             warm = solver.solve(v, step, below.result.as_guess(), criterion)
             if _better(sol, warm):
                 start, sol = "neighbour below", warm
         best.append((start, sol))
-    for k in range(len(speeds) - 2, -1, -1):
-        above = best[k + 1][1]
-        if above.success:
+    above = None  # the last optimum above, in the pass downwards
+    for k in range(len(speeds) - 1, -1, -1):
+        if above is not None:
             warm = solver_for(speeds[k]).solve(speeds[k], step, above.result.as_guess(), criterion)
             if _better(best[k][1], warm):
                 best[k] = ("neighbour above", warm)
+        if best[k][1].success:
+            above = best[k][1]
     return best
 
 

@@ -32,7 +32,8 @@ import numpy as np
 
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
 from models import BipedModel
-from models.kinematics import closed_chain_thighs, joint_angles, leg_offset, relabel_matrix
+from models.kinematics import (REACH, closed_chain_thighs, joint_angles, knee_gap, leg_offset,
+                               relabel_matrix)
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
@@ -275,6 +276,9 @@ class GaitBuilder:
         if double:  # the closure holds by construction (chart); only the rear foot's wrench
             res -= m.contact_jacobian("R", "flat")(X).T @ f[nL:]
             cons += self._wrench_constraints("F_R", f[nL:], args)
+            gap = knee_gap(p, ca.vertcat(0, p.hp), ca.vertcat(-self.step, p.hp), X[1], X[4])
+            cons.append(Constraint("reach", ca.Function("reach", args, [ca.sumsqr(gap)]),
+                                   -np.inf, (REACH * 2 * p.l2) ** 2))
         else:
             heel_z, toe_z = m.point("heel_R")(X)[1], m.point("toe_R")(X)[1]
             feet = ca.Function("swing_sole", args, [ca.vertcat(heel_z, toe_z)])
@@ -347,6 +351,9 @@ class GaitBuilder:
         if stays != (cb is self.double):
             raise GaitError(f"{name}: the rear foot {'stays' if stays else 'leaves'} at the impact, "
                             f"but the next phase has contact_R={after.contact_R!r}")
+        if stays and ca_ is not self.single:
+            raise GaitError(f"{name}: the rear foot can stay on the ground through the impact only "
+                            f"from a flat stance, not contact_L={before.contact_L!r}")
         lam = ca.SX.sym("lam", 6 if stays else 3)
         _, dXp_rel, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm)
         dXp = self.P @ dXp_rel  # post-impact velocity in the pre-impact labels

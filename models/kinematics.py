@@ -105,6 +105,17 @@ def leg_offset(p: RobotParams, knee: str, q_thigh: ca.SX, q_shin: ca.SX) -> ca.S
     return leg_chain(p, knee, ca.SX.zeros(2), q_thigh, q_shin, ca.SX(0)).ankle
 
 
+#: Largest knee-to-knee distance of a closed double support, as a fraction of 2·l2.
+REACH = 0.99
+
+
+def knee_gap(p: RobotParams, ankle_front: ca.SX, ankle_rear: ca.SX, q_shin_front: ca.SX,
+             q_shin_rear: ca.SX) -> ca.SX:
+    """w = knee_f − knee_r [m] of CK legs (shin length l1) from their ankles and shin angles;
+    the thighs can close the chain only while |w| < 2·l2."""
+    return (ankle_front - p.l1 * e_down(q_shin_front)) - (ankle_rear - p.l1 * e_down(q_shin_rear))
+
+
 def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rear: ca.SX,
                         q_shin_front: ca.SX, q_shin_rear: ca.SX,
                         newton_steps: int = 4) -> tuple[ca.SX, ca.SX]:
@@ -123,9 +134,11 @@ def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rea
     measured closure error after 1…4 steps over wide shin ranges: 3e-3, 3e-5, 5e-9, 2e-16 m),
     unrolled symbolically so that the result stays a smooth expression.
     """
-    w = (ankle_front - p.l1 * e_down(q_shin_front)) - (ankle_rear - p.l1 * e_down(q_shin_rear))
+    w = knee_gap(p, ankle_front, ankle_rear, q_shin_front, q_shin_rear)
     mean = ca.atan2(w[1], w[0])
-    half = ca.asin(ca.norm_2(w) / (2 * p.l2))
+    # beyond reach (|w| > 2·l2, thighs in line) there is no hip: clamped so that an iterate
+    # out there stays finite; callers keep |w| below REACH·2·l2 by a constraint
+    half = ca.asin(ca.fmin(ca.norm_2(w) / (2 * p.l2), 1 - 1e-9))
     qf, qr = mean + half, mean - half
     if knee == "CK":
         return qf, qr

@@ -4,7 +4,8 @@ The builder knows transcription, not robots: it takes :class:`~ocp.phase.Phase` 
 :class:`~ocp.phase.Transition` objects and a :class:`~ocp.transcription.Transcription`.
 Unknowns per phase: node values (y, v, a, u, f), inner-point values (a, u, f), and the
 duration when it is free.  Dynamics and path constraints are evaluated with
-``Function.map`` over the collocation points; the NLP is expanded to SX for Ipopt.
+``Function.map`` over the collocation points, and Ipopt gets exact derivatives assembled
+per block (:mod:`ocp.assembly`).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ DEFAULT_IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
     "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 3000,
     "ipopt.mu_strategy": "adaptive",
-    # keep the start as given (and its multipliers when warm-started): measured on the ss
+    # keep the primal start as given (the multipliers start at zero): measured on the ss
     # gait, it reaches lower optima from the same starts (CK 0.3 m/s: 447 vs 502) and
     # refines a coarse optimum in about half the iterations
     "ipopt.warm_start_init_point": "yes",
@@ -108,7 +109,7 @@ def _interruptible():
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
     if hit:
         raise KeyboardInterrupt
 

@@ -7,8 +7,14 @@ from ocp.assembly import Block, BlockNLP
 
 
 def _reference(nlp: BlockNLP) -> ca.Function:
-    """CasADi's gradient, Jacobian and upper-triangular Hessian of the expanded NLP."""
-    f, g = nlp.expressions()
+    """CasADi's gradient, Jacobian and upper-triangular Hessian of the expanded NLP, built
+    from the blocks' own functions (not the cached, CSE'd ones the assembly uses)."""
+    f, g = 0, []
+    for b in nlp.blocks:
+        gb, fb = b.fn.map(b.n)(*nlp.local(b.index, b.data))
+        g.append(ca.vec(gb))
+        f += ca.sum2(fb)
+    g = ca.vertcat(*g)
     lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", nlp.n_g)
     F = ca.Function("F", [nlp.x, nlp.p, lam_f, lam_g], [f, g]).expand()
     x, p, lf, lg = F.sx_in()

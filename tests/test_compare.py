@@ -38,23 +38,37 @@ def test_a_row_per_knee_criterion_and_speed(compared):
     assert {r["start"] for r in rows} <= {"kinematic", "neighbour below", "neighbour above"}
 
 
-def test_continuation_keeps_the_cheapest_optimum(tmp_path):
-    """Each speed's kept optimum is at or below a cold solve, and below a solve
-    warm-started from the kept optimum at the speed above (the last pass)."""
+class _FakeSolver:
+    """Stands in for GaitSolver: the cost of a solve is given per (speed, start), where the
+    start is 'kinematic' or the speed whose optimum warm-started it."""
+
+    def __init__(self, table: dict, fails: set) -> None:
+        self.table, self.fails, self.calls = table, fails, []
+
+    def solve(self, v, step, guess, criterion):
+        from types import SimpleNamespace
+        start = "kinematic" if guess is None else guess.speed
+        self.calls.append((v, start))
+        cost = self.table.get((v, start), 1000.0)
+        res = SimpleNamespace(cost=cost, as_guess=lambda v=v: SimpleNamespace(speed=v))
+        return SimpleNamespace(success=(v, start) not in self.fails, result=res, speed=v)
+
+
+def test_continuation_keeps_the_cheapest_optimum_and_names_its_start():
     from biped.compare import continuation
-    from gaits.definitions import get_gait
-    from gaits.solve import GaitSolver
-    from models import BipedModel
-    speeds = (0.5, 0.8, 1.1)
-    solver = GaitSolver(BipedModel("CK"), get_gait("ss"), intervals=NODES)
-    best = continuation(lambda v: solver, speeds, 0.5, "torque")
-    assert all(sol.success for _, sol in best)
-    for k, v in enumerate(speeds):
-        cost = best[k][1].result.cost
-        assert cost <= solver.solve(v, 0.5).result.cost + 1e-9 * cost
-        if k + 1 < len(speeds):
-            warm = solver.solve(v, 0.5, best[k + 1][1].result.as_guess())
-            assert not warm.success or cost <= warm.result.cost + 1e-9 * cost
+    speeds = (0.5, 0.6, 0.7, 0.8)
+    table = {(0.5, "kinematic"): 10.0, (0.6, "kinematic"): 30.0, (0.6, 0.5): 20.0,
+             (0.7, "kinematic"): 50.0, (0.7, 0.5): 45.0, (0.8, "kinematic"): 5.0,
+             (0.7, 0.8): 40.0, (0.6, 0.7): 25.0}
+    fake = _FakeSolver(table, fails={(0.7, "kinematic"), (0.7, 0.6)})
+    best = continuation(lambda v: fake, speeds, 0.5, "torque")
+    assert [(start, sol.result.cost) for start, sol in best] == [
+        ("kinematic", 10.0), ("neighbour below", 20.0), ("neighbour above", 40.0), ("kinematic", 5.0)]
+    # 0.7: its cold solve and the start from 0.6 fail -> kept as failed until 0.8 warm-starts it;
+    # 0.8 is warm-started from 0.6, the nearest optimum below, as 0.7 had none
+    assert (0.8, 0.6) in fake.calls and (0.7, 0.8) in fake.calls
+    # a failed warm start never replaces a solution, and 0.6's own optimum from 0.7 (25) loses
+    assert best[1][1].result.cost == 20.0
 
 
 def test_rk_transmission_costs_motor_torque(compared):

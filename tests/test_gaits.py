@@ -216,3 +216,26 @@ def test_why_ds_ss_lands_softly(solutions, knee):
     assert np.abs(imp["impulse_R"]).max() < 1e-6 and np.abs(imp["impulse_L"]).max() < 1e-6
     X, dX = trajectory(ds)["X"][-1], trajectory(ds)["dX"][-1]
     np.testing.assert_allclose(np.array(m.contact_jacobian("R", "flat")(X)) @ dX, 0, atol=1e-6)
+
+
+@pytest.mark.parametrize("phases,transitions,needle", [
+    # the rear foot cannot stay through the impact when it was on its toe
+    ((("ds", "flat", "flat"), ("ss", "flat", "none"), ("toe", "toe", "none")),
+     (("continuous", None), ("continuous", None), ("impact", "flat")), "only from a flat stance"),
+    # a foot touching down needs an impact
+    ((("ss1", "flat", "none"), ("ds", "flat", "flat"), ("ss2", "flat", "none")),
+     (("continuous", None), ("continuous", None), ("impact", None)), "needs an impact"),
+    # the rear foot leaves, but the next phase keeps it down
+    ((("ds", "flat", "flat"), ("ss", "flat", "none")),
+     (("continuous", None), ("impact", None)), "leaves at the impact"),
+])
+def test_inconsistent_gaits_are_refused(models, phases, transitions, needle):
+    from gaits.builder import GaitBuilder
+    from gaits.definitions import Gait, GaitError, PhaseSpec, TransitionSpec
+    from gaits.solve import build_problem
+    specs = tuple(PhaseSpec(n, cl, cr, share=0.3, duration=(0.1, 0.8)) for n, cl, cr in phases)
+    trans = tuple(TransitionSpec(kind, other=other) if kind == "impact" else TransitionSpec(kind)
+                  for kind, other in transitions)
+    gait = Gait("odd", "a gait the builder must refuse", specs, trans)
+    with pytest.raises(GaitError, match=needle):
+        build_problem(GaitBuilder(models["CK"], gait), 8, "hermite-simpson")

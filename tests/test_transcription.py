@@ -15,7 +15,7 @@ from ocp.problem import Guess, MultiPhaseProblem, PhaseGuess
 from ocp.transcription import make_transcription
 
 
-def pendulum_problem(method: str, intervals: int) -> MultiPhaseProblem:
+def pendulum_problem(method: str, intervals: int, extra: tuple = ()) -> MultiPhaseProblem:
     y, v, a, u = (ca.SX.sym(n, 1) for n in "yvau")
     f, p = ca.SX.sym("f", 0), ca.SX.sym("p", 0)
     args = [y, v, a, u, f, p]
@@ -23,18 +23,35 @@ def pendulum_problem(method: str, intervals: int) -> MultiPhaseProblem:
     cost = ca.Function("L", args, [u**2])
     start = Constraint("start", ca.Function("s", args, [ca.vertcat(y, v)]), 0.0, 0.0, where="start")
     end = Constraint("end", ca.Function("e", args, [ca.vertcat(y - 1, v)]), 0.0, 0.0, where="end")
-    ph = Phase("swing", 1, 1, 0, dyn, cost, intervals, 1.0, (start, end))
+    ph = Phase("swing", 1, 1, 0, dyn, cost, intervals, 1.0, (start, end, *(c(args) for c in extra)))
     return MultiPhaseProblem([ph], [], make_transcription(method), period=2.0, cyclic=False)
 
 
-def solve_cost(method: str, intervals: int) -> float:
-    pr = pendulum_problem(method, intervals)
+def _guess() -> Guess:
     s = np.linspace(0, 1, 11)
-    guess = Guess([PhaseGuess(s, dict(y=s[:, None], v=np.full((11, 1), 0.5), a=np.zeros((11, 1)),
-                                      u=np.zeros((11, 1)), f=np.zeros((11, 0))), 2.0)])
-    res = pr.solve(guess)
+    return Guess([PhaseGuess(s, dict(y=s[:, None], v=np.full((11, 1), 0.5), a=np.zeros((11, 1)),
+                                     u=np.zeros((11, 1)), f=np.zeros((11, 0))), 2.0)])
+
+
+def solve_cost(method: str, intervals: int) -> float:
+    res = pendulum_problem(method, intervals).solve(_guess())
     assert res.success, res.status
     return res.cost
+
+
+@pytest.mark.parametrize("method", ["trapezoidal", "hermite-simpson"])
+def test_after_start_constraint_skips_only_the_first_node(method):
+    """y ≥ 0.2 at every node after the first, while y(0) = 0: feasible only if the first
+    node is exempt, and then active at the second node (the cheapest way up)."""
+    def floor(args):
+        return Constraint("floor", ca.Function("floor", args, [args[0]]), 0.2, np.inf, where="after_start")
+    res = pendulum_problem(method, 8, (floor,)).solve(_guess())
+    assert res.success, res.status
+    ph = res.phases[0]
+    y_nodes = ph.values["y"][ph.is_node, 0]
+    assert y_nodes[0] == pytest.approx(0.0, abs=1e-9)
+    assert np.all(y_nodes[1:] >= 0.2 - 1e-8)
+    assert y_nodes[1] == pytest.approx(0.2, abs=1e-6)
 
 
 @pytest.fixture(scope="module")
