@@ -18,6 +18,7 @@ with z_bi = x[index_b[:, i]] = P_bi·x.  Ipopt receives these as its ``grad_f``,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -155,14 +156,18 @@ class BlockNLP:
         z = ca.reshape(self.x[index.ravel(order="F").tolist()], nz, n)
         return [z, ca.DM(data), ca.repmat(self.p, 1, n)]
 
-    def expressions(self) -> tuple[ca.MX, ca.MX]:
-        """(f, g) as MX expressions of (x, p)."""
+    @cached_property
+    def _fg(self) -> tuple[ca.MX, ca.MX]:
         f, g = 0, []
         for b in self.blocks:
             gb, fb = block_derivatives(b.fn).fn.map(b.n)(*self.local(b.index, b.data))
             g.append(ca.vec(gb))
             f += ca.sum2(fb)
         return f, ca.vertcat(*g)
+
+    def expressions(self) -> tuple[ca.MX, ca.MX]:
+        """(f, g) as MX expressions of (x, p), built once."""
+        return self._fg
 
     def derivatives(self) -> dict[str, ca.Function]:
         """Ipopt's ``grad_f``, ``jac_g`` and ``hess_lag`` Functions, assembled per block."""

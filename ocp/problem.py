@@ -150,15 +150,15 @@ class _Rows:
         self.lb.append(np.broadcast_to(np.asarray(lo, float).ravel(), expr.shape[0]))
         self.ub.append(np.broadcast_to(np.asarray(hi, float).ravel(), expr.shape[0]))
 
-    def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray, cost=0,
-              w: ca.SX | None = None, data: np.ndarray | None = None) -> Block:
-        w = ca.SX.sym("w", 0) if w is None else w
-        fn = ca.Function(name, [z, w, p], [ca.vertcat(*self.g), cost])
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return tuple(np.concatenate(b) if b else np.zeros(0) for b in (self.lb, self.ub))
+
+    def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray) -> Block:
+        """A cost-free block of these rows on variables z, without per-instance data."""
+        fn = ca.Function(name, [z, ca.SX.sym("w", 0), p], [ca.vertcat(*self.g), 0])
         n = index.shape[1]
-        lb = np.concatenate(self.lb) if self.lb else np.zeros(0)
-        ub = np.concatenate(self.ub) if self.ub else np.zeros(0)
-        data = np.zeros((0, n)) if data is None else data
-        return Block(fn, index, data, np.tile(lb[:, None], (1, n)), np.tile(ub[:, None], (1, n)))
+        lb, ub = self.bounds()
+        return Block(fn, index, np.zeros((0, n)), np.tile(lb[:, None], (1, n)), np.tile(ub[:, None], (1, n)))
 
 
 class MultiPhaseProblem:
@@ -209,23 +209,17 @@ class MultiPhaseProblem:
         st = tr.inner_states(h, *p0[:3], *p1[:3])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
         p1 = p1 + [prm]
-        g, lb, ub = [], [], []
-
-        def add(expr, lo, hi):
-            g.append(expr)
-            lb.append(np.broadcast_to(lo, expr.shape[0]))
-            ub.append(np.broadcast_to(hi, expr.shape[0]))
-
+        rows = _Rows()
         for d in tr.defects(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)]):
-            add(d, 0.0, 0.0)
+            rows.add(d, 0.0, 0.0)
         for k, pt in enumerate(pts):
-            add(ph.dynamics(*pt), 0.0, 0.0)
+            rows.add(ph.dynamics(*pt), 0.0, 0.0)
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
-                    add(c.fn(*pt), *c.bounds())
+                    rows.add(c.fn(*pt), *c.bounds())
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
-                add(c.fn(*pts[0]), *c.bounds())
+                rows.add(c.fn(*pts[0]), *c.bounds())
         L = [ph.running_cost(*pt) for pt in pts] + [ph.running_cost(*p1)]
         cost = tr.quadrature(h, L[0], L[1:-1], L[-1])
         if self.cost_terms is not None:
@@ -234,8 +228,8 @@ class MultiPhaseProblem:
         else:
             terms = ca.SX.zeros(1)
         fn = ca.Function(f"interval_{ph.name}", [h, *p0, *p1[:-1], *inner, prm],
-                         [ca.vertcat(*g), cost, terms])
-        return fn, np.concatenate(lb), np.concatenate(ub)
+                         [ca.vertcat(*rows.g), cost, terms])
+        return fn, *rows.bounds()
 
     def _build(self) -> None:
         tr, V, ni, npar = self.tr, _Vars(), self.tr.n_inner, self.n_params
@@ -315,7 +309,7 @@ class MultiPhaseProblem:
             rows.add(ca.sum1(z) - 1, 0, 0)
             blocks.append(rows.block("durations", z, p, np.array(free)[:, None]))
 
-        self._vars, self._layout = V, layout
+        self._vars = V
         self._lbx, self._ubx = np.concatenate(V.lb), np.concatenate(V.ub)
         self._nlp = BlockNLP(blocks, V.size, npar)
         self._lbg, self._ubg = self._nlp.lbg, self._nlp.ubg
