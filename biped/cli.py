@@ -105,10 +105,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
     extra = {}
     if sol.success:
-        from gaits.solve import trajectory
-        from gaits.verify import Trajectory, verify
-        rep = verify(model, Trajectory.from_solution(trajectory(sol)), args.method, args.step,
-                     sol.builder.coordinate_maps(args.step), mu=gait.constraints.mu)
+        from gaits.verify import verify_solution
+        rep = verify_solution(sol)
         extra["verification"] = dict(rep.figures, passed=rep.passed, failures=rep.failures)
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
@@ -118,9 +116,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
           f"  solve {r.solve_time:.2f} s  max violation {r.max_violation:.2e}")
     if "verification" in extra:
         v = extra["verification"]
+        figures = (f"  (local error {v['local_error']:.1e}, closed loop {v['closed_loop_error']:.1e},"
+                   f" contact drift {v['contact_drift']:.1e})") if "local_error" in v else ""
         print(f"  verification {'passed' if v['passed'] else 'FAILED: ' + '; '.join(v['failures'])}"
-              f"  (local error {v['local_error']:.1e}, closed loop {v['closed_loop_error']:.1e},"
-              f" contact drift {v['contact_drift']:.1e})")
+              + figures)
     print(f"  wrote {paths['csv']} and {paths['json']}")
     if not r.success:
         print(f"biped: solve failed: Ipopt returned {r.status}", file=sys.stderr)

@@ -21,7 +21,7 @@ import numpy as np
 from biped.io import write_outputs
 from gaits.definitions import get_gait
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
-from gaits.verify import Trajectory, verify
+from gaits.verify import verify_solution
 from models import JOINTS, BipedModel, RobotParams
 from models._io import atomic_write_text
 
@@ -66,13 +66,10 @@ def _verification(sol: GaitSolution) -> dict:
     """`biped verify`'s verdict and main figures for a row (empty for a failed solve)."""
     if not sol.success:
         return dict(verified="", local_error="", closed_loop_error="")
-    try:
-        rep = verify(sol.model, Trajectory.from_solution(trajectory(sol)), sol.method, sol.task.step,
-                     sol.builder.coordinate_maps(sol.task.step), mu=sol.gait.constraints.mu)
-    except RuntimeError:  # an integrator gave up: the gait does not re-simulate
-        return dict(verified=False, local_error=float("nan"), closed_loop_error=float("nan"))
-    return dict(verified=rep.passed, local_error=rep.figures["local_error"],
-                closed_loop_error=rep.figures["closed_loop_error"])
+    rep = verify_solution(sol)
+    nan = float("nan")  # when the integrator gave up
+    return dict(verified=rep.passed, local_error=rep.figures.get("local_error", nan),
+                closed_loop_error=rep.figures.get("closed_loop_error", nan))
 
 
 def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str) -> dict:

@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from gaits.definitions import Constraints
+from gaits.solve import GaitSolution, trajectory
 from models import BipedModel
 from ocp.transcription import make_transcription
 
@@ -236,6 +237,22 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
         if np.isfinite(v):
             rep.check(f"margin_{k}", v, lim["margin"], below=False)
     return rep
+
+
+def verify_solution(sol: GaitSolution, tr: Trajectory | None = None, **kw) -> Report:
+    """:func:`verify` of a solved gait (or of ``tr``, rows standing for it), with the gait's
+    method, step, coordinates and μ; keyword arguments go to :func:`verify`.
+
+    An integrator that gives up (the gait does not re-simulate) is a failed verification
+    with no figures, not an error.
+    """
+    tr = Trajectory.from_solution(trajectory(sol)) if tr is None else tr
+    try:
+        return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step),
+                      mu=sol.gait.constraints.mu, **kw)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        return Report(passed=False, failures=[f"re-simulation: the integrator gave up ({first})"])
 
 
 def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarray,

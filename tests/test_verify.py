@@ -11,7 +11,7 @@ from biped.cli import main
 from gaits.definitions import get_gait
 from gaits.guess import STARTS
 from gaits.solve import GaitSolver, trajectory
-from gaits.verify import Trajectory, verify
+from gaits.verify import Trajectory, verify_solution
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def solved(models):
 
 
 def _verify(sol, tr, **kw):
-    return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step), **kw)
+    return verify_solution(sol, tr, **kw)
 
 
 def test_contact_and_margins_hold(solved):
@@ -85,3 +85,14 @@ def test_toe_stance_is_verified_with_its_own_contact(models):
     assert rep.figures["contact_drift"] < 1e-12
     assert rep.figures["local_error"] < 1e-3  # measured 5.4e-4; with a flat-foot model 9.3e-3
     assert rep.figures["margin_clearance"] > -1e-6
+
+
+def test_an_integrator_that_gives_up_is_a_failed_verification(solved, monkeypatch):
+    import gaits.verify as V
+
+    def gives_up(*args, **kw):
+        raise RuntimeError("cvodes: too much work\nmore detail")
+    monkeypatch.setattr(V, "verify", gives_up)
+    rep = V.verify_solution(solved[12][0])
+    assert not rep.passed and rep.figures == {}
+    assert rep.failures == ["re-simulation: the integrator gave up (cvodes: too much work)"]
