@@ -191,12 +191,10 @@ class GaitBuilder:
             if u.shape[1] != self.nu:
                 G = u[:, :NU]
                 if self.nu > NU:
-                    ch = self.chart(spec)
-                    power = np.array([G[k] * (np.array(self.model.B(X)).T @ np.array(dX)).ravel()
-                                      for k, (X, dX) in enumerate(
-                                          (ch.state_map(pg.values["y"][k], pg.values["v"][k],
-                                                        pg.values["a"][k], p)[:2])
-                                          for k in range(len(pg.s)))])
+                    state_map, power = self.chart(spec).state_map, np.empty_like(G)
+                    for k in range(len(pg.s)):
+                        X, dX, _ = state_map(pg.values["y"][k], pg.values["v"][k], pg.values["a"][k], p)
+                        power[k] = G[k] * np.array(self.model.B(X).T @ dX).ravel()
                     G = np.hstack([G, np.maximum(power, 0), np.maximum(-power, 0)])
                 pg = PhaseGuess(pg.s, dict(pg.values, u=G), pg.duration)
             phases.append(pg)

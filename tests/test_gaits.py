@@ -239,3 +239,17 @@ def test_inconsistent_gaits_are_refused(models, phases, transitions, needle):
     gait = Gait("odd", "a gait the builder must refuse", specs, trans)
     with pytest.raises(GaitError, match=needle):
         build_problem(GaitBuilder(models["CK"], gait), 8, "hermite-simpson")
+
+
+def test_a_torque_solution_warm_starts_the_energy_nlp_with_its_power_split(solutions):
+    from gaits.builder import GaitBuilder
+    sol = solutions["CK", "ss"]
+    m, tr = sol.model, trajectory(sol)
+    energy = GaitBuilder(m, sol.gait, "energy")
+    u = energy.fit_controls(sol.result.as_guess(), StepTask(0.75, 0.5, "energy", N_TEST)).phases[0].values["u"]
+    power = np.array([tr["G"][k] * (np.array(m.B(tr["X"][k])).T @ tr["dX"][k]).ravel()
+                      for k in range(len(tr["t"]))])
+    assert u.shape == (len(tr["t"]), 18)
+    np.testing.assert_array_equal(u[:, :6], tr["G"])
+    np.testing.assert_allclose(u[:, 6:12] - u[:, 12:], power, atol=1e-9 * np.abs(power).max())
+    assert np.all(u[:, 6:] >= 0) and np.all(np.minimum(u[:, 6:12], u[:, 12:]) == 0)
