@@ -31,6 +31,11 @@ class Constraint:
     where : for a phase, 'all' collocation points, the mesh 'nodes', the nodes after
         the first ('after_start', for what the incoming transition already fixes), or
         the 'start', 'end' or 'middle' node
+    timed : for a phase, ``fn`` takes two more inputs after p: the point's normalized
+        time s ∈ [0, 1] in its phase, and τ, the duration of every phase of the problem as
+        a fraction of the period (n_phases × 1; decision variables where free), so that a
+        constraint may follow a profile in time, even across phases: the point's time
+        since the start of phase k's predecessor j is (τ_j + s·τ_k)·T
     """
 
     name: str
@@ -38,10 +43,18 @@ class Constraint:
     lb: float | np.ndarray = 0.0
     ub: float | np.ndarray = np.inf
     where: str = "all"
+    timed: bool = False
 
     def __post_init__(self) -> None:
         if self.where not in PATH_WHERE:
             raise ValueError(f"{self.name}: where must be one of {PATH_WHERE}, got {self.where!r}")
+        if self.timed and (self.fn.n_in() != 8 or self.fn.size1_in(6) != 1):
+            raise ValueError(f"{self.name}: a timed constraint takes (y, v, a, u, f, p, s, tau)")
+
+    def __call__(self, point: list, s=None, tau=None):
+        """The constraint at a collocation point (y, v, a, u, f, p), at time s with the
+        duration fractions tau when it is timed."""
+        return self.fn(*point, s, tau) if self.timed else self.fn(*point)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         n = self.fn.size1_out(0)

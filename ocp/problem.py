@@ -153,12 +153,17 @@ class _Rows:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return tuple(np.concatenate(b) if b else np.zeros(0) for b in (self.lb, self.ub))
 
-    def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray) -> Block:
-        """A cost-free block of these rows on variables z, without per-instance data."""
-        fn = ca.Function(name, [z, ca.SX.sym("w", 0), p], [ca.vertcat(*self.g), 0])
+    def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray, w: ca.SX | None = None,
+              data: np.ndarray | None = None) -> Block:
+        """A cost-free block of these rows on variables z, with data w (the same values
+        ``data`` for every instance; none by default)."""
+        w = ca.SX.sym("w", 0) if w is None else w
+        fn = ca.Function(name, [z, w, p], [ca.vertcat(*self.g), 0])
         n = index.shape[1]
+        data = np.zeros(0) if data is None else np.asarray(data, float)
         lb, ub = self.bounds()
-        return Block(fn, index, np.zeros((0, n)), np.tile(lb[:, None], (1, n)), np.tile(ub[:, None], (1, n)))
+        return Block(fn, index, np.tile(data[:, None], (1, n)), np.tile(lb[:, None], (1, n)),
+                     np.tile(ub[:, None], (1, n)))
 
 
 class MultiPhaseProblem:
@@ -196,18 +201,22 @@ class MultiPhaseProblem:
     def _interval_function(self, ph: Phase, index: int) -> tuple[ca.Function, np.ndarray, np.ndarray]:
         """SX Function of one mesh interval: its constraints, cost and cost terms.
 
-        Inputs (h, y0, v0, a0, u0, f0, y1, v1, a1, u1, f1, a_in, u_in, f_in); the collocation
+        Inputs (h, s0, ws, tau, y0, v0, a0, u0, f0, y1, v1, a1, u1, f1, a_in, u_in, f_in, p):
+        the interval's length h [s], its start s0 and width ws in the phase's normalized
+        time, the phases' duration fractions tau (for timed constraints); the collocation
         points are node 0 and the inner points (node 1 belongs to the next interval).
         """
         tr, ni = self.tr, self.tr.n_inner
         n = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
-        h = ca.SX.sym("h")
+        h, s0, ws = ca.SX.sym("h"), ca.SX.sym("s0"), ca.SX.sym("ws")
+        tau = ca.SX.sym("tau", len(self.phases))
         p0 = [ca.SX.sym(f"{k}0", n[k]) for k in KINDS]
         p1 = [ca.SX.sym(f"{k}1", n[k]) for k in KINDS]
         inner = [ca.SX.sym(f"{k}_in", n[k], ni) for k in "auf"]
         prm = ca.SX.sym("p", self.n_params)
         st = tr.inner_states(h, *p0[:3], *p1[:3])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
+        times = [s0] + [s0 + t * ws for t in tr.inner_tau]
         p1 = p1 + [prm]
         rows = _Rows()
         for d in tr.defects(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)]):
@@ -216,10 +225,10 @@ class MultiPhaseProblem:
             rows.add(ph.dynamics(*pt), 0.0, 0.0)
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
-                    rows.add(c.fn(*pt), *c.bounds())
+                    rows.add(c(pt, times[k], tau), *c.bounds())
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
-                rows.add(c.fn(*pts[0]), *c.bounds())
+                rows.add(c(pts[0], s0, tau), *c.bounds())
         L = [ph.running_cost(*pt) for pt in pts] + [ph.running_cost(*p1)]
         cost = tr.quadrature(h, L[0], L[1:-1], L[-1])
         if self.cost_terms is not None:
@@ -227,81 +236,115 @@ class MultiPhaseProblem:
             terms = tr.quadrature(h, T[0], T[1:-1], T[-1])
         else:
             terms = ca.SX.zeros(1)
-        fn = ca.Function(f"interval_{ph.name}", [h, *p0, *p1[:-1], *inner, prm],
+        fn = ca.Function(f"interval_{ph.name}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm],
                          [ca.vertcat(*rows.g), cost, terms])
         return fn, *rows.bounds()
 
+    def _durations(self, layout: list, i: int) -> tuple[np.ndarray, np.ndarray, callable]:
+        """Where the blocks of phase ``i`` find the duration fractions τ.
+
+        A phase with timed constraints sees every phase's τ, the others only their own.
+        Returns the positions in x of the free fractions used, the values of the fixed
+        ones, and ``build(z_tau, w_tau)`` → τ (n_phases × 1; 0 where unused).
+        """
+        timed = any(c.timed for c in self.phases[i].constraints)
+        used = range(len(self.phases)) if timed else [i]
+        free = [j for j in used if self.phases[j].free_duration]
+        fixed = [j for j in used if not self.phases[j].free_duration]
+
+        def build(z_tau: ca.SX, w_tau: ca.SX) -> ca.SX:
+            tau = [ca.SX(0)] * len(self.phases)
+            for k, j in enumerate(free):
+                tau[j] = z_tau[k]
+            for k, j in enumerate(fixed):
+                tau[j] = w_tau[k]
+            return ca.vertcat(*tau)
+        index = np.array([int(layout[j][0][0, 0]) for j in free], int)
+        return index, np.array([float(self.phases[j].duration) for j in fixed]), build
+
+    def _interval_block(self, i: int, layout: list, p: ca.SX) -> tuple[Block, tuple]:
+        """The mapped block of phase ``i``'s mesh intervals, and its cost-terms part."""
+        ph, ni = self.phases[i], self.tr.n_inner
+        N, (_, node, inner) = ph.intervals, layout[i]
+        sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
+        fn, lb, ub = self._interval_function(ph, i)
+        tau_index, tau_fixed, build = self._durations(layout, i)
+        pieces = [np.tile(tau_index[:, None], (1, N))] + [node[k][:, :-1] for k in KINDS] \
+            + [node[k][:, 1:] for k in KINDS] + [inner[k].reshape(sizes[k] * ni, N, order="F") for k in "auf"]
+        index = np.vstack(pieces)
+        z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2 + tau_fixed.size)
+        parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
+        tau = build(parts.pop(0), w[2:])
+        h = tau[i] * self._period_fn(p) * w[0]
+        args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
+        g, cost, terms = fn(h, w[1], w[0], tau, *args, p)
+        lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
+        n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
+        if n_as:  # the first interval's node 0 is the phase start: free these rows
+            r0 = lbg.shape[0] - n_as
+            lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
+        data = np.vstack([ph.widths, ph.edges[:-1], np.tile(tau_fixed[:, None], (1, N))])
+        block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
+        return block, (ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data)
+
+    def _node_blocks(self, i: int, layout: list, p: ca.SX) -> list[Block]:
+        """Blocks of phase ``i``'s last node and of its constraints imposed at one node."""
+        ph, (_, node, _) = self.phases[i], layout[i]
+        tau_index, tau_fixed, build = self._durations(layout, i)
+        parts = [ca.SX.sym(kind, n) for kind, n in zip(KINDS, (ph.ny, ph.ny, ph.ny, ph.nu, ph.nf))]
+        z_tau, w_tau = ca.SX.sym("z_tau", tau_index.size), ca.SX.sym("w_tau", tau_fixed.size)
+        z, point, tau = ca.vertcat(*parts, z_tau), parts + [p], build(z_tau, w_tau)
+
+        def column(k: int) -> np.ndarray:
+            return np.concatenate([node[kind][:, k] for kind in KINDS] + [tau_index])[:, None]
+        rows = _Rows()
+        rows.add(ph.dynamics(*point), 0, 0)
+        for c in ph.constraints:
+            if c.where in ("all", "after_start", "nodes", "end"):
+                rows.add(c(point, 1.0, tau), *c.bounds())
+        blocks = [rows.block(f"end_{ph.name}", z, p, column(ph.intervals), w_tau, tau_fixed)]
+        for c in ph.constraints:
+            if c.where in ("start", "middle"):
+                k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
+                rows = _Rows()
+                rows.add(c(point, float(ph.edges[k]), tau), *c.bounds())
+                blocks.append(rows.block(f"{c.name}_{ph.name}", z, p, column(k), w_tau, tau_fixed))
+        return blocks
+
+    def _transition_block(self, i: int, layout: list, lam: np.ndarray, p: ca.SX) -> Block:
+        trn = self.transitions[i]
+        a, b = i, (i + 1) % len(self.phases)
+        na, nb = layout[a][1], layout[b][1]
+        index = np.concatenate([na["y"][:, -1], na["v"][:, -1], nb["y"][:, 0], nb["v"][:, 0],
+                                lam[:, 0]])[:, None]
+        ny_a, ny_b = self.phases[a].ny, self.phases[b].ny
+        z = ca.SX.sym("z", index.shape[0])
+        targs = ca.vertsplit(z, np.cumsum([0, ny_a, ny_a, ny_b, ny_b, trn.n_lambda]).tolist()) + [p]
+        rows = _Rows()
+        rows.add(trn.residual(*targs), 0, 0)
+        for c in trn.constraints:
+            rows.add(c.fn(*targs), *c.bounds())
+        return rows.block(trn.name, z, p, index)
+
     def _build(self) -> None:
-        tr, V, ni, npar = self.tr, _Vars(), self.tr.n_inner, self.n_params
-        blocks: list[Block] = []
-        p = ca.SX.sym("p", npar)
-        terms_parts, layout = [], []
-
-        def column(ix: dict, k: int) -> np.ndarray:
-            return np.concatenate([ix[kind][:, k] for kind in KINDS])
-
-        def point_syms() -> tuple[ca.SX, list[ca.SX]]:
-            parts = [ca.SX.sym(kind, n) for kind, n in zip(KINDS, sizes.values())]
-            return ca.vertcat(*parts), parts + [p]
-
-        for i, ph in enumerate(self.phases):
-            N = ph.intervals
+        V, ni, npar = _Vars(), self.tr.n_inner, self.n_params
+        layout = []
+        for ph in self.phases:
             sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
             frac = V.add((1, 1), *ph.duration) if ph.free_duration else None
             box = {k: ph.bounds.get(k, (-np.inf, np.inf)) for k in KINDS}
-            node = {k: V.add((sizes[k], N + 1), *box[k]) for k in KINDS}
-            inner = {k: V.add((sizes[k], N * ni), *box[k]) for k in "auf"}
+            node = {k: V.add((sizes[k], ph.intervals + 1), *box[k]) for k in KINDS}
+            inner = {k: V.add((sizes[k], ph.intervals * ni), *box[k]) for k in "auf"}
             layout.append((frac, node, inner))
-            # the mesh intervals: one mapped block
-            fn, lb, ub = self._interval_function(ph, i)
-            pieces = ([frac.reshape(1, 1).repeat(N, 1)] if frac is not None else []) \
-                + [node[k][:, :-1] for k in KINDS] + [node[k][:, 1:] for k in KINDS] \
-                + [inner[k].reshape(sizes[k] * ni, N, order="F") for k in "auf"]
-            index = np.vstack(pieces)
-            z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2)
-            parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
-            tau = parts.pop(0) if frac is not None else w[1]
-            h = tau * self._period_fn(p) * w[0]
-            args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
-            g, cost, terms = fn(h, *args, p)
-            lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
-            n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
-            if n_as:  # the first interval's node 0 is the phase start: free these rows
-                r0 = lbg.shape[0] - n_as
-                lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
-            data = np.vstack([ph.widths, np.full(N, 0.0 if frac is not None else float(ph.duration))])
-            blocks.append(Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]),
-                                index, data, lbg, ubg))
-            terms_parts.append((ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data))
-            # the last node, and the constraints imposed at one node
-            zl, args = point_syms()
-            rows = _Rows()
-            rows.add(ph.dynamics(*args), 0, 0)
-            for c in ph.constraints:
-                if c.where in ("all", "after_start", "nodes", "end"):
-                    rows.add(c.fn(*args), *c.bounds())
-            blocks.append(rows.block(f"end_{ph.name}", zl, p, column(node, N)[:, None]))
-            for c in ph.constraints:
-                if c.where in ("start", "middle"):
-                    k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
-                    rows = _Rows()
-                    rows.add(c.fn(*args), *c.bounds())
-                    blocks.append(rows.block(f"{c.name}_{ph.name}", zl, p, column(node, k)[:, None]))
-
-        for i, trn in enumerate(self.transitions):
-            a, b = i, (i + 1) % len(self.phases)
-            lam = V.add((trn.n_lambda, 1))
-            na, nb = layout[a][1], layout[b][1]
-            index = np.concatenate([na["y"][:, -1], na["v"][:, -1], nb["y"][:, 0], nb["v"][:, 0],
-                                    lam[:, 0]])[:, None]
-            ny_a, ny_b = self.phases[a].ny, self.phases[b].ny
-            z = ca.SX.sym("z", index.shape[0])
-            targs = ca.vertsplit(z, np.cumsum([0, ny_a, ny_a, ny_b, ny_b, trn.n_lambda]).tolist()) + [p]
-            rows = _Rows()
-            rows.add(trn.residual(*targs), 0, 0)
-            for c in trn.constraints:
-                rows.add(c.fn(*targs), *c.bounds())
-            blocks.append(rows.block(trn.name, z, p, index))
+        lams = [V.add((trn.n_lambda, 1)) for trn in self.transitions]
+        p = ca.SX.sym("p", npar)
+        blocks: list[Block] = []
+        terms_parts = []
+        for i in range(len(self.phases)):
+            block, terms = self._interval_block(i, layout, p)
+            blocks += [block] + self._node_blocks(i, layout, p)
+            terms_parts.append(terms)
+        blocks += [self._transition_block(i, layout, lam, p) for i, lam in enumerate(lams)]
         free = [int(f[0, 0]) for f, _, _ in layout if f is not None]
         if free:
             z = ca.SX.sym("z", len(free))
