@@ -228,9 +228,10 @@ def cmd_verify(args: argparse.Namespace) -> int:
     model = BipedModel(knee, params)
     builder = GaitBuilder(model, get_gait(gait_name))
     thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
-                  "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance}
+                  "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance,
+                  "between_margin": -args.between_tolerance}
     rep = verify(model, Trajectory.from_columns(data), method, step, builder.coordinate_maps(step), thresholds,
-                 mu=builder.gait.constraints.mu)
+                 gait=builder.gait)
     for k, v in rep.figures.items():
         print(f"  {k:>20} {v: .3e}")
     if not rep.passed:
@@ -294,7 +295,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-contact-drift", type=positive_float("--max-contact-drift"),
                    default=THRESHOLDS["contact_drift"], help="contact position [m] and velocity [m/s]")
     s.add_argument("--margin-tolerance", type=positive_float("--margin-tolerance"),
-                   default=-THRESHOLDS["margin"], help="allowed violation of the inequality margins")
+                   default=-THRESHOLDS["margin"], help="allowed violation of the inequality margins "
+                   "at the collocation points")
+    s.add_argument("--between-tolerance", type=positive_float("--between-tolerance"),
+                   default=-THRESHOLDS["between_margin"],
+                   help="allowed violation of the geometric margins between the collocation points, "
+                        "on the transcription's interpolant [m or rad]")
     s.set_defaults(func=cmd_verify)
 
     s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")

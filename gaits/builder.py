@@ -255,6 +255,25 @@ class GaitBuilder:
             terms = w * (pos + neg + ENERGY_REGULARIZATION * u**2) / (self.weight * d)
         return ca.sum1(terms), terms
 
+    def _vertical_rates(self, points: tuple[str, ...]) -> ca.Function:
+        """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
+        velocities [m/s]."""
+        Xs = ca.SX.sym("Xs", 9)
+        rows = [ca.jacobian(self.model.point(n)(Xs)[1], Xs) for n in points]
+        return ca.Function("vertical_rates", [Xs], [ca.vertcat(*rows)])
+
+    def _swing_clearance(self, spec: PhaseSpec, args: list, heights: ca.SX) -> Constraint:
+        """heights − h_min(σ) ≥ 0 (:meth:`Constraints.required_clearance`), a timed constraint: σ is the point's fraction of
+        the swing, (Σ τ_j of the swing's earlier phases + s·τ_k) / Σ τ_j of its phases."""
+        k = self.gait.phases.index(spec)
+        swing = self.gait.swing_phases(k, "R")
+        s, tau = ca.SX.sym("s"), ca.SX.sym("tau", len(self.gait.phases))
+        before = sum((tau[j] for j in swing if j < k), ca.SX(0))
+        sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
+        need = self.gait.constraints.required_clearance(sigma)
+        fn = ca.Function("swing_clearance", args + [s, tau], [heights - need])
+        return Constraint("swing_clearance", fn, 0.0, timed=True)
+
     # -------------------------------------------------------------- phases
     def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
@@ -282,8 +301,8 @@ class GaitBuilder:
             feet = ca.Function("swing_sole", args, [ca.vertcat(heel_z, toe_z)])
             if c.ground:
                 cons.append(Constraint("swing_ground", feet, 0.0))
-            if c.clearance is not None:
-                cons.append(Constraint("swing_clearance", feet, c.clearance, where="middle"))
+            if c.clearance is not None:  # h ≥ h_min(σ) over the whole swing
+                cons.append(self._swing_clearance(spec, args, ca.vertcat(heel_z, toe_z)))
         theta = joint_angles(X)
         if c.knee_limit:
             cons.append(Constraint("knee_limit", ca.Function("knee", args, [theta[[1, 4]]]), 0.0))
@@ -365,9 +384,11 @@ class GaitBuilder:
         cons = self._wrench_constraints("impulse_R", lam[:3], args)
         if stays:
             cons += self._wrench_constraints("impulse_L", lam[3:], args)
-        elif c.liftoff_up:
-            Xs = ca.SX.sym("Xs", 9)
-            Jh = ca.Function("Jh", [Xs], [ca.vertcat(ca.jacobian(m.point("heel_L")(Xs)[1], Xs),
-                                                   ca.jacobian(m.point("toe_L")(Xs)[1], Xs))])
-            cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [Jh(Xm) @ dXp]), 0.0))
+        elif c.liftoff_up:  # heel and toe of the rear foot leave upwards
+            rates = self._vertical_rates(("heel_L", "toe_L"))
+            cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm) @ dXp]), 0.0))
+        if c.landing_down:  # the landing foot's heel and toe arrive from above
+            rates = self._vertical_rates(("heel_R", "toe_R"))
+            cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm) @ dXm]),
+                                   -np.inf, 0.0))
         return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons))

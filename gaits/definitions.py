@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
+
 CONTACTS = ("none", "flat", "heel", "toe")
 COSTS = ("torque", "energy", "joint-torque")
 
@@ -99,8 +101,17 @@ class Constraints:
     friction : |Fx| ≤ mu·Fz (and for impulses)
     mu : Coulomb friction coefficient [-]
     cop : centre of pressure inside the sole, −lp ≤ ξ ≤ Lp − lp, ξ = (M − hp·Fx)/Fz [m]
-    ground : swing heel and toe above the ground at every collocation point
-    clearance : swing heel and toe height at mid-step [m] (``None`` to switch off)
+    ground : heel and toe of every foot part off the ground at or above it, at every
+        collocation point
+    clearance : c [m], the swing clearance (``None`` to switch off): heel and toe of a foot
+        in the air stay at least :meth:`required_clearance` above the ground at every
+        collocation point of its swing, c over its middle and ramped to 0 at lift-off and
+        touchdown (:meth:`required_clearance`)
+    clearance_ramp : r, the fraction of the swing's duration at each end over which the
+        clearance rises from 0 to c [-]
+    landing_down : every point that touches down at an impact (heel and toe of a flat
+        landing) has a vertical velocity ≤ 0 just before it: no foot arrives skimming or
+        rising (zero, a soft landing, is allowed)
     knee_limit : no knee hyperextension, θ2 ≥ 0 and θ5 ≥ 0
     liftoff_up : the foot that leaves the ground at an impact moves up (heel and toe)
     ankle_range : |θ1|, |θ6| ≤ ankle_range [rad]; keeps the swing foot from spinning
@@ -117,7 +128,9 @@ class Constraints:
     mu: float = 0.7
     cop: bool = True
     ground: bool = True
-    clearance: float | None = 0.02
+    clearance: float | None = 0.01
+    clearance_ramp: float = 0.1
+    landing_down: bool = True
     knee_limit: bool = True
     liftoff_up: bool = True
     ankle_range: float | None = 0.8
@@ -127,10 +140,33 @@ class Constraints:
     def __post_init__(self) -> None:
         if not self.mu > 0:
             raise GaitError(f"mu: must be > 0, got {self.mu}")
+        if not 0 < self.clearance_ramp <= 0.5:
+            raise GaitError(f"clearance_ramp: must be in (0, 0.5], got {self.clearance_ramp}")
         for name in ("clearance", "ankle_range", "torque_bound", "joint_range"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")
+
+    def required_clearance(self, swing_fraction):
+        """Least height [m] of the heel and toe of a swinging foot at ``swing_fraction``
+        σ ∈ [0, 1] of its swing's duration (0 at lift-off, 1 at touchdown):
+
+            h_min(σ) = c·S(min(σ, 1 − σ, r) / r),   S(x) = 10x³ − 15x⁴ + 6x⁵,
+
+        with r = ``clearance_ramp``: c over the middle of the swing, σ ∈ [r, 1 − r], rising
+        from 0 at lift-off and falling to 0 at touchdown along the quintic smoothstep S
+        (S(0) = 0, S(1) = 1, S′ and S″ zero at both ends, so h_min is twice continuously
+        differentiable and a foot that lifts off or lands at rest can follow it).  The
+        profile is in the swing's time, not in the foot's position: a position profile lets
+        the foot linger on the ground where it lifted off or will land (on the ss gait at
+        0.3 m/s the swing heel stayed at 0.0 mm for over 10 % of the swing).  A swing that
+        spans several phases measures σ over all of them (:meth:`Gait.swing_phases`).
+        Works on numbers, arrays and CasADi expressions (returns a CasADi value).
+        """
+        if self.clearance is None:
+            raise GaitError("clearance: switched off (None), no profile")
+        x = ca.fmin(ca.fmin(swing_fraction, 1 - swing_fraction), self.clearance_ramp) / self.clearance_ramp
+        return self.clearance * x**3 * (10 - 15 * x + 6 * x**2)
 
 
 @dataclass(frozen=True)
@@ -154,6 +190,21 @@ class Gait:
         fixed = sum(p.time_share for p in self.phases if p.duration is None)
         if all(p.duration is None for p in self.phases) and abs(fixed - 1) > 1e-12:
             raise GaitError(f"{self.name}: fixed time shares must add up to 1")
+
+    def swing_phases(self, index: int, side: str = "R") -> tuple[int, ...]:
+        """Indices of the phases of the swing of foot ``side`` that phase ``index`` is in:
+        the run of consecutive phases with that foot in the air.  A swing never crosses
+        the step's end, which is the right foot's landing (and, relabeled, the rear foot's
+        lift-off)."""
+        air = [getattr(p, f"contact_{side}") == "none" for p in self.phases]
+        if not air[index]:
+            raise GaitError(f"{self.phases[index].name}: contact_{side} is on the ground, no swing")
+        first, last = index, index
+        while first > 0 and air[first - 1]:
+            first -= 1
+        while last < len(air) - 1 and air[last + 1]:
+            last += 1
+        return tuple(range(first, last + 1))
 
 
 SS = Gait(

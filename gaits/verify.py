@@ -15,8 +15,9 @@ KKT system below), never the transcription's own equations:
    impact map (the post-impact velocity error is reported);
 4. the dynamics residual between the collocation points, on the transcription's
    interpolant;
-5. contact drift and the margins of the unilateral, friction, CoP, clearance and knee
-   constraints.
+5. contact drift, every impact recomputed by the model's impact map, and the margin of
+   every constraint the gait imposes, from the model's own points (:mod:`gaits.margins`),
+   at the rows and, for the geometric ones, between them on the interpolant.
 """
 from __future__ import annotations
 
@@ -25,14 +26,21 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from gaits.definitions import Constraints
+from gaits.definitions import Gait
+from gaits.margins import impact_checks, row_margins
 from gaits.solve import GaitSolution, trajectory
 from models import BipedModel
 from ocp.transcription import make_transcription
 
-#: Documented default thresholds of ``biped verify`` (rad or m, and m for drift).
+#: Documented default thresholds of ``biped verify``: re-simulation errors [rad or m],
+#: contact drift [m, m/s], the impact's post-impact velocity against the model's impact
+#: map [m/s, rad/s], and the least margin of every constraint, at the collocation points
+#: (``margin``, in each constraint's unit) and on the interpolant between them
+#: (``between_margin``: the constraints are imposed at the points only, and between them
+#: the interpolant may cross a bound by its interpolation error, measured at most 5e-4 on
+#: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
-              "margin": -1e-6}
+              "impact_velocity": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
 PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop check
 #: CVODES in Adams mode with functional iteration: the re-simulated dynamics are not stiff,
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
@@ -147,95 +155,115 @@ def _phases(tr: Trajectory) -> list[np.ndarray]:
     return out
 
 
+def _contacts(tr: Trajectory, k: int) -> tuple[tuple[str, str], ...]:
+    """The contacts ((side, mode), …) that hold at row k."""
+    modes = (("L", str(tr.contact_L[k])), ("R", str(tr.contact_R[k])))
+    return tuple((side, mode) for side, mode in modes if mode != "none")
+
+
+def _footholds(model: BipedModel, step: float) -> dict[tuple[str, str], np.ndarray]:
+    """Where each contact point lies: the left footprint at the origin (ankle at (0, hp)
+    when flat), the rear right one at −d; a heel or toe where it is when its foot is flat."""
+    p, out = model.params, {}
+    for side, x0 in (("L", 0.0), ("R", -step)):
+        out[side, "flat"] = np.array([x0, p.hp])
+        out[side, "heel"] = np.array([x0 - p.lp, 0.0])
+        out[side, "toe"] = np.array([x0 + p.Lp - p.lp, 0.0])
+    return out
+
+
+def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, rows: np.ndarray,
+                     coordinate_map: tuple, figures: dict) -> list[tuple]:
+    """Local and open-loop re-simulation of each interval of a phase, and the dynamics
+    residual between its points; returns the configurations between the points
+    (X, contacts, t) on the transcription's interpolant."""
+    ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
+    contacts = _contacts(tr, rows[0])
+    sim, fwd = ver.interval_simulator(contacts, taus), ver.accelerations(contacts)
+    coords, state_map = list(coordinate_map[0]), coordinate_map[1]
+    contact = {"L": str(tr.contact_L[rows[0]]), "R": str(tr.contact_R[rows[0]])}
+    nodes, between = rows[::ni + 1], []
+    x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
+    for a, b in zip(nodes[:-1], nodes[1:]):
+        h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
+        pu = np.r_[U.ravel(order="F"), h]
+        xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
+        figures["local_error"] = max(figures["local_error"], np.abs(xf[:9] - tr.X[b]).max())
+        if np.all(np.isfinite(x_open)):
+            try:
+                x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
+            except RuntimeError:  # the unstable open loop may leave the feasible region
+                x_open = np.full(18, np.nan)
+            figures["open_loop_phase_drift"] = max(figures["open_loop_phase_drift"],
+                                                   np.abs(x_open[:9] - tr.X[b]).max())
+        y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
+        for s in (0.25, 0.75):  # the model's accelerations vs the interpolant's
+            w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
+            ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
+                                           list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
+            Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
+            ddX_model = np.array(fwd(Xs, dXs, U @ w)[0]).ravel()
+            residual = np.abs(np.array(model.D(Xs)) @ (ddX_interp - ddX_model)).max()
+            figures["midpoint_residual"] = max(figures["midpoint_residual"], residual)
+            between.append((Xs, contact, tr.t[a] + s * h))
+    return between
+
+
+def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
+    """Largest |p_c − p_c,ref| [m] and |Ac·Ẋ| [m/s] of the contacts that hold, over rows."""
+    ref, drift = _footholds(model, step), 0.0
+    for k in rows:
+        for side, mode in _contacts(tr, k):
+            pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel()
+            vel = np.array(model.contact_jacobian(side, mode)(tr.X[k])) @ tr.dX[k]
+            drift = max(drift, np.abs(pos - ref[side, mode]).max(), np.abs(vel).max())
+    return drift
+
+
 def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
            coordinate_maps: dict[str, tuple[tuple[int, ...], ca.Function]],
-           thresholds: dict | None = None, closed_loop: bool = True,
-           mu: float = Constraints.mu) -> Report:
+           thresholds: dict | None = None, closed_loop: bool = True, *, gait: Gait) -> Report:
     """Run every check on ``tr``; ``report.passed`` is False when a threshold is exceeded.
 
-    ``mu`` is the gait's friction coefficient (default: that of :class:`Constraints`).
+    ``gait`` is the gait the rows claim to be: its transitions say where the impacts are,
+    and its :class:`Constraints` which margins are checked (a switched-off constraint is not
+    judged), with their values (μ, clearance, ranges, torque bound).
     ``coordinate_maps`` gives per phase name the indices in X of the phase's coordinates y
     and its map (y, ẏ, ÿ) → (X, Ẋ, Ẍ) (:meth:`gaits.builder.GaitBuilder.coordinate_maps`),
     through which the transcription's own interpolant of y gives the states between the
     points (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
     """
     lim = dict(THRESHOLDS, **(thresholds or {}))
-    scheme = make_transcription(method)
-    ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
-    ver, rep, p = Verifier(model), Report(), model.params
-    local, drift, residual, worst_cl, open_drift = 0.0, 0.0, 0.0, 0.0, 0.0
-    margins = {k: np.inf for k in ("normal", "friction", "cop", "clearance", "knee")}
-    ref = {("L", "flat"): np.array([0.0, p.hp]), ("R", "flat"): np.array([-step, p.hp]),  # ankles
-           ("L", "heel"): np.array([-p.lp, 0.0]), ("L", "toe"): np.array([p.Lp - p.lp, 0.0])}
-    x_end = None
-    for rows in _phases(tr):
-        contacts = (("L", str(tr.contact_L[rows[0]])),) \
-            + ((("R", "flat"),) if tr.contact_R[rows[0]] == "flat" else ())
-        sim = ver.interval_simulator(contacts, taus)
-        fwd = ver.accelerations(contacts)
-        coords, state_map = coordinate_maps[tr.phase[rows[0]]]
-        coords = list(coords)
-        nodes = rows[::ni + 1]
-        x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
-        for a, b in zip(nodes[:-1], nodes[1:]):
-            h = tr.t[b] - tr.t[a]
-            U = tr.G[a:b + 1].T
-            pu = np.r_[U.ravel(order="F"), h]
-            xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
-            local = max(local, np.abs(xf[:9] - tr.X[b]).max())
-            if np.all(np.isfinite(x_open)):
-                try:
-                    x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
-                except RuntimeError:  # the unstable open loop may leave the feasible region
-                    x_open = np.full(18, np.nan)
-                open_drift = max(open_drift, np.abs(x_open[:9] - tr.X[b]).max())
-            # residual between the points: the model's accelerations vs the interpolant's
-            y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
-            for s in (0.25, 0.75):
-                w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
-                ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
-                                               list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
-                Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
-                G = U @ w
-                ddX_model = np.array(fwd(Xs, dXs, G)[0]).ravel()
-                D = np.array(model.D(Xs))
-                residual = max(residual, np.abs(D @ (ddX_interp - ddX_model)).max())
-        for k in rows:
-            X, dX = tr.X[k], tr.dX[k]
-            for (side, mode), F in zip(contacts, (tr.FL[k], tr.FR[k])):
-                pos = np.array(model.contact_point(side, mode)(X)).ravel()
-                vel = np.array(model.contact_jacobian(side, mode)(X)) @ dX
-                drift = max(drift, np.abs(pos - ref[side, mode]).max(), np.abs(vel).max())
-                Fx, Fz, M = F
-                margins["normal"] = min(margins["normal"], Fz)
-                margins["friction"] = min(margins["friction"], mu * Fz - abs(Fx))
-                if mode == "flat":
-                    xi = M - p.hp * Fx
-                    margins["cop"] = min(margins["cop"], xi + p.lp * Fz, (p.Lp - p.lp) * Fz - xi)
-                else:  # the rest of the sole above the ground
-                    rest = "toe_L" if mode == "heel" else "heel_L"
-                    margins["clearance"] = min(margins["clearance"], float(model.point(rest)(X)[1]))
-            if len(contacts) == 1:
-                margins["clearance"] = min(margins["clearance"], float(model.point("heel_R")(X)[1]),
-                                           float(model.point("toe_R")(X)[1]))
-            margins["knee"] = min(margins["knee"], X[2] - X[1], X[3] - X[4])
+    scheme, ver, rep = make_transcription(method), Verifier(model), Report()
+    figures = dict(local_error=0.0, open_loop_phase_drift=0.0, midpoint_residual=0.0)
+    drift, worst_cl, between, x_end = 0.0, 0.0, [], None
+    phase_rows = _phases(tr)
+    for rows in phase_rows:
+        between += _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
+                                    figures)
+        drift = max(drift, _contact_drift(model, tr, rows, step))
         if closed_loop:  # phases chained: each starts where the simulated previous one ended
+            fwd = ver.accelerations(_contacts(tr, rows[0]))
             err, x_end = _closed_loop(ver, fwd, tr, rows, x_end if rows[0] else None)
             worst_cl = max(worst_cl, err)
-    rep.check("local_error", local, lim["local_error"])
-    rep.check("contact_drift", drift, lim["contact_drift"])
-    rep.figures["midpoint_residual"] = float(residual)
-    rep.figures["open_loop_phase_drift"] = float(open_drift)  # information only: walking is unstable
+    margins = row_margins(model, gait, tr, between)
+    impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
+    rep.check("local_error", figures["local_error"], lim["local_error"])
+    rep.check("contact_drift", max([drift, impact_errors.get("touchdown_position", 0.0)]),
+              lim["contact_drift"])
+    rep.check("impact_velocity_error", impact_errors.get("impact_velocity", 0.0), lim["impact_velocity"])
+    rep.figures["midpoint_residual"] = float(figures["midpoint_residual"])
+    # information only: walking is unstable
+    rep.figures["open_loop_phase_drift"] = float(figures["open_loop_phase_drift"])
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
-        # through the impact map: the simulated pre-impact state, landing flat on the right foot
-        other = "flat" if tr.contact_R[0] == "flat" else None
-        dXp = np.array(model.impact_map("R", "flat", other)(x_end[:9], x_end[9:])[0]).ravel()
+        last = gait.transitions[-1]  # the simulated pre-impact state through the impact map
+        dXp = np.array(model.impact_map("R", last.landing, last.other)(x_end[:9], x_end[9:])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
-    for k, v in margins.items():
-        if np.isfinite(v):
-            rep.check(f"margin_{k}", v, lim["margin"], below=False)
+    for k, v in sorted({**margins, **impact_margins}.items()):
+        rep.check(f"margin_{k}", v, lim["between_margin" if k.startswith("between_") else "margin"],
+                  below=False)
     return rep
 
 
@@ -249,7 +277,7 @@ def verify_solution(sol: GaitSolution, tr: Trajectory | None = None, **kw) -> Re
     tr = Trajectory.from_solution(trajectory(sol)) if tr is None else tr
     try:
         return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step),
-                      mu=sol.gait.constraints.mu, **kw)
+                      gait=sol.gait, **kw)
     except RuntimeError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         return Report(passed=False, failures=[f"re-simulation: the integrator gave up ({first})"])

@@ -11,7 +11,7 @@ from biped.cli import main
 from gaits.definitions import get_gait
 from gaits.guess import STARTS
 from gaits.solve import GaitSolver, trajectory
-from gaits.verify import Trajectory, verify_solution
+from gaits.verify import THRESHOLDS, Trajectory, verify_solution
 
 
 @pytest.fixture(scope="module")
@@ -33,9 +33,9 @@ def test_contact_and_margins_hold(solved):
     sol, tr = solved[24]
     rep = _verify(sol, tr, closed_loop=False)
     assert rep.figures["contact_drift"] < 1e-9
-    for k, v in rep.figures.items():
-        if k.startswith("margin_"):
-            assert v >= -1e-6, k
+    for k, v in rep.figures.items():  # at the rows; between them 24 intervals are too coarse
+        if k.startswith("margin_") and not k.startswith("margin_between_"):
+            assert v >= THRESHOLDS["margin"], k
 
 
 def test_local_error_converges_at_the_transcription_order(solved):
@@ -67,7 +67,7 @@ def test_verify_cli(tmp_path, capsys):
     assert v["open_loop_phase_drift"] >= v["local_error"]  # errors accumulate without feedback
     capsys.readouterr()
     assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1",
-                 "--max-closed-loop-error", "1"]) == 0
+                 "--max-closed-loop-error", "1", "--between-tolerance", "1"]) == 0
     assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1e-12"]) == 1
     assert "local_error" in capsys.readouterr().err
     (tmp_path / "g.json").unlink()

@@ -1,0 +1,191 @@
+"""The gait's constraints re-checked on its rows, from the model's own points and maps.
+
+Each margin is ≥ 0 where its constraint holds (negative: violated), in the constraint's
+own unit, and only the constraints that the gait imposes (its :class:`Constraints`
+switches) are checked.  Nothing here reuses the builder's expressions: the points come
+from :class:`models.BipedModel`, the centre of pressure from its definition, and the
+impulses from the model's impact map applied to the pre-impact row.
+
+Margins [unit]
+--------------
+normal [N]        Fz of every foot on the ground
+friction [N]      μ·Fz − |Fx|
+cop [N·m]         (x_c − x_heel)·Fz and (x_toe − x_c)·Fz, x_c the point of the ground where
+                  the moment of the contact wrench vanishes
+ground [m]        height of every heel and toe not on the ground, at the rows and between
+clearance [m]     h − h_min(σ) of the swing heel and toe, σ the fraction of the swing's
+                  duration (:meth:`Constraints.required_clearance`)
+between_*         the geometric margins on the transcription's interpolant between rows
+knee [rad]        knee flexion θ2, θ5
+ankle_range [rad] range − |θ1|, range − |θ6|
+joint_range [rad] range − |θi|
+torque [N·m]      bound − |Γi|
+reach [m²]        (REACH·2·l2)² − |w|², w the knee-to-knee vector of a closed double support
+touchdown [m/s]   −ż of each landing point just before an impact
+liftoff [m/s]     ż of each point of a foot that leaves at an impact, just after it
+impulse_*         normal, friction and CoP of the impact impulses [N·s, N·m·s]
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from gaits.definitions import Constraints, Gait
+from models import BipedModel
+from models.kinematics import REACH, joint_angles, knee_gap
+
+if TYPE_CHECKING:
+    from gaits.verify import Trajectory
+
+SIDES = ("L", "R")
+
+
+def _z_rate(model: BipedModel, name: str, X: np.ndarray, dX: np.ndarray) -> float:
+    """Vertical velocity [m/s] of the model's point ``name`` at (X, Ẋ), by its Jacobian."""
+    Xs = ca.SX.sym("X", 9)
+    J = ca.jacobian(model.point(name)(Xs)[1], Xs)
+    return float(ca.Function("Jz", [Xs], [J])(X) @ dX)
+
+
+def points(model: BipedModel, X: np.ndarray) -> dict[str, np.ndarray]:
+    """The model's named points [m] at configuration X, each as (x, z)."""
+    return {k: np.array(v).ravel() for k, v in model.points.call({"X": X}).items()}
+
+
+def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: np.ndarray,
+                   F: np.ndarray) -> dict[str, float]:
+    """Normal, friction and (flat foot) CoP margins of a contact force or impulse F.
+
+    For a flat foot F = (Fx, Fz, M) acts at the ankle a, M about it; the moment about a
+    ground point (x_c, 0) is M + (a_x − x_c)·Fz − a_z·Fx, which vanishes at
+    x_c = a_x + (M − a_z·Fx)/Fz; the margins are (x_c − x_heel)·Fz and (x_toe − x_c)·Fz.
+    """
+    Fx, Fz = float(F[0]), float(F[1])
+    out, pts = {}, points(model, X)
+    if c.unilateral:
+        out["normal"] = Fz
+    if c.friction:
+        out["friction"] = c.mu * Fz - abs(Fx)
+    if c.cop and mode == "flat":
+        a = pts[f"ankle_{side}"]
+        moment = float(F[2]) - a[1] * Fx  # (x_c − a_x)·Fz
+        heel, toe = pts[f"heel_{side}"][0], pts[f"toe_{side}"][0]
+        out["cop"] = min((a[0] - heel) * Fz + moment, (toe - a[0]) * Fz - moment)
+    return out
+
+
+def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact: dict[str, str],
+                      swing_fraction: dict[str, float]) -> dict[str, float]:
+    """Margins of the constraints on one configuration X with contacts {side: mode}; a foot
+    in the air is at ``swing_fraction[side]`` of its swing."""
+    out: dict[str, float] = {}
+    pts = points(model, X)
+    for side in SIDES:
+        mode = contact[side]
+        off = {"none": ("heel", "toe"), "heel": ("toe",), "toe": ("heel",), "flat": ()}[mode]
+        heights = [pts[f"{n}_{side}"][1] for n in off]
+        if c.ground and heights:
+            out["ground"] = min(heights)
+        if mode == "none" and c.clearance is not None:
+            need = float(c.required_clearance(swing_fraction[side]))
+            out["clearance"] = min(heights) - need
+    theta = np.array(joint_angles(X)).ravel()
+    if c.knee_limit:
+        out["knee"] = min(theta[1], theta[4])
+    if c.ankle_range is not None:
+        out["ankle_range"] = c.ankle_range - max(abs(theta[0]), abs(theta[5]))
+    if c.joint_range is not None:
+        out["joint_range"] = c.joint_range - np.abs(theta).max()
+    if contact["L"] == "flat" and contact["R"] == "flat":
+        p = model.params
+        w = np.array(knee_gap(p, ca.DM(pts["ankle_L"]), ca.DM(pts["ankle_R"]), X[1], X[4])).ravel()
+        out["reach"] = (REACH * 2 * p.l2) ** 2 - float(w @ w)
+    return out
+
+
+def _merge(into: dict[str, float], new: dict[str, float], prefix: str = "") -> None:
+    for k, v in new.items():
+        into[prefix + k] = min(into.get(prefix + k, np.inf), v)
+
+
+def swing_windows(tr: Trajectory, side: str) -> list[tuple[float, float]]:
+    """(lift-off, touchdown) times [s] of each run of rows with foot ``side`` in the air."""
+    air = np.asarray(tr.__dict__[f"contact_{side}"]) == "none"
+    out, k = [], 0
+    while k < len(air):
+        if air[k]:
+            j = k
+            while j + 1 < len(air) and air[j + 1]:
+                j += 1
+            out.append((float(tr.t[k]), float(tr.t[j])))
+            k = j
+        k += 1
+    return out
+
+
+def _swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
+    out = {}
+    for side, spans in windows.items():
+        for t0, t1 in spans:
+            if t0 <= t <= t1 and t1 > t0:
+                out[side] = (t - t0) / (t1 - t0)
+    return out
+
+
+def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
+                between: list[tuple[np.ndarray, dict[str, str], float]] = ()) -> dict[str, float]:
+    """Worst margin of each imposed path constraint over the rows of ``tr`` and, for the
+    geometric ones, the configurations ``between`` them ((X, contacts, t) triples)."""
+    c, out = gait.constraints, {}
+    windows = {side: swing_windows(tr, side) for side in SIDES}
+    for k in range(len(tr.t)):
+        contact = {"L": str(tr.contact_L[k]), "R": str(tr.contact_R[k])}
+        sigma = _swing_fraction(windows, tr.t[k])
+        _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma))
+        for side, F in (("L", tr.FL[k]), ("R", tr.FR[k])):
+            if contact[side] != "none":
+                _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F))
+        if c.torque_bound is not None:
+            _merge(out, {"torque": c.torque_bound - np.abs(tr.G[k]).max()})
+    for X, contact, t in between:
+        _merge(out, geometric_margins(model, c, X, contact, _swing_fraction(windows, t)), "between_")
+    return out
+
+
+def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
+                  phase_rows: list[np.ndarray]) -> tuple[dict[str, float], dict[str, float]]:
+    """Every impact recomputed with ``model.impact_map`` from the pre-impact row.
+
+    Returns (margins, errors): the touchdown, lift-off and impulse margins, and the errors
+    ``impact_velocity`` [m/s, rad/s] (|P·Ẋ⁺ − Ẋ of the next row|, P the relabeling of the
+    step's closing impact) and ``touchdown_position`` [m, rad] (the landing foot's contact
+    coordinates against the front footprint: ankle at (d, hp) and flat, or the heel or toe
+    where they lie when the foot is flat there).
+    """
+    c, p, margins, errors = gait.constraints, model.params, {}, {}
+    P = np.array(model.relabel())
+    n = len(gait.phases)
+    for i, trn in enumerate(gait.transitions):
+        if trn.kind != "impact":
+            continue
+        a, b = phase_rows[i][-1], phase_rows[(i + 1) % n][0]
+        Xm, dXm = tr.X[a], tr.dX[a]
+        dXp, lam_R, lam_L = (np.array(v).ravel() for v in
+                             model.impact_map("R", trn.landing, trn.other)(Xm, dXm))
+        closing = i == n - 1
+        _merge(errors, {"impact_velocity": float(np.abs((P @ dXp if closing else dXp) - tr.dX[b]).max())})
+        target = {"flat": [step, p.hp], "heel": [step - p.lp, 0.0], "toe": [step + p.Lp - p.lp, 0.0]}
+        pos = np.array(model.contact_point("R", trn.landing)(Xm)).ravel() - target[trn.landing]
+        tilt = [Xm[5]] if trn.landing == "flat" else []
+        _merge(errors, {"touchdown_position": float(np.abs(np.r_[pos, tilt]).max())})
+        _merge(margins, wrench_margins(model, c, "R", trn.landing, Xm, lam_R), "impulse_")
+        if trn.other is not None:
+            _merge(margins, wrench_margins(model, c, "L", trn.other, Xm, lam_L), "impulse_")
+        elif c.liftoff_up:
+            _merge(margins, {"liftoff": min(_z_rate(model, f"{n_}_L", Xm, dXp) for n_ in ("heel", "toe"))})
+        if c.landing_down:
+            landing = ("heel", "toe") if trn.landing == "flat" else (trn.landing,)
+            _merge(margins, {"touchdown": min(-_z_rate(model, f"{n_}_R", Xm, dXm) for n_ in landing)})
+    return margins, errors
