@@ -160,16 +160,110 @@ def test_rolling_knee_tends_to_classical_knee(models, params, name):
     assert errs[1] < 0.2 * errs[0] and errs[2] < 0.2 * errs[1]
 
 
-def test_rolling_knee_B_scales_knee_columns(models, params):
+def test_classical_knee_B_is_the_joint_angle_jacobian(models):
+    """CK: B = (∂θ/∂X)ᵀ with θ = [q1−q0, q2−q1, q6−q2, q6−q3, q3−q4, q4−q5], written out."""
     X, _ = random_state(np.random.default_rng(5))
-    Bc, Br = arr(models["CK"].B(X)), arr(models["RK"].B(X))
-    ratio = params.r1 / (params.r1 + params.r2)
-    scale = np.array([1, ratio, 1, 1, ratio, 1])
-    np.testing.assert_allclose(Br, Bc * scale, atol=1e-15)
     theta_jac = np.array([[-1, 1, 0, 0, 0, 0, 0, 0, 0], [0, -1, 1, 0, 0, 0, 0, 0, 0],
                           [0, 0, -1, 0, 0, 0, 1, 0, 0], [0, 0, 0, -1, 0, 0, 1, 0, 0],
                           [0, 0, 0, 1, -1, 0, 0, 0, 0], [0, 0, 0, 0, 1, -1, 0, 0, 0]])
-    np.testing.assert_array_equal(Bc, theta_jac.T)
+    np.testing.assert_array_equal(arr(models["CK"].B(X)), theta_jac.T)
+
+
+# ------------------------------------------- RK transmission, from the geometry
+# These tests rebuild the rolling knee from the model's points and the definitions of
+# docs/model.md only: they never use the ratio r1/(r1+r2) of models.kinematics.
+#: (thigh, shin) indices in X of each leg, from the coordinate convention.
+THIGH_SHIN = {"L": (2, 1), "R": (3, 4)}
+
+
+def _e(q: float) -> np.ndarray:
+    """Leg unit vector e(q) = (sin q, −cos q)."""
+    return np.array([np.sin(q), -np.cos(q)])
+
+
+def _cross(omega: float, r: np.ndarray) -> np.ndarray:
+    """ω × r in the plane [m/s]: ω·(−r_z, r_x) for a rate ω [rad/s] about the plane normal."""
+    return omega * np.array([-r[1], r[0]])
+
+
+def _point(model: BipedModel, name: str, X: np.ndarray) -> np.ndarray:
+    return arr(model.point(name)(X)).ravel()
+
+
+def _circle_centres(model: BipedModel, X: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
+    """(C2, C1) [m]: C2 = hip + (l2 − r2)·e(q_thigh), C1 = ankle − (l1 − r1)·e(q_shin)."""
+    p, (thigh, shin) = model.params, THIGH_SHIN[side]
+    c2 = _point(model, "hip", X) + (p.l2 - p.r2) * _e(X[thigh])
+    c1 = _point(model, f"ankle_{side}", X) - (p.l1 - p.r1) * _e(X[shin])
+    return c2, c1
+
+
+def _rate(f, X: np.ndarray, dX: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """d/dt f(X) along Ẋ = dX by a central difference: (f(X + ε·dX) − f(X − ε·dX))/(2ε)."""
+    return (np.asarray(f(X + eps * dX)) - np.asarray(f(X - eps * dX))) / (2 * eps)
+
+
+@pytest.mark.parametrize("side", ["L", "R"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_rolling_knee_circles_touch_at_the_knee_point(models, seed, side):
+    """|C1 − C2| = r1 + r2, and the contact point K = knee is on C2C1 at r2 from C2."""
+    m, p = models["RK"], models["RK"].params
+    X, _ = random_state(np.random.default_rng(seed))
+    c2, c1 = _circle_centres(m, X, side)
+    u = c1 - c2
+    assert np.linalg.norm(u) == pytest.approx(p.r1 + p.r2, rel=1e-12)
+    K = _point(m, f"knee_{side}", X)
+    np.testing.assert_allclose(K, c2 + p.r2 * u / np.linalg.norm(u), atol=1e-14)
+
+
+@pytest.mark.parametrize("side", ["L", "R"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_rolling_knee_rolls_without_slipping(models, seed, side):
+    """The thigh's and the shin's material points at K move alike:
+
+        v_C2 + q̇_thigh × (K − C2) = v_C1 + q̇_shin × (K − C1)   [m/s],
+
+    with v_C2, v_C1 central differences of the centres along Ẋ (error O(ε²) ≈ 1e-11)."""
+    m, (thigh, shin) = models["RK"], THIGH_SHIN[side]
+    X, dX = random_state(np.random.default_rng(seed))
+    c2, c1 = _circle_centres(m, X, side)
+    K = _point(m, f"knee_{side}", X)
+    v2 = _rate(lambda x: _circle_centres(m, x, side)[0], X, dX)
+    v1 = _rate(lambda x: _circle_centres(m, x, side)[1], X, dX)
+    on_thigh = v2 + _cross(dX[thigh], K - c2)
+    on_shin = v1 + _cross(dX[shin], K - c1)
+    np.testing.assert_allclose(on_thigh, on_shin, rtol=0, atol=1e-8)
+    assert np.linalg.norm(on_thigh - _rate(lambda x: _point(m, f"knee_{side}", x), X, dX)) > 1e-3, \
+        "the contact point itself moves along the circles, unlike the material points"
+
+
+def _motor_angles(model: BipedModel, X: np.ndarray) -> np.ndarray:
+    """The six motor angles φ [rad] from the definitions, not from models.kinematics.
+
+    Ankles and hips: the relative angles q1−q0, q6−q2, q6−q3, q4−q5.  Knees: the motor turns
+    the thigh relative to what the shin side of the joint is, signed like θ_knee (flexion
+    positive): CK q_thigh − q_shin; RK q_thigh − γ, with γ the angle of the bar C2 → C1 read
+    from the geometry, C1 − C2 = |C1 − C2|·e(γ), i.e. γ = atan2(u_x, −u_z).
+    """
+    q = X
+    phi = np.array([q[1] - q[0], q[2] - q[1], q[6] - q[2], q[6] - q[3], q[3] - q[4], q[4] - q[5]])
+    if model.knee == "RK":
+        for col, side in ((1, "L"), (4, "R")):
+            c2, c1 = _circle_centres(model, X, side)
+            u = c1 - c2
+            phi[col] = X[THIGH_SHIN[side][0]] - np.arctan2(u[0], -u[1])
+    return phi
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_motor_power_is_virtual_work_of_B(model, seed):
+    """For each motor i alone (Γ = Γi·e_i): the motor's power Γi·φ̇i equals the power of its
+    generalized force, (B·Γ)ᵀ·Ẋ [W]; φ̇ by central differences of :func:`_motor_angles` along
+    Ẋ.  For RK this is the transmission φ_knee = q_thigh − γ of the bar, from the geometry."""
+    X, dX = random_state(np.random.default_rng(seed))
+    B = arr(model.B(X))
+    phi_dot = _rate(lambda x: _motor_angles(model, x), X, dX)
+    np.testing.assert_allclose(B.T @ dX, phi_dot, rtol=0, atol=1e-8)
 
 
 # ------------------------------------------------------------- random params
