@@ -139,18 +139,28 @@ def report_Q_CK(X, p):
 
 
 def report_B(knee, p):
-    """B = (∂θ/∂Xe)ᵀ (9×6); for RK the knee columns carry r1/(r1+r2).
+    """The report's control matrix B (9×6), transcribed term by term with signs restored.
 
-    The report's printed B came out of the extraction scrambled, so this is built
-    from θ = [q1-q0, q2-q1, q6-q2, q6-q3, q3-q4, q4-q5] directly.
+    The report prints Bᵀ (rows Γ1…Γ6, columns q0…q6, xH, zH) with every minus sign lost and
+    the column positions scrambled by the extraction; per ``docs/model.md`` each row is the
+    gradient of its joint angle θ = [q1−q0, q2−q1, q6−q2, q6−q3, q3−q4, q4−q5], and for RK the
+    knee rows carry the printed factor k = r1/(r1+r2).  Written out here as literal entries
+    (not built from the code's convention), so a wrong column, sign or ratio in the model
+    shows up as a mismatch.
     """
-    B = np.zeros((9, 6))
-    for col, (plus, minus) in enumerate(((1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5))):
-        B[plus, col], B[minus, col] = 1.0, -1.0
+    k = 1.0
     if knee == "RK":
         v = p.as_dict()
-        B[:, [1, 4]] *= v["r1"] / (v["r1"] + v["r2"])
-    return B
+        k = v["r1"] / (v["r1"] + v["r2"])  # printed in the report's RK knee rows
+    #                q0   q1   q2   q3   q4   q5   q6  xH  zH
+    Bt = np.array([[-1,   1,   0,   0,   0,   0,   0,  0,  0],   # Γ1 left ankle
+                   [0,   -k,   k,   0,   0,   0,   0,  0,  0],   # Γ2 left knee
+                   [0,    0,  -1,   0,   0,   0,   1,  0,  0],   # Γ3 left hip
+                   [0,    0,   0,  -1,   0,   0,   1,  0,  0],   # Γ4 right hip
+                   [0,    0,   0,   k,  -k,   0,   0,  0,  0],   # Γ5 right knee
+                   [0,    0,   0,   0,   1,  -1,   0,  0,  0]],  # Γ6 right ankle
+                  dtype=float)
+    return Bt.T
 
 
 def report_Ac(knee, side, mode, X, p):
