@@ -10,15 +10,18 @@ from tests.conftest import random_state
 
 MODES = ("flat", "heel", "toe")
 CASES = [(side, mode, other) for side in "LR" for mode, other in itertools.product(MODES, (None,) + MODES)]
+#: A fixed integer seed per case (hash() of a tuple with strings is salted per process, so
+#: it gave every run other states and a failure could not be reproduced).
+SEEDED = [(seed, *case) for seed, case in enumerate(CASES)]
 
 
 def arr(x) -> np.ndarray:
     return np.array(x, dtype=float)
 
 
-@pytest.mark.parametrize("side,mode,other", CASES)
-def test_impact_map(model, side, mode, other):
-    X, dXm = random_state(np.random.default_rng(hash((side, mode, other)) % 2**32))
+@pytest.mark.parametrize("seed,side,mode,other", SEEDED)
+def test_impact_map(model, seed, side, mode, other):
+    X, dXm = random_state(np.random.default_rng(seed))
     dXp, imp, imp_other = (arr(v) for v in model.impact_map(side, mode, other)(X, dXm))
     dXp = dXp.ravel()
     other_side = "R" if side == "L" else "L"
