@@ -82,13 +82,10 @@ def test_contacts_hold_and_forces_are_admissible(solutions, knee, gait):
         else:  # turning about the toe: the heel stays above the ground
             rest = "toe_L" if mode == "heel" else "heel_L"
             assert float(m.point(rest)(X)[1]) >= -1e-7
-        for foot_mode, F in feet:
-            Fx, Fz, M = F
+        for _, F in feet:  # the centre of pressure: test_centre_of_pressure_lies_under_the_sole
+            Fx, Fz, _ = F
             assert Fz >= -1e-7
-            assert abs(Fx) <= 0.7 * Fz + 1e-7
-            if foot_mode == "flat":
-                xi_F = M - p.hp * Fx
-                assert -p.lp * Fz - 1e-7 <= xi_F <= (p.Lp - p.lp) * Fz + 1e-7
+            assert abs(Fx) <= 0.7 * Fz + 1e-7  # |Fx| ≤ μ·Fz, μ = 0.7 (README)
         if tr["contact_R"][k] == "none":
             for pt in ("heel_R", "toe_R"):
                 assert float(m.point(pt)(X)[1]) >= -1e-7
@@ -253,3 +250,117 @@ def test_a_torque_solution_warm_starts_the_energy_nlp_with_its_power_split(solut
     np.testing.assert_array_equal(u[:, :6], tr["G"])
     np.testing.assert_allclose(u[:, 6:12] - u[:, 12:], power, atol=1e-9 * np.abs(power).max())
     assert np.all(u[:, 6:] >= 0) and np.all(np.minimum(u[:, 6:12], u[:, 12:]) == 0)
+
+
+# ------------------------------------------------- impacts against the impact map
+def _pre_impact(sol):
+    """(X⁻, Ẋ⁻): the last row of the last phase, the state just before touchdown."""
+    tr = trajectory(sol)
+    return tr["X"][-1], tr["dX"][-1]
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", GAITS)
+def test_solved_impact_is_the_models_impact_map(solutions, knee, gait):
+    """The NLP's impact equals ``model.impact_map`` applied to the pre-impact state:
+
+        D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Ac_Rᵀ·Λ_R [+ Ac_Lᵀ·Λ_L],   Ac·Ẋ⁺ = 0,
+
+    solved by the model independently of the transcription; Ẋ⁺ of the solution is the next
+    step's first row relabeled back (P), Λ the transition's multipliers [N·s, N·m·s]."""
+    sol = solutions[knee, gait]
+    (tr_spec,) = [t for t in sol.gait.transitions if t.kind == "impact"]
+    X, dX = _pre_impact(sol)
+    dXp, lam_R, lam_L = (np.array(v).ravel() for v in sol.model.impact_map("R", "flat", tr_spec.other)(X, dX))
+    (imp,) = impacts(sol)
+    P = np.array(sol.model.relabel())
+    np.testing.assert_allclose(P @ trajectory(sol)["dX"][0], dXp, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(imp["dX_plus"], dXp, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(imp["impulse_R"], lam_R, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(imp["impulse_L"], lam_L, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("other", [None, "flat"])
+def test_impact_transition_vanishes_on_the_impact_map(solutions, knee, other):
+    """The builder's impact transition is zero at the impact map's post-impact state.
+
+    The ds-ss optimum lands with zero impulses, so its own impact cannot tell whether the
+    momentum equation holds both feet's impulses; this evaluates the transition residual at
+    the ss optimum's touchdown, where the inelastic map with the rear foot staying flat gives
+    nonzero impulses under both feet (see :func:`test_why_ds_ss_lands_softly`)."""
+    X, dX = _pre_impact(solutions[knee, "ss"])
+    sol = solutions[knee, "ss" if other is None else "ds-ss"]
+    b, gait = sol.builder, sol.gait
+    i = next(k for k, t in enumerate(gait.transitions) if t.kind == "impact")
+    before, after = gait.phases[i], gait.phases[(i + 1) % len(gait.phases)]
+    tr = b.transition(gait.transitions[i], "impact", before, after)
+    dXp, lam_R, lam_L = (np.array(v).ravel() for v in sol.model.impact_map("R", "flat", other)(X, dX))
+    assert np.abs(lam_R).max() > 1.0 and (other is None or np.abs(lam_L).max() > 1.0)
+    P = np.array(sol.model.relabel())
+    cm, cp = list(b.chart(before).coords), list(b.chart(after).coords)
+    res = np.array(tr.residual(X[cm], dX[cm], (P @ X)[cp], (P @ dXp)[cp], np.r_[lam_R, lam_L],
+                         b.nlp_parameters(sol.task))).ravel()
+    np.testing.assert_allclose(res, 0, atol=1e-10)
+
+
+# ------------------------------------------------- wrenches, from their definitions
+def _centre_of_pressure_times_Fz(m, X, F, side):
+    """c·Fz [N·m] with c the point of the ground line z = z_sole [m] about which the contact
+    force has no moment: from the wrench (Fx, Fz, M) at the ankle a (M the moment about a),
+    M + (a − c) × F = M + (a_x − c_x)·Fz − (a_z − z_sole)·Fx = 0; also heel_x, toe_x [m]."""
+    a, heel, toe = (np.array(m.point(f"{n}_{side}")(X)).ravel() for n in ("ankle", "heel", "toe"))
+    z_sole = heel[1]
+    assert toe[1] == pytest.approx(z_sole, abs=1e-12), "a flat foot's sole is level"
+    Fx, Fz, M = F
+    return a[0] * Fz + M - (a[1] - z_sole) * Fx, heel[0], toe[0]
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", GAITS)
+def test_centre_of_pressure_lies_under_the_sole(solutions, knee, gait):
+    """On every row, under every flat foot: heel_x·Fz ≤ c·Fz ≤ toe_x·Fz (Fz ≥ 0), the sole on
+    the ground z = 0, with heel and toe from the model's points."""
+    sol = solutions[knee, gait]
+    m, tr = sol.model, trajectory(sol)
+    for k in range(len(tr["t"])):
+        for side, F, mode in (("L", tr["FL"][k], tr["contact_L"][k]), ("R", tr["FR"][k], tr["contact_R"][k])):
+            if mode != "flat":
+                continue
+            assert float(m.point(f"heel_{side}")(tr["X"][k])[1]) == pytest.approx(0, abs=1e-12)
+            cFz, heel_x, toe_x = _centre_of_pressure_times_Fz(m, tr["X"][k], F, side)
+            assert heel_x * F[1] - 1e-7 <= cFz <= toe_x * F[1] + 1e-7, (k, side)
+
+
+def _wrench_admissible(m, X, F, mu):
+    """(inside the friction cone |Fx| ≤ μ·Fz, centre of pressure between heel and toe) of a
+    flat-foot wrench with Fz > 0, from the definitions."""
+    cFz, heel_x, toe_x = _centre_of_pressure_times_Fz(m, X, F, "L")
+    return abs(F[0]) <= mu * F[1], heel_x * F[1] <= cFz <= toe_x * F[1]
+
+
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+def test_wrench_constraints_accept_exactly_the_admissible_wrenches(solutions, knee):
+    """The phase's friction and CoP constraints on the stance wrench agree with the
+    definitions at 400 random wrenches (Fz > 0; draws within 1e-6 of a boundary skipped),
+    whether or not the constraints are active in the solved gaits."""
+    sol = solutions[knee, "ss"]
+    b, mu = sol.builder, sol.gait.constraints.mu
+    phase, _ = b.phase(sol.gait.phases[0], 2)
+    cons = {c.name: c for c in phase.constraints}
+    X = trajectory(sol)["X"][0]
+    rng = np.random.default_rng(0)
+    zeros = [np.zeros(n) for n in (6, 6, 6, b.nu)]
+    prm = b.nlp_parameters(sol.task)
+    seen = {True: 0, False: 0}
+    for _ in range(400):
+        F = np.array([rng.uniform(-300, 300), rng.uniform(1, 500), rng.uniform(-120, 120)])
+        expected = _wrench_admissible(sol.model, X, F, mu)
+        for name, want in zip(("F_L_friction", "F_L_cop"), expected):
+            lb, ub = cons[name].bounds()
+            g = np.array(cons[name].fn(*zeros, F, prm)).ravel()
+            if np.min(np.abs(np.r_[g - lb, ub - g])) < 1e-6:
+                continue
+            assert bool(np.all((lb <= g) & (g <= ub))) == want, (name, F)
+            seen[want] += 1
+    assert min(seen.values()) > 50, seen
