@@ -2,8 +2,11 @@
 
 Usage: .venv/bin/python tests/golden/regenerate.py
 
-Run it only when a change is meant to move the optima (a new start, a new constraint, a
-model fix), and say why in the commit: the diff of these files is the review.
+The summaries only guard against an unintended change of optimum (see tests/test_golden.py
+for what is compared and at which tolerances, chosen to survive a CasADi or Ipopt patch
+release); they are not a check of the physics.  Run it only when a change is meant to move
+the optima (a new start, a new constraint, a model fix), and say why in the commit: the diff
+of these files is the review.  A diff within the tolerances is not a reason to regenerate.
 """
 from __future__ import annotations
 
