@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -37,3 +38,90 @@ def test_refine_prints_table_and_keeps_finest(tmp_path, capsys):
     assert "intervals" in out and "change" in out
     data = json.loads((tmp_path / "r.json").read_text())
     assert data["nodes"] == 20 and data["success"]  # 10 -> 20 moves the cost by < 20 %
+
+
+# ------------------------------------------------------ a kill in the middle of a write
+#: Runs ``biped`` with the atomic writer of models._io slowed down: each file's first KiB is
+#: written and flushed, a marker goes to stdout, and the write then blocks, so the parent
+#: kills the process while the temporary file of NAME.csv is half written.
+SLOW_WRITER = r'''
+import os, sys, time
+import models._io as io
+
+class SlowFile:
+    def __init__(self, fh):
+        self._fh = fh
+    def write(self, text):
+        self._fh.write(text[:1024])
+        self._fh.flush()
+        print("@@mid-write@@", flush=True)
+        time.sleep(600)
+        return self._fh.write(text[1024:])
+    def __enter__(self):
+        return self
+    def __exit__(self, *exc):
+        return self._fh.__exit__(*exc)
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+class SlowOs:
+    def __getattr__(self, name):
+        return getattr(os, name)
+    @staticmethod
+    def fdopen(*args, **kw):
+        return SlowFile(os.fdopen(*args, **kw))
+
+io.os = SlowOs()
+from biped.cli import main
+sys.exit(main(sys.argv[1:]))
+'''
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _kill_mid_write(folder: Path, sig: int) -> tuple[dict, dict, list]:
+    """Write g.csv/g.json, then re-solve another speed into the same name and kill that
+    process with ``sig`` while it writes g.csv; (files before, files after, names seen
+    while the write was blocked)."""
+    assert main(["solve", "--nodes", "8", "--out", str(folder), "--name", "g"]) == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    proc = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, "solve", "--nodes", "8", "--speed", "0.8",
+                             "--out", str(folder), "--name", "g"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        for line in proc.stdout:  # blocks until the writer is midway, or the process ends
+            if line.strip() == b"@@mid-write@@":
+                break
+        else:
+            pytest.fail(f"the write never started: {proc.stderr.read().decode()[-2000:]}")
+        during = sorted(p.name for p in folder.iterdir())
+        proc.send_signal(sig)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode != 0
+    return before, {p.name: p.read_bytes() for p in folder.iterdir()}, during
+
+
+@pytest.fixture(scope="module", params=[signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def killed_write(request, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(f"kill_{request.param.name}")
+    return request.param, *_kill_mid_write(folder, request.param)
+
+
+def test_write_killed_midway_keeps_previous_files(killed_write):
+    """g.csv and g.json are byte-identical to the previous run's: the half-written data was
+    in a temporary file beside them (seen while the write was blocked), never in g.csv."""
+    _, before, after, during = killed_write
+    assert any(n.startswith(".g.csv.") and n.endswith(".tmp") for n in during), during
+    assert {n: b for n, b in after.items() if not n.endswith(".tmp")} == before
+
+
+def test_write_killed_midway_leaves_no_temporary(killed_write):
+    """SIGINT: the writer removes its temporary file (KeyboardInterrupt).  SIGKILL cannot be
+    caught, and mkstemp + os.replace leaves the half-written .g.csv.*.tmp behind."""
+    sig, before, after, _ = killed_write
+    if sig == signal.SIGKILL and set(after) != set(before):
+        pytest.xfail(f"known limitation: a SIGKILL mid-write leaves {sorted(set(after) - set(before))}")
+    assert set(after) == set(before)
