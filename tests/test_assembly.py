@@ -63,7 +63,7 @@ def test_a_variable_twice_in_one_instance_is_refused():
 
 
 @pytest.mark.parametrize("gait,method", [("ss", "hermite-simpson"), ("ss", "trapezoidal"),
-                                         ("ds-ss", "hermite-simpson")])
+                                         pytest.param("ds-ss", "hermite-simpson", marks=pytest.mark.slow)])  # 7 s
 def test_gait_nlp_derivatives_match_casadi(gait, method):
     """Every block kind: intervals, end nodes, node constraints, impacts, free durations."""
     from gaits.builder import GaitBuilder
