@@ -1,6 +1,6 @@
 """``biped``: solve minimum-torque gaits of the planar biped, CK vs RK knees.
 
-Exit codes: 0 success, 1 solver failure (Ipopt did not report an optimum), 2 bad input.
+Every command exits with one of the codes below (biped/exitcodes.py).
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from biped import exitcodes
 from gaits.definitions import COSTS, GAITS, GaitError, get_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
 from ocp.transcription import TRANSCRIPTIONS
@@ -44,15 +45,31 @@ def optional_bound(text: str) -> float | None:
     return positive_float("--torque-bound")(text)
 
 
-def node_count(text: str) -> int:
+def interval_count(text: str) -> int:
+    """Mesh intervals per step (argparse names the option in its message)."""
     from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
     try:
         n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--nodes: expected an integer, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
     if not MIN_INTERVALS <= n <= MAX_INTERVALS:
-        raise argparse.ArgumentTypeError(f"--nodes: expected {MIN_INTERVALS}..{MAX_INTERVALS}, got {n}")
+        raise argparse.ArgumentTypeError(f"expected {MIN_INTERVALS}..{MAX_INTERVALS} intervals, got {n}")
     return n
+
+
+class _DeprecatedNodes(argparse.Action):
+    """``--nodes``, the old name of ``--intervals`` (it always counted mesh intervals)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"biped: {option_string} is deprecated, use --intervals (it counts mesh intervals)",
+              file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def add_intervals_option(s: argparse.ArgumentParser, help: str) -> None:
+    s.add_argument("--intervals", type=interval_count, default=None, help=help)
+    s.add_argument("--nodes", dest="intervals", type=interval_count, action=_DeprecatedNodes,
+                   help=argparse.SUPPRESS)
 
 
 def _load_params(path: str | None) -> RobotParams:
@@ -91,8 +108,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
     except InputFileError as exc:
         raise UsageError(f"--warm-start: {exc}") from None
-    nodes = args.nodes or default_intervals(args.speed, args.step)
-    solver = GaitSolver(model, gait, args.cost, args.method, nodes)
+    intervals = args.intervals or default_intervals(args.speed, args.step)
+    solver = GaitSolver(model, gait, args.cost, args.method, intervals)
     sol = solver.solve(args.speed, args.step, warm_start=warm)
     if args.refine and sol.success:
         sols = refine(solver, sol, args.refine_tol)
@@ -103,10 +120,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
                   f"{sum(a['solve_time'] for a in s.attempts):>8.2f}  {s.result.status}")
         sol = sols[-1]
     name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
-    extra = {}
+    extra = {"verified": False}  # a failed solve is not verified
     if sol.success:
         from gaits.verify import verify_solution
         rep = verify_solution(sol)
+        extra["verified"] = rep.passed
         extra["verification"] = dict(rep.figures, passed=rep.passed, failures=rep.failures)
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
@@ -121,10 +139,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"  verification {'passed' if v['passed'] else 'FAILED: ' + '; '.join(v['failures'])}"
               + figures)
     print(f"  wrote {paths['csv']} and {paths['json']}")
-    if not r.success:
+    code = exitcodes.solution_code(r.success, extra["verified"])
+    if code == exitcodes.SOLVE_FAILED:
         print(f"biped: solve failed: Ipopt returned {r.status}", file=sys.stderr)
-        return 1
-    return 0
+    elif code == exitcodes.UNVERIFIED:
+        print(f"biped: the solve reached an optimum but fails its verification: "
+              f"{'; '.join(extra['verification']['failures'])}", file=sys.stderr)
+    return code
 
 
 def value_list(name: str):
@@ -168,15 +189,34 @@ def cmd_compare(args: argparse.Namespace) -> int:
     params = _load_params(args.params)
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
-    series = comparison_series(args.gait, args.speeds, args.step, params, args.nodes, out)
+    series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out)
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step)
-    failed = [r for r in rows if not r["success"]]
-    print(f"wrote {out / 'summary.csv'} ({len(rows)} solves, {len(failed)} failed) and {len(figs)} figures")
-    for r in failed:
-        print(f"  FAILED {r['knee']} {r['criterion']} v={r['speed']:g}: {r['status']}", file=sys.stderr)
-    return 1 if failed else 0
+    print(f"wrote {out / 'summary.csv'} ({_tally(rows)}) and {len(figs)} figures")
+    return _report_rows(rows)
+
+
+def _tally(rows: list[dict]) -> str:
+    failed = sum(not r["success"] for r in rows)
+    unverified = sum(bool(r["success"]) and r["verified"] is not True for r in rows)
+    return f"{len(rows)} solves: {len(rows) - failed - unverified} verified, {unverified} not verified, {failed} failed"
+
+
+def _report_rows(rows: list[dict]) -> int:
+    """Name every row that failed, on stderr; the worst exit code of the rows."""
+    codes = []
+    for r in rows:
+        code = exitcodes.solution_code(bool(r["success"]), r["verified"] is True)
+        codes.append(code)
+        what = f"{r['knee']} {r['criterion']} v={r['speed']:g}"
+        what += f" {r['param']}={r['value']:g}" if r["param"] else ""
+        if code == exitcodes.SOLVE_FAILED:
+            print(f"  FAILED (no optimum) {what}: Ipopt returned {r['status']}", file=sys.stderr)
+        elif code == exitcodes.UNVERIFIED:
+            print(f"  NOT VERIFIED {what}: local error {r['local_error']:.2g}, closed loop "
+                  f"{r['closed_loop_error']:.2g} (failures in {r['csv'].replace('.csv', '.json')})", file=sys.stderr)
+    return exitcodes.worst(codes)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -194,14 +234,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
     series = [Series(knee, ("torque",), args.gait, (args.speed,), args.step,
-                     base.replace(**{args.param: v}).as_dict(), args.nodes, str(out), args.param, v)
+                     base.replace(**{args.param: v}).as_dict(), args.intervals, str(out), args.param, v)
               for v in args.values for knee in (args.knee or ["CK", "RK"])]
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
     param_sweep(read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
-    failed = [r for r in rows if not r["success"]]
-    print(f"wrote {out / 'summary.csv'} ({len(rows)} solves, {len(failed)} failed)")
-    return 1 if failed else 0
+    print(f"wrote {out / 'summary.csv'} ({_tally(rows)})")
+    return _report_rows(rows)
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -229,21 +268,26 @@ def cmd_verify(args: argparse.Namespace) -> int:
     builder = GaitBuilder(model, get_gait(gait_name))
     thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
                   "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance}
-    rep = verify(model, Trajectory.from_columns(data), method, step, builder.coordinate_maps(step), thresholds,
-                 mu=builder.gait.constraints.mu)
+    try:
+        rep = verify(model, Trajectory.from_columns(data), method, step, builder.coordinate_maps(step),
+                     thresholds, mu=builder.gait.constraints.mu)
+    except RuntimeError as exc:  # the integrator gave up: the gait does not re-simulate
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        print(f"biped: verification failed: the integrator gave up ({first})", file=sys.stderr)
+        return exitcodes.UNVERIFIED
     for k, v in rep.figures.items():
         print(f"  {k:>20} {v: .3e}")
     if not rep.passed:
         print("biped: verification failed: " + "; ".join(rep.failures), file=sys.stderr)
-        return 1
+        return exitcodes.UNVERIFIED
     print("verification passed")
-    return 0
+    return exitcodes.OK
 
 
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
-    parser = _Parser(prog="biped", description=__doc__,
+    parser = _Parser(prog="biped", description=__doc__, epilog=exitcodes.TABLE,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("summary", help="print the model parameters")
@@ -257,9 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75, help="mean speed [m/s]")
     s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
-    s.add_argument("--nodes", type=node_count, default=None,
-                   help=f"mesh intervals per step (default {DEFAULT_INTERVALS}, more for step times "
-                        "over 0.67 s so that the mean interval stays at most 16.7 ms)")
+    add_intervals_option(s, f"mesh intervals per step (default {DEFAULT_INTERVALS}, more for step times "
+                            "over 0.67 s so that the mean interval stays at most 16.7 ms)")
     s.add_argument("--method", choices=sorted(TRANSCRIPTIONS), default=DEFAULT_METHOD)
     s.add_argument("--cost", choices=COSTS, default="torque")
     s.add_argument("--refine", action="store_true",
@@ -277,8 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--gait", choices=sorted(GAITS), default="ss")
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")
-        s.add_argument("--nodes", type=node_count, default=None,
-                       help="mesh intervals per step (default: as biped solve, per speed)")
+        add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
         s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
         s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
         s.add_argument("--out", default=default_out)
@@ -312,6 +354,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75)
     sweep_options(s, "results/sweep")
     s.set_defaults(func=cmd_sweep)
+    for command in sub.choices.values():  # the exit codes in every command's --help
+        command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter
     return parser
 
 
@@ -321,7 +365,7 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (UsageError, ParameterError, GaitError, ConnectionError) as exc:
         print(f"biped: error: {exc}", file=sys.stderr)
-        return 2
+        return exitcodes.BAD_INPUT
     except KeyboardInterrupt:
         print("biped: interrupted; no partial output was written", file=sys.stderr)
-        return 130
+        return exitcodes.INTERRUPTED

@@ -1,6 +1,9 @@
 """Shared fixtures: models are built once per session (CasADi derivation takes ~0.1 s)."""
 from __future__ import annotations
 
+import importlib
+import os
+
 import numpy as np
 import pytest
 
@@ -37,3 +40,78 @@ def random_params(rng: np.random.Generator) -> RobotParams:
     d["s2"] = min(d["s2"], 0.9 * d["l2"])
     d["lp"] = min(d["lp"], 0.9 * d["Lp"])
     return RobotParams(**d)
+
+
+def require(module: str):
+    """``pytest.importorskip``, except under CI (the environment variable CI set, as by
+    .ci/run), where a missing optional dependency fails the test instead of skipping it."""
+    if not os.environ.get("CI"):
+        return pytest.importorskip(module)
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        pytest.fail(f"CI is set but {module} cannot be imported ({exc}); install the test extra")
+
+
+# ------------------------------------------------------------------ oracles of the tests
+# Written from the definitions (README, docs/model.md), not from gaits.builder.
+
+def knee_transmission(model: BipedModel, seed: int = 0) -> float:
+    """dφ/dθ of the knee motors: the motor's rate over the knee's relative rate θ̇ = q̇thigh − q̇shin,
+    measured on the model's B = (∂φ/∂X)ᵀ at random states (asserted to be the same for both
+    knees and every state).  By virtual work, Γ·φ̇ = τ·θ̇, the torque about the knee's
+    relative rotation is τ = Γ·dφ/dθ, so the joint-torque weight of a knee is (dφ/dθ)²."""
+    rng = np.random.default_rng(seed)
+    ratios = []
+    for _ in range(3):
+        X, dX = random_state(rng)
+        phi_dot = np.array(model.B(X)).T @ dX
+        ratios += [phi_dot[1] / (dX[2] - dX[1]), phi_dot[4] / (dX[3] - dX[4])]  # θ2 = q2 − q1, θ5 = q3 − q4
+    assert np.ptp(ratios) < 1e-12, ratios
+    return float(ratios[0])
+
+
+def step_integral(rows: dict, values: np.ndarray, method: str) -> float:
+    """∫ values dt over a step's CSV rows by the transcription's rule, phase by phase:
+    Simpson on (node, midpoint, node) for Hermite–Simpson, the trapezoid on node pairs."""
+    total = 0.0
+    phases = rows["phase"]
+    starts = [0] + [k for k in range(1, len(phases)) if phases[k] != phases[k - 1]] + [len(phases)]
+    for a, b in zip(starts[:-1], starts[1:]):
+        t, f = rows["t"][a:b], values[a:b]
+        if method == "hermite-simpson":
+            assert (b - a) % 2 == 1, "a node, then a midpoint and a node per interval"
+            h = t[2::2] - t[:-2:2]
+            total += float(np.sum(h / 6 * (f[:-2:2] + 4 * f[1:-1:2] + f[2::2])))
+        else:
+            total += float(np.sum(np.diff(t) / 2 * (f[1:] + f[:-1])))
+    return total
+
+
+def torques(rows: dict) -> np.ndarray:
+    return np.column_stack([rows[f"G{i}"] for i in range(1, 7)])
+
+
+def states(rows: dict) -> tuple[np.ndarray, np.ndarray]:
+    from models import COORDINATES
+    return (np.column_stack([rows[c] for c in COORDINATES]),
+            np.column_stack([rows[f"d{c}"] for c in COORDINATES]))
+
+
+def solve_cli(out, name: str, *argv: str) -> tuple[int, dict, dict]:
+    """``biped solve ARGV --out OUT --name NAME``: (exit code, its JSON, its CSV's columns)."""
+    import json
+
+    from biped.cli import main
+    from biped.io import read_trajectory
+    code = main(["solve", *argv, "--out", str(out), "--name", name])
+    data = json.loads((out / f"{name}.json").read_text())
+    return code, data, read_trajectory(out / data["csv"])
+
+
+@pytest.fixture(scope="session")
+def default_solve(tmp_path_factory) -> tuple[int, dict, dict, object]:
+    """`biped solve` at its defaults (CK, ss, 0.75 m/s, 0.5 m, 40 intervals), once per session:
+    (exit code, JSON, CSV columns, folder of g.csv and g.json)."""
+    out = tmp_path_factory.mktemp("default_solve")
+    return (*solve_cli(out, "g"), out)

@@ -7,11 +7,12 @@ import json
 import numpy as np
 import pytest
 
+from biped import exitcodes
 from biped.cli import main
 from gaits.definitions import get_gait
 from gaits.guess import STARTS
 from gaits.solve import GaitSolver, trajectory
-from gaits.verify import Trajectory, verify_solution
+from gaits.verify import THRESHOLDS, Trajectory, verify_solution
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +47,24 @@ def test_local_error_converges_at_the_transcription_order(solved):
 
 
 def test_closed_loop_tracks_the_reference(solved):
+    """Within the default threshold already on 24 intervals (measured 6.9e-3 < 1e-2); the
+    local error there, 2.2e-4, is above its 1e-4: 24 intervals do not pass as a whole."""
     rep = _verify(*solved[24])
-    assert rep.figures["closed_loop_error"] < 0.05
+    assert rep.figures["closed_loop_error"] <= THRESHOLDS["closed_loop_error"]
+    assert rep.failures == [f"local_error = {rep.figures['local_error']:.3g} (> {THRESHOLDS['local_error']:g})"]
+
+
+def test_the_default_mesh_passes_at_the_default_thresholds(default_solve):
+    """Small meshes cannot pass (above); the default one, 40 intervals, does, every figure
+    within its documented threshold."""
+    code, data, _, _ = default_solve
+    v = data["verification"]
+    assert v["passed"] and v["failures"] == [] and code == exitcodes.OK
+    for k, limit in THRESHOLDS.items():
+        if k != "margin":
+            assert v[k] <= limit, k
+    for k in (k for k in v if k.startswith("margin_")):
+        assert v[k] >= THRESHOLDS["margin"], k
 
 
 def test_a_wrong_torque_is_caught(solved):
@@ -58,21 +75,47 @@ def test_a_wrong_torque_is_caught(solved):
     assert not rep.passed and rep.figures["local_error"] > 10 * good
 
 
-def test_verify_cli(tmp_path, capsys):
-    assert main(["solve", "--nodes", "12", "--out", str(tmp_path), "--name", "g"]) == 0
-    data = json.loads((tmp_path / "g.json").read_text())
+def _printed_figures(out: str) -> dict[str, float]:
+    return {k: float(v) for k, v in (line.split() for line in out.splitlines() if line.startswith("  "))}
+
+
+def test_verify_cli(default_solve, tmp_path, capsys):
+    """`biped verify` at its default thresholds passes the default gait with the figures of
+    the solve's own verification, and exits 3 at a threshold the gait cannot meet."""
+    _, data, _, folder = default_solve
     v = data["verification"]
     assert {"local_error", "closed_loop_error", "contact_drift", "midpoint_residual",
             "closed_loop_impact_velocity_error", "open_loop_phase_drift", "passed"} <= set(v)
     assert v["open_loop_phase_drift"] >= v["local_error"]  # errors accumulate without feedback
     capsys.readouterr()
-    assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1",
-                 "--max-closed-loop-error", "1"]) == 0
-    assert main(["verify", str(tmp_path / "g.csv"), "--max-local-error", "1e-12"]) == 1
+    assert main(["verify", str(folder / "g.csv")]) == exitcodes.OK
+    out = capsys.readouterr().out
+    assert "verification passed" in out
+    for k, value in _printed_figures(out).items():
+        assert value == pytest.approx(v[k], rel=2e-3, abs=1e-15), k  # printed to 4 digits
+    assert main(["verify", str(folder / "g.csv"), "--max-local-error", "1e-12"]) == exitcodes.UNVERIFIED
     assert "local_error" in capsys.readouterr().err
-    (tmp_path / "g.json").unlink()
-    assert main(["verify", str(tmp_path / "g.csv")]) == 2
+
+
+def test_verify_cli_with_an_explicit_json(default_solve, tmp_path, capsys):
+    """The CSV alone cannot be verified (its summary holds the knee, gait, method, step and
+    parameters); with --json PATH the same figures come out, and another gait's summary gives others."""
+    _, data, _, folder = default_solve
+    csv = tmp_path / "alone.csv"
+    csv.write_bytes((folder / "g.csv").read_bytes())
+    assert main(["verify", str(csv)]) == exitcodes.BAD_INPUT
     assert "summary JSON not found" in capsys.readouterr().err
+    elsewhere = tmp_path / "meta" / "summary.json"
+    elsewhere.parent.mkdir()
+    elsewhere.write_bytes((folder / "g.json").read_bytes())
+    assert main(["verify", str(csv), "--json", str(elsewhere)]) == exitcodes.OK
+    assert _printed_figures(capsys.readouterr().out)["local_error"] == pytest.approx(
+        data["verification"]["local_error"], rel=2e-3)
+    wrong = dict(data, knee="RK")  # a summary of another knee: its stance ankle drifts off (0, hp)
+    elsewhere.write_text(json.dumps(wrong))
+    assert main(["verify", str(csv), "--json", str(elsewhere)]) == exitcodes.UNVERIFIED
+    assert "contact_drift" in capsys.readouterr().err
+    assert main(["verify", str(csv), "--json", str(tmp_path / "none.json")]) == exitcodes.BAD_INPUT
 
 
 def test_toe_stance_is_verified_with_its_own_contact(models):
@@ -83,7 +126,9 @@ def test_toe_stance_is_verified_with_its_own_contact(models):
     assert sol.success
     rep = _verify(sol, Trajectory.from_solution(trajectory(sol)))
     assert rep.figures["contact_drift"] < 1e-12
-    assert rep.figures["local_error"] < 1e-3  # measured 5.4e-4; with a flat-foot model 9.3e-3
+    # measured 5.4e-4, above the default 1e-4: the experimental toe gait does not pass on 40
+    # intervals (and its optima change with the mesh); with a flat-foot model 9.3e-3
+    assert rep.figures["local_error"] < 1e-3
     assert rep.figures["margin_clearance"] > -1e-6
 
 
