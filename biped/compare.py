@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import csv
 import io
+import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+import queue
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,17 +64,20 @@ def mechanical_work(sol: GaitSolution) -> float:
     return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
 
 
-def _verification(sol: GaitSolution) -> dict:
-    """`biped verify`'s verdict and main figures for a row (empty for a failed solve)."""
+def _verification(sol: GaitSolution) -> tuple[dict, dict]:
+    """`biped verify`'s verdict and main figures for a row (empty for a failed solve), and
+    for the trajectory's JSON (as `biped solve` writes it)."""
     if not sol.success:
-        return dict(verified="", local_error="", closed_loop_error="")
+        return dict(verified="", local_error="", closed_loop_error=""), {"verified": False}
     rep = verify_solution(sol)
     nan = float("nan")  # when the integrator gave up
-    return dict(verified=rep.passed, local_error=rep.figures.get("local_error", nan),
-                closed_loop_error=rep.figures.get("closed_loop_error", nan))
+    row = dict(verified=rep.passed, local_error=rep.figures.get("local_error", nan),
+               closed_loop_error=rep.figures.get("closed_loop_error", nan))
+    return row, {"verified": rep.passed,
+                 "verification": dict(rep.figures, passed=rep.passed, failures=rep.failures)}
 
 
-def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str) -> dict:
+def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str, verification: dict) -> dict:
     r = sol.result
     shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
@@ -81,7 +86,7 @@ def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str
                status=r.status, success=r.success,
                cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
                solve_time=r.solve_time, start=start, csv=csv_name)
-    row.update(_verification(sol))
+    row.update(verification)
     row.update({f"share_{j}": v for j, v in zip(JOINTS, shares)})
     row.update({f"peak_{j}": float(v) for j, v in zip(JOINTS, peaks)})
     return row
@@ -95,7 +100,7 @@ def _better(a: GaitSolution | None, b: GaitSolution) -> bool:
 
 
 def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float, ...], step: float,
-                 criterion: str) -> list[tuple[str, GaitSolution]]:
+                 criterion: str, done: Callable[[], None] | None = None) -> list[tuple[str, GaitSolution]]:
     """The best gait found at each speed, and how it was started.
 
     ``solver_for(v)`` is the solver used at speed v (its mesh may depend on v); a warm
@@ -106,7 +111,8 @@ def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float,
     optimum at the nearest speed below that has one, and, in a second pass downwards, (3)
     from the optimum at the nearest speed above that has one; the cheapest optimal
     solution wins ('kinematic', 'neighbour below', 'neighbour above').  A speed where
-    nothing converges keeps its failed kinematic solve.
+    nothing converges keeps its failed kinematic solve.  ``done()`` is called as each
+    speed's gait becomes final (in the pass downwards), for a progress bar.
     """
     best: list[tuple[str, GaitSolution]] = []
     for k, v in enumerate(speeds):
@@ -126,11 +132,15 @@ def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float,
                 best[k] = ("neighbour above", warm)
         if best[k][1].success:
             above = best[k][1]
+        if done is not None:
+            done()
     return best
 
 
-def run_series(s: Series) -> list[dict]:
-    """Solve a series by :func:`continuation`; write each trajectory; return its summary rows."""
+def run_series(s: Series, done: Callable[[], None] | None = None) -> list[dict]:
+    """Solve a series by :func:`continuation`; write each trajectory; return its summary rows.
+
+    ``done()`` is called once per row, when its gait is final (see :func:`continuation`)."""
     model, gait = BipedModel(s.knee, RobotParams.from_dict(s.params)), get_gait(s.gait)
     solvers: dict[int, GaitSolver] = {}
 
@@ -144,42 +154,95 @@ def run_series(s: Series) -> list[dict]:
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for criterion in s.criteria:
-        for v, (start, sol) in zip(s.speeds, continuation(solver_for, s.speeds, s.step, criterion)):
+        for v, (start, sol) in zip(s.speeds, continuation(solver_for, s.speeds, s.step, criterion, done)):
             name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
-            paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start})
-            rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out))))
+            row_verification, json_verification = _verification(sol)
+            paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start,
+                                                         **json_verification})
+            rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out)), row_verification))
     return rows
+
+
+def solve_count(series: list[Series]) -> int:
+    """How many gaits (summary rows) the series solve: one per criterion and speed."""
+    return sum(len(s.criteria) * len(s.speeds) for s in series)
+
+
+_TICKS = None  # in a worker process: the queue on which it reports each finished solve
+
+
+def _init_worker(ticks) -> None:
+    global _TICKS
+    _TICKS = ticks
+
+
+def _run_series_in_worker(s: Series) -> list[dict]:
+    return run_series(s, done=lambda: _TICKS.put(1))
+
+
+def _drain(ticks, bar) -> None:
+    try:
+        while True:
+            bar.update(ticks.get_nowait())
+    except queue.Empty:
+        pass
+
+
+def _run_in_processes(series: list[Series], workers: int, bar) -> list[list[dict]]:
+    """Every series in a pool of processes, ticking ``bar`` once per finished solve."""
+    ctx = multiprocessing.get_context()
+    ticks = ctx.Queue()
+    with ProcessPoolExecutor(max_workers=min(workers, len(series)), mp_context=ctx,
+                             initializer=_init_worker, initargs=(ticks,)) as pool:
+        futures = [pool.submit(_run_series_in_worker, s) for s in series]
+        pending = set(futures)
+        while pending:
+            _, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            _drain(ticks, bar)
+        parts = [f.result() for f in futures]
+    _drain(ticks, bar)
+    return parts
 
 
 def run_all(series: list[Series], workers: int | None = None, dask: str | None = None,
             progress: bool = True) -> list[dict]:
-    """Run every series (in processes, or on the Dask scheduler at ``dask``); rows sorted."""
+    """Run every series (in processes, or on the Dask scheduler at ``dask``); rows sorted.
+
+    The progress bar counts solves (rows), not series; on Dask it advances by a whole
+    series at a time."""
+    from tqdm import tqdm
     rows: list[dict] = []
-    if dask:
-        from distributed import Client
-        try:
-            client = Client(dask, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ConnectionError(f"--dask: cannot reach a Dask scheduler at {dask!r} ({exc})") from None
-        with client:
-            for part in client.gather(client.map(run_series, series, pure=False)):
-                rows.extend(part)
-    else:
-        workers = workers or os.cpu_count() or 1
-        from tqdm import tqdm
-        bar = tqdm(total=len(series), desc="series", unit="series", disable=not progress)
-        if workers == 1:
+    workers = workers or os.cpu_count() or 1
+    client = _dask_client(dask) if dask else None  # before the bar: an error is one line
+    with tqdm(total=solve_count(series), desc="solves", unit="solve", disable=not progress) as bar:
+        if client is not None:
+            with client:
+                rows.extend(row for part in _run_on_dask(client, series, bar) for row in part)
+        elif workers == 1:
             for s in series:
-                rows.extend(run_series(s))
-                bar.update()
+                rows.extend(run_series(s, done=bar.update))
         else:
-            with ProcessPoolExecutor(max_workers=min(workers, len(series))) as pool:
-                for part in pool.map(run_series, series):
-                    rows.extend(part)
-                    bar.update()
-        bar.close()
+            for part in _run_in_processes(series, workers, bar):
+                rows.extend(part)
     key = lambda r: (r["param"], r["value"] or 0.0, r["knee"], r["criterion"], r["speed"])  # noqa: E731
     return sorted(rows, key=key)
+
+
+def _dask_client(address: str):
+    from distributed import Client
+    try:
+        return Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConnectionError(f"--dask: cannot reach a Dask scheduler at {address!r} ({exc})") from None
+
+
+def _run_on_dask(client, series: list[Series], bar):
+    """Each series' rows as it finishes on the cluster (the bar advances a series at a time)."""
+    from distributed import as_completed
+    for future in as_completed(client.map(run_series, series, pure=False)):
+        part = future.result()
+        bar.update(len(part))
+        yield part
 
 
 def summary_csv(rows: list[dict]) -> str:
