@@ -23,7 +23,8 @@ COLUMNS = ["t", "phase", "contact_L", "contact_R", *COORDINATES, *DX, *DDX, *TOR
 
 
 class InputFileError(ValueError):
-    """A warm-start file is unusable; the message names the file and the problem."""
+    """A trajectory file (a warm start, or the CSV to verify) is unusable; the message names
+    the file and the problem."""
 
 
 def csv_text(sol: GaitSolution) -> str:
@@ -95,11 +96,11 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
         with path.open(newline="") as fh:
             rows = list(csv.reader(fh))
     except FileNotFoundError:
-        raise InputFileError(f"{path}: warm-start file not found") from None
+        raise InputFileError(f"{path}: trajectory file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot read warm-start file ({exc})") from None
+        raise InputFileError(f"{path}: cannot read trajectory file ({exc})") from None
     if not rows:
-        raise InputFileError(f"{path}: warm-start file is empty")
+        raise InputFileError(f"{path}: trajectory file is empty")
     header, body = rows[0], rows[1:]
     missing = [c for c in COLUMNS if c not in header]
     if missing:

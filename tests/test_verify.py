@@ -141,3 +141,18 @@ def test_an_integrator_that_gives_up_is_a_failed_verification(solved, monkeypatc
     rep = V.verify_solution(solved[12][0])
     assert not rep.passed and rep.figures == {}
     assert rep.failures == ["re-simulation: the integrator gave up (cvodes: too much work)"]
+
+
+def test_verify_cli_bad_csv_and_an_integrator_that_gives_up(default_solve, tmp_path, capsys, monkeypatch):
+    import gaits.verify as V
+    _, _, _, folder = default_solve
+    assert main(["verify", str(tmp_path / "none.csv"), "--json", str(folder / "g.json")]) == exitcodes.BAD_INPUT
+    err = capsys.readouterr().err
+    assert "none.csv: trajectory file not found" in err and len(err.strip().splitlines()) == 1
+
+    def gives_up(*args, **kw):
+        raise RuntimeError("cvodes: too much work\nmore detail")
+    monkeypatch.setattr(V, "verify", gives_up)
+    assert main(["verify", str(folder / "g.csv")]) == exitcodes.UNVERIFIED
+    err = capsys.readouterr().err
+    assert err.strip() == "biped: verification failed: the integrator gave up (cvodes: too much work)"
