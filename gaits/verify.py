@@ -40,7 +40,7 @@ from ocp.transcription import make_transcription
 #: the interpolant may cross a bound by its interpolation error, measured at most 5e-4 on
 #: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
-              "impact_velocity": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
+              "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
 PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop check
 #: CVODES in Adams mode with functional iteration: the re-simulated dynamics are not stiff,
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
@@ -251,7 +251,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     rep.check("local_error", figures["local_error"], lim["local_error"])
     rep.check("contact_drift", max([drift, impact_errors.get("touchdown_position", 0.0)]),
               lim["contact_drift"])
-    rep.check("impact_velocity_error", impact_errors.get("impact_velocity", 0.0), lim["impact_velocity"])
+    rep.check("impact_velocity_error", impact_errors.get("impact_velocity", 0.0), lim["impact_velocity_error"])
     rep.figures["midpoint_residual"] = float(figures["midpoint_residual"])
     # information only: walking is unstable
     rep.figures["open_loop_phase_drift"] = float(figures["open_loop_phase_drift"])

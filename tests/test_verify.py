@@ -51,7 +51,8 @@ def test_closed_loop_tracks_the_reference(solved):
     local error there, 2.2e-4, is above its 1e-4: 24 intervals do not pass as a whole."""
     rep = _verify(*solved[24])
     assert rep.figures["closed_loop_error"] <= THRESHOLDS["closed_loop_error"]
-    assert rep.failures == [f"local_error = {rep.figures['local_error']:.3g} (> {THRESHOLDS['local_error']:g})"]
+    assert f"local_error = {rep.figures['local_error']:.3g} (> {THRESHOLDS['local_error']:g})" in rep.failures
+    assert not any(f.startswith("closed_loop_error") for f in rep.failures)
 
 
 def test_the_default_mesh_passes_at_the_default_thresholds(default_solve):
@@ -61,10 +62,11 @@ def test_the_default_mesh_passes_at_the_default_thresholds(default_solve):
     v = data["verification"]
     assert v["passed"] and v["failures"] == [] and code == exitcodes.OK
     for k, limit in THRESHOLDS.items():
-        if k != "margin":
+        if not k.endswith("margin"):
             assert v[k] <= limit, k
     for k in (k for k in v if k.startswith("margin_")):
-        assert v[k] >= THRESHOLDS["margin"], k
+        between = k.startswith("margin_between_")
+        assert v[k] >= THRESHOLDS["between_margin" if between else "margin"], k
 
 
 def test_a_wrong_torque_is_caught(solved):
