@@ -240,6 +240,25 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """Write the MJCF model of the robot, DIR/NAME.xml (models/mjcf.py; needs no mujoco)."""
+    from models._io import atomic_write_text
+    from models.mjcf import mjcf_xml
+
+    name = args.name or f"biped_{args.knee}"
+    if not name or Path(name).name != name or name in (".", ".."):
+        raise UsageError(f"--name: must be a plain file stem, got {name!r}")
+    try:
+        params = _load_params(args.params)
+    except ParameterError as exc:
+        raise UsageError(f"--params: {exc}") from None
+    text = mjcf_xml(params, args.knee)
+    path = _check_out_dir(Path(args.out)) / f"{name}.xml"
+    atomic_write_text(path, text)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
@@ -296,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--margin-tolerance", type=positive_float("--margin-tolerance"),
                    default=-THRESHOLDS["margin"], help="allowed violation of the inequality margins")
     s.set_defaults(func=cmd_verify)
+
+    s = sub.add_parser("export", help="write the MJCF (MuJoCo) model of the robot, DIR/NAME.xml")
+    s.add_argument("--knee", choices=KNEES, default="CK")
+    s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
+    s.add_argument("--out", default="results", metavar="DIR", help="output folder")
+    s.add_argument("--name", help="output file stem (default biped_KNEE)")
+    s.set_defaults(func=cmd_export)
 
     s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")
     s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")("0.3:1.2:0.1"),

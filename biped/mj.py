@@ -1,0 +1,122 @@
+"""The MuJoCo model of the biped and the map between MuJoCo's state and the model's Xe.
+
+MuJoCo's qpos is not Xe: it holds relative joint angles (and, for RK, two hinges per knee).
+Every joint of :func:`models.mjcf.joint_layout` is linear in Xe, so
+
+    qpos = J·Xe,   qvel = J·Ẋe,   J = ∂qpos/∂Xe  (constant, nq_mj × 9),
+
+and J̇ = 0.  Back from MuJoCo, Xe = J⁺·qpos (least squares; exact while the RK rolling
+equality holds, and the nearest rolling configuration when MuJoCo's soft equality drifts).
+In Xe the MuJoCo dynamics read Jᵀ·M·J·Ẍe + Jᵀ·qfrc_bias = Jᵀ·(qfrc_actuator + contact
+forces): Jᵀ·M·J is the model's D and Jᵀ·qfrc_bias its H + Q (``tests/test_mujoco.py``).
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import mujoco
+import numpy as np
+
+from models import RobotParams
+from models.kinematics import JOINTS, SIDES
+from models.mjcf import joint_layout, mjcf_xml, motor_layout
+
+#: geoms meant to touch the floor; any other robot geom on the floor is a fall
+SOLES = {side: f"sole_{side}" for side in SIDES}
+
+
+def full_inertia(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """MuJoCo's dense mass matrix M (nv × nv) [kg, kg·m, kg·m²] (mj_fullM of MuJoCo 3 and 4)."""
+    M = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, M)  # MuJoCo >= 4: (m, d, dst)
+    except TypeError:
+        mujoco.mj_fullM(model, M, data.qM)  # MuJoCo 3: (m, dst, M)
+    return M
+
+
+class MjBiped:
+    """The biped in MuJoCo: model, data and the state map to and from Xe.
+
+    Parameters
+    ----------
+    params : robot parameters
+    knee : 'CK' or 'RK'
+    torque_bound : |Γ| limit of every motor [N·m] (the actuators' ctrlrange); None: none
+    """
+
+    def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0) -> None:
+        self.params, self.knee = params, knee
+        self.xml = mjcf_xml(params, knee, torque_bound)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self.joints = joint_layout(params, knee)
+        self.motors = motor_layout(knee)
+
+    # -------------------------------------------------------------- maps
+    @cached_property
+    def J(self) -> np.ndarray:
+        """∂qpos/∂Xe (nq × 9); row of each joint at its ``jnt_qposadr`` (= dof address here)."""
+        J = np.zeros((self.model.nq, 9))
+        for j in self.joints:
+            J[self.model.joint(j.name).qposadr[0]] = j.row()
+        return J
+
+    @cached_property
+    def J_pinv(self) -> np.ndarray:
+        """J⁺ (9 × nq): Xe from qpos, exact on the rolling manifold."""
+        return np.linalg.pinv(self.J)
+
+    @cached_property
+    def actuator_ids(self) -> np.ndarray:
+        """MuJoCo actuator index of Γ1 … Γ6 (the order of :data:`JOINTS`)."""
+        by_torque = {m.torque: self.model.actuator(m.name).id for m in self.motors}
+        return np.array([by_torque[name] for name in JOINTS])
+
+    def geom_id(self, name: str) -> int:
+        return self.model.geom(name).id
+
+    # ------------------------------------------------------------- state
+    def set_state(self, X: np.ndarray, dX: np.ndarray) -> None:
+        """qpos = J·X, qvel = J·dX; then the position and velocity stages (no time step)."""
+        self.data.qpos[:] = self.J @ np.asarray(X, float)
+        self.data.qvel[:] = self.J @ np.asarray(dX, float)
+        mujoco.mj_forward(self.model, self.data)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Xe, Ẋe) of the current MuJoCo state [rad, m, rad/s, m/s]."""
+        return self.J_pinv @ self.data.qpos, self.J_pinv @ self.data.qvel
+
+    def set_torques(self, G: np.ndarray) -> None:
+        """ctrl of the six motors from the model's Γ1 … Γ6 [N·m] (ctrlrange clips them)."""
+        self.data.ctrl[self.actuator_ids] = G
+
+    # ---------------------------------------------------- reduced terms
+    def reduced_dynamics(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Jᵀ·M·J, Jᵀ·qfrc_bias) at the current state: the model's D and H + Q in Xe."""
+        M = full_inertia(self.model, self.data)
+        return self.J.T @ M @ self.J, self.J.T @ self.data.qfrc_bias
+
+    def actuator_force(self) -> np.ndarray:
+        """Jᵀ·qfrc_actuator (9,): the generalized motor force in Xe [N, N·m]."""
+        return self.J.T @ self.data.qfrc_actuator
+
+    # ---------------------------------------------------------- contact
+    def floor_contacts(self) -> dict[str, float]:
+        """Normal force [N] on each robot geom touching the floor, summed over its contacts."""
+        out: dict[str, float] = {}
+        floor = self.geom_id("floor")
+        f = np.zeros(6)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            if floor not in (c.geom1, c.geom2):
+                continue
+            other = c.geom2 if c.geom1 == floor else c.geom1
+            mujoco.mj_contactForce(self.model, self.data, i, f)
+            name = self.model.geom(other).name
+            out[name] = out.get(name, 0.0) + float(f[0])
+        return out
+
+    def site(self, name: str) -> np.ndarray:
+        """(x, z) of a site [m]."""
+        return self.data.site(name).xpos[[0, 2]].copy()
