@@ -259,6 +259,42 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def step_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--steps: expected an integer, got {text!r}") from None
+    if not 1 <= n <= 1000:
+        raise argparse.ArgumentTypeError(f"--steps: expected 1..1000, got {n}")
+    return n
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Simulate a solved gait in MuJoCo (biped/replay.py); exit 0 only if every step completed."""
+    try:
+        from biped.replay import Gains, Plan, report, simulate, summary_lines, write_report
+    except ImportError as exc:
+        raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
+    from biped.io import InputFileError
+
+    csv_path = Path(args.result)
+    json_path = Path(args.json) if args.json else csv_path.with_suffix(".json")
+    try:
+        plan = Plan.load(csv_path, json_path)
+    except InputFileError as exc:
+        raise UsageError(str(exc)) from None
+    out = _check_out_dir(Path(args.out))
+    walk, sim = simulate(plan, args.steps, args.control, torque_bound=args.torque_bound,
+                         index=args.index)
+    rep = report(plan, walk, args.steps, args.control, Gains(), args.torque_bound, sim, args.index)
+    rep["result"] = str(csv_path)
+    path = out / f"{args.name or csv_path.stem + '_replay'}.json"
+    write_report(rep, path)
+    print("\n".join(summary_lines(rep)))
+    print(f"  wrote {path}")
+    return 0 if rep["completed"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
@@ -322,6 +358,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="output file stem (default biped_KNEE)")
     s.set_defaults(func=cmd_export)
+
+    s = sub.add_parser("replay", help="simulate a solved gait in MuJoCo; write DIR/NAME.json")
+    s.add_argument("result", metavar="RESULT.csv")
+    s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
+    s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
+    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd")
+    s.add_argument("--index", choices=("phase", "time"), default="phase",
+                   help="what indexes the reference: the hip's progress (default) or the time")
+    s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
+                   help="|torque| clip of every motor [N·m] (default 200)")
+    s.add_argument("--out", default="results", metavar="DIR", help="output folder")
+    s.add_argument("--name", help="report file stem (default RESULT_replay)")
+    s.set_defaults(func=cmd_replay)
 
     s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")
     s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")("0.3:1.2:0.1"),

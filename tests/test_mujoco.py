@@ -153,3 +153,58 @@ def test_only_the_floor_collides(mj):
     assert m.geom_contype[floor] == 1 and m.geom_conaffinity[floor] == 0
     assert {m.geom(g).name for g in robot if m.geom_conaffinity[g]} >= {"sole_L", "sole_R"}
     assert np.all(m.geom_friction[[floor, m.geom("sole_L").id], 0] == 0.7)
+
+
+# ------------------------------------------------------------------ replay
+@pytest.fixture(scope="module")
+def small_gait(tmp_path_factory):
+    """A coarse CK gait (12 intervals), solved once for the replay tests."""
+    require_mujoco()
+    out = tmp_path_factory.mktemp("gait")
+    assert main(["solve", "--knee", "CK", "--nodes", "12", "--out", str(out), "--name", "ck"]) in (0, 1)
+    return out / "ck.csv"
+
+
+REPORT_FIELDS = {"steps_requested", "steps_completed", "completed", "fell", "fell_at", "fall_reason",
+                 "mean_speed", "planned_speed", "worst_tracking_error", "tracking_error",
+                 "peak_torque", "planned_peak_torque", "touchdown_times"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", [[], ["--control", "computed-torque"], ["--torque-bound", "5"]])
+def test_replay_report_and_exit_code(small_gait, tmp_path, capsys, argv):
+    import json
+    code = main(["replay", str(small_gait), "--steps", "2", "--out", str(tmp_path), *argv])
+    rep = json.loads((tmp_path / "ck_replay.json").read_text())
+    assert REPORT_FIELDS <= set(rep)
+    assert code == (0 if rep["steps_completed"] >= 2 else 1)
+    assert rep["completed"] == (code == 0) and rep["steps_requested"] == 2
+    assert len(rep["touchdown_times"]) == rep["steps_completed"]
+    if code:
+        assert rep["fell"] and rep["fall_reason"]
+    bound = float(argv[-1]) if "--torque-bound" in argv else 200.0
+    assert max(rep["peak_torque"].values()) <= bound + 1e-9
+    assert "steps" in capsys.readouterr().out
+    if "--torque-bound" in argv:  # 5 N·m cannot hold the robot up
+        assert code == 1
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["/no/such.csv"], "/no/such"),
+    (["RESULT", "--steps", "0"], "--steps"),
+    (["RESULT", "--control", "lqr"], "--control"),
+])
+def test_replay_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option):
+    argv = [str(small_gait) if a == "RESULT" else a for a in argv]
+    assert main(["replay", *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert option in err and len(err.splitlines()) == 1
+
+
+def test_plan_phase_runs_from_0_to_1(small_gait):
+    require_mujoco()
+    from biped.replay import Plan
+    plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
+    assert plan.s[0] == 0 and abs(plan.s[-1] - 1) < 1e-6 and np.all(np.diff(plan.s) > 0)
+    mid = plan.at(0.5)
+    assert set(mid) == {"X", "dX", "ddX", "G", "FL", "FR"} and mid["X"].shape == (9,)
