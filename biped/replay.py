@@ -12,7 +12,9 @@ The replay walks several steps by seeing the robot, at every instant, through th
   fast step meets the plan where the robot actually is; the footprint is the stance ankle's x
   when that foot landed;
 - **touchdown**: the swing sole's normal force in MuJoCo exceeding ``TOUCHDOWN_FORCE`` (of the
-  robot's weight) once s > ``TOUCHDOWN_MIN_PHASE`` switches the stance leg and counts a step.
+  robot's weight), once s > ``TOUCHDOWN_MIN_PHASE``, with the swing ankle more than
+  ``TOUCHDOWN_MIN_STEP``·d ahead of the stance ankle and ``TOUCHDOWN_MIN_TIME`` of the planned
+  step time after the last touchdown, switches the stance leg and counts a step.
 
 Two control laws, both on top of the plan's torques Γ_plan(s), clipped at the torque bound:
 
@@ -46,6 +48,8 @@ INDEXES = ("phase", "time")  # what indexes the reference: the hip's progress, o
 ROLES = ("stance_ankle", "stance_knee", "stance_hip", "swing_hip", "swing_knee", "swing_ankle")
 TOUCHDOWN_FORCE = 0.05  # swing sole normal force that counts as a landing [fraction of m·g]
 TOUCHDOWN_MIN_PHASE = 0.5  # no landing is looked for before this phase
+TOUCHDOWN_MIN_STEP = 0.5  # ... nor with the swing ankle less than this many d ahead [1]
+TOUCHDOWN_MIN_TIME = 0.3  # ... nor sooner than this many planned step times [1]
 RATE_LIMITS = (0.0, 2.0)  # clip of the phase rate r = ẋH / ẋH_plan(s)
 FALL_HEIGHT = 0.8  # fell when the hip drops below this fraction of the plan's lowest hip [1]
 STALL_FACTOR = 3.0
@@ -203,6 +207,17 @@ def _fall(sim: MjBiped, contacts: dict[str, float], zH: float, low: float) -> st
     return None
 
 
+def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> bool:
+    """A touchdown of the swing foot: its sole's normal force ``force`` [fraction of m·g] over
+    ``TOUCHDOWN_FORCE``, late enough in the step (phase and time) and a step ahead of the
+    stance foot, so that a skimming swing foot or a shuffle is never counted as a step."""
+    swing = "R" if walk.stance == "L" else "L"
+    ahead = (sim.site(f"ankle_{swing}")[0] - sim.site(f"ankle_{walk.stance}")[0]) / plan.step
+    late = (sim.data.time - walk.t_step) / plan.duration
+    return (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE and ahead > TOUCHDOWN_MIN_STEP
+            and late > TOUCHDOWN_MIN_TIME)
+
+
 def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, law, gains: Gains,
                   bound: float, index: str) -> float:
     """Set the motors for the current state; returns the phase s (see :data:`INDEXES`)."""
@@ -263,9 +278,7 @@ def simulate(plan: Plan, steps: int, control: str = "pd", gains: Gains = Gains()
             walk.fell_at, walk.fall_reason = float(t), reason
             break
         swing = "R" if walk.stance == "L" else "L"
-        ahead = sim.site(f"ankle_{swing}")[0] > sim.site(f"ankle_{walk.stance}")[0]
-        if (s > TOUCHDOWN_MIN_PHASE and ahead
-                and contacts.get(SOLES[swing], 0.0) > TOUCHDOWN_FORCE * weight):
+        if _landed(sim, plan, walk, s, contacts.get(SOLES[swing], 0.0) / weight):
             walk.touchdowns.append(float(t))
             walk.hip_x_at_touchdown.append(float(sim.state()[0][COORDINATES.index("xH")]))
             walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
