@@ -23,7 +23,8 @@ Two control laws, both on top of the plan's torques Γ_plan(s), clipped at the t
   angles to the motor angles (RK knee motor: r1/(r1+r2)) so the gains are joint stiffnesses,
   and r = ẋH/ẋH_plan(s) (clipped to ``RATE_LIMITS``) is the phase rate, dθ_ref/dt = θ_ref'(s)·ṡ;
 - ``computed-torque``: with the model's D, H, Q, B and contact Jacobians and the plan's contact
-  wrenches F_plan(s), Γ = argmin ‖B·Γ − (D·Ẍ* + H + Q − Σ Acᵀ·F_plan)‖ with
+  wrenches F_plan(s), Γ solves the six rows q1 … q6 of B·Γ = D·Ẍ* + H + Q − Σ Acᵀ·F_plan
+  (the rows q0, xH, zH are the stance foot's ground wrench's to balance), with
   Ẍ* = Ẍ_plan·r² + ω²·(X_ref − X) + 2ζω·(Ẋ_ref·r − Ẋ) on all nine coordinates.
 """
 from __future__ import annotations
@@ -158,16 +159,23 @@ def pd_law(terms: Terms, ref: dict, X: np.ndarray, dX: np.ndarray, rate: float,
     return ref["G"] + np.linalg.solve(terms.G.T, gains.kp * e + gains.kd * de)
 
 
+#: coordinates the stance foot's ground wrench holds (plan frame): their rows of the equation
+#: of motion are left to the ground, the other six determine the six motor torques
+GROUND_HELD = ("q0", "xH", "zH")
+
+
 def computed_torque_law(terms: Terms, ref: dict, X: np.ndarray, dX: np.ndarray, rate: float,
                         gains: Gains) -> np.ndarray:
-    """Least-squares motor torques [N·m] realizing Ẍ* with the plan's contact wrenches."""
+    """Motor torques [N·m] realizing Ẍ* with the plan's contact wrenches: the rows of
+    D·Ẍ* + H + Q − Σ Acᵀ·F_plan = B·Γ but those of :data:`GROUND_HELD`, solved for Γ."""
     m, w, z = terms.model, gains.omega, gains.zeta
     acc = ref["ddX"] * rate ** 2 + w * w * (ref["X"] - X) + 2 * z * w * (ref["dX"] * rate - dX)
     rhs = np.array(m.D(X) @ acc + m.H(X, dX) + m.Q(X)).ravel()
     for side, F in (("L", ref["FL"]), ("R", ref["FR"])):
         if np.any(F):
             rhs -= np.array(m.contact_jacobian(side, "flat")(X)).T @ F
-    return np.linalg.lstsq(np.array(m.B(X)), rhs, rcond=None)[0]
+    rows = [COORDINATES.index(c) for c in COORDINATES if c not in GROUND_HELD]
+    return np.linalg.solve(np.array(m.B(X))[rows], rhs[rows])
 
 
 LAWS = {"pd": pd_law, "computed-torque": computed_torque_law}
