@@ -47,6 +47,10 @@ MU = 0.7
 SOLE_HALF_WIDTH = 0.05  # [m] half the sole's width along y (out of plane: only for contact)
 SOLE_HALF_THICKNESS = 0.01  # [m]
 TIMESTEP = 0.001  # [s]
+#: the rolling equality, far stiffer than MuJoCo's default (0.02 s): with the default the
+#: knee loads of walking opened the bar/shin pair by up to 1 rad (measured in a replay)
+EQUALITY_SOLREF = "0.002 1"  # time constant [s] (>= 2 time steps), damping ratio
+EQUALITY_SOLIMP = "0.99 0.999 0.001"
 
 
 @dataclass(frozen=True)
@@ -241,7 +245,8 @@ def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
         eq = ET.SubElement(root, "equality")
         for side in SIDES:  # shin = (r2/r1)·bar: both relative angles follow θ (rolling)
             ET.SubElement(eq, "joint", name=f"rolling_{side}", joint1=f"knee_shin_{side}",
-                          joint2=f"knee_bar_{side}", polycoef=_f(0, p.r2 / p.r1, 0, 0, 0))
+                          joint2=f"knee_bar_{side}", polycoef=_f(0, p.r2 / p.r1, 0, 0, 0),
+                          solref=EQUALITY_SOLREF, solimp=EQUALITY_SOLIMP)
     act = ET.SubElement(root, "actuator")
     for m in motor_layout(knee):
         attrs = dict(name=m.name, joint=m.joint, gear=_f(m.gear))
