@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from biped import exitcodes
-from gaits.definitions import COSTS, GAITS, GaitError, get_gait
+from gaits.definitions import COSTS, GAITS, Constraints, GaitError, get_gait, with_constraints
 from models import KNEES, BipedModel, ParameterError, RobotParams
 from ocp.transcription import TRANSCRIPTIONS
 
@@ -39,10 +39,14 @@ def positive_float(name: str):
     return parse
 
 
-def optional_bound(text: str) -> float | None:
-    if text.lower() == "none":
-        return None
-    return positive_float("--torque-bound")(text)
+def optional_positive(name: str):
+    """Parse a finite number > 0, or 'none' (the constraint switched off)."""
+    def parse(text: str) -> float | None:
+        return None if text.strip().lower() == "none" else positive_float(name)(text)
+    return parse
+
+
+optional_bound = optional_positive("--torque-bound")
 
 
 def interval_count(text: str) -> int:
@@ -100,9 +104,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     t_start = time.perf_counter()
     params = _load_params(args.params)
     model = BipedModel(args.knee, params)
-    gait = get_gait(args.gait)
-    gait = dataclasses.replace(gait, constraints=dataclasses.replace(gait.constraints,
-                                                                     torque_bound=args.torque_bound))
+    gait = with_constraints(get_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
     out = _check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -189,7 +191,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     params = _load_params(args.params)
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
-    series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out)
+    series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
+                               (("clearance", args.clearance),))
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step)
@@ -234,7 +237,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
     series = [Series(knee, ("torque",), args.gait, (args.speed,), args.step,
-                     base.replace(**{args.param: v}).as_dict(), args.intervals, str(out), args.param, v)
+                     base.replace(**{args.param: v}).as_dict(), args.intervals, str(out), args.param, v,
+                     (("clearance", args.clearance),))
               for v in args.values for knee in (args.knee or ["CK", "RK"])]
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
@@ -265,7 +269,13 @@ def cmd_verify(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     model = BipedModel(knee, params)
-    builder = GaitBuilder(model, get_gait(gait_name))
+    gait = get_gait(gait_name)
+    if "constraints" in meta:  # the settings it was solved with (--clearance, --torque-bound)
+        try:
+            gait = dataclasses.replace(gait, constraints=Constraints.from_dict(meta["constraints"]))
+        except (GaitError, TypeError) as exc:
+            raise UsageError(f"{json_path}: {exc}") from None
+    builder = GaitBuilder(model, gait)
     thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
                   "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance,
                   "between_margin": -args.between_tolerance}
@@ -340,6 +350,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0 if rep["completed"] else 1
 
 
+def add_clearance_option(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
+                   metavar="M|none", help="least height of the swing heel and toe over the middle of the "
+                   f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
@@ -365,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="double the mesh (warm-started) until the cost changes by < 0.5 %%; keep the finest")
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
                    help="relative cost change that stops --refine (default 0.005)")
+    add_clearance_option(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")
@@ -374,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def sweep_options(s, default_out):
         s.add_argument("--gait", choices=sorted(GAITS), default="ss")
+        add_clearance_option(s)
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")
         add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")

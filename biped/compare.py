@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from biped.io import write_outputs
-from gaits.definitions import get_gait
+from gaits.definitions import get_gait, with_constraints
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
 from gaits.verify import verify_solution
 from models import JOINTS, BipedModel, RobotParams
@@ -49,6 +49,7 @@ class Series:
     out: str
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
+    constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
 
     def label(self, criterion: str) -> str:
         tag = f"_{self.param}{self.value:g}" if self.param else ""
@@ -141,7 +142,8 @@ def run_series(s: Series, done: Callable[[], None] | None = None) -> list[dict]:
     """Solve a series by :func:`continuation`; write each trajectory; return its summary rows.
 
     ``done()`` is called once per row, when its gait is final (see :func:`continuation`)."""
-    model, gait = BipedModel(s.knee, RobotParams.from_dict(s.params)), get_gait(s.gait)
+    model = BipedModel(s.knee, RobotParams.from_dict(s.params))
+    gait = with_constraints(get_gait(s.gait), **dict(s.constraints))
     solvers: dict[int, GaitSolver] = {}
 
     def solver_for(v: float) -> GaitSolver:
@@ -259,8 +261,9 @@ def write_summary(rows: list[dict], path: Path) -> None:
 
 
 def comparison_series(gait: str, speeds: list[float], step: float, params: RobotParams,
-                      intervals: int | None, out: Path) -> list[Series]:
+                      intervals: int | None, out: Path,
+                      constraints: tuple[tuple[str, object], ...] = ()) -> list[Series]:
     """CK under the torque criterion; RK under the motor- and the joint-torque criteria."""
     common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
-                  intervals=intervals, out=str(out))
+                  intervals=intervals, out=str(out), constraints=constraints)
     return [Series("CK", ("torque",), **common), Series("RK", ("torque", "joint-torque"), **common)]

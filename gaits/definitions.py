@@ -7,6 +7,7 @@ relabeled, (q0, q1, q2) ↔ (q5, q4, q3), so that the next step is the same prob
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -147,6 +148,19 @@ class Constraints:
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")
 
+    def as_dict(self) -> dict:
+        """The settings by field name (as the solve JSON records them)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "Constraints":
+        """Settings from a mapping of field names; an unknown key is refused by name."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in values:
+            if key not in known:
+                raise GaitError(f"constraints: unknown key {key!r} (known: {', '.join(sorted(known))})")
+        return cls(**values)
+
     def required_clearance(self, swing_fraction):
         """Least height [m] of the heel and toe of a swinging foot at ``swing_fraction``
         σ ∈ [0, 1] of its swing's duration (0 at lift-off, 1 at touchdown):
@@ -237,6 +251,12 @@ SS_TOE = Gait(
 )
 
 GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS)}
+
+
+def with_constraints(gait: Gait, **settings) -> Gait:
+    """``gait`` with some :class:`Constraints` fields changed (validated)."""
+    return dataclasses.replace(gait, constraints=Constraints.from_dict({**gait.constraints.as_dict(),
+                                                                        **settings}))
 
 
 def get_gait(name: str) -> Gait:
