@@ -161,7 +161,8 @@ def small_gait(tmp_path_factory):
     """A coarse CK gait (12 intervals), solved once for the replay tests."""
     require_mujoco()
     out = tmp_path_factory.mktemp("gait")
-    assert main(["solve", "--knee", "CK", "--nodes", "12", "--out", str(out), "--name", "ck"]) in (0, 1)
+    # 12 intervals reach an optimum that fails its verification (exit 3): enough for a replay
+    assert main(["solve", "--knee", "CK", "--intervals", "12", "--out", str(out), "--name", "ck"]) in (0, 3)
     return out / "ck.csv"
 
 
