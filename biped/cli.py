@@ -195,7 +195,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                                (("clearance", args.clearance),))
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
-    figs = comparison_figures(out, params, args.figure_speed, args.step)
+    gait = with_constraints(get_gait(args.gait), clearance=args.clearance)
+    figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({_tally(rows)}) and {len(figs)} figures")
     return _report_rows(rows)
 

@@ -192,6 +192,60 @@ def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: i
     return path
 
 
+def _swing(model: BipedModel, data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(σ, heel height, toe height) [-, m, m] of the right foot over its swing, from the
+    trajectory's rows and the model's points; σ is the fraction of the swing's duration."""
+    air = data["contact_R"] == "none"
+    t = data["t"][air]
+    X = np.column_stack([data[c] for c in COORDINATES])[air]
+    pts = [model.points.call({"X": x}) for x in X]
+    heel = np.array([float(p["heel_R"][1]) for p in pts])
+    toe = np.array([float(p["toe_R"][1]) for p in pts])
+    return (t - t[0]) / (t[-1] - t[0]), heel, toe
+
+
+def swing_heights(rows: list[dict], out: Path, model_params, speed: float, constraints,
+                  path: Path) -> Path:
+    """Swing heel and toe heights over the swing at ``speed``, with the clearance profile,
+    and their least value over the middle 80 % of the swing at every speed."""
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4), width_ratios=[3, 2])
+    for knee in ("CK", "RK"):
+        model, style = BipedModel(knee, model_params), STYLE[(knee, "torque")]
+        data = _load(out, rows, knee, "torque", speed)
+        if data is not None:
+            s, heel, toe = _swing(model, data)
+            ax.plot(s, 1000 * heel, color=style["color"], label=f"{knee} heel")
+            ax.plot(s, 1000 * toe, color=style["color"], ls=":", label=f"{knee} toe")
+        least = []
+        for r in rows:
+            if (r["knee"], r["criterion"]) == (knee, "torque") and r["success"] == "True":
+                s2, h2, t2 = _swing(model, read_trajectory(out / r["csv"]))
+                middle = (s2 >= 0.1) & (s2 <= 0.9)
+                least.append((float(r["speed"]), 1000 * min(h2[middle].min(), t2[middle].min())))
+        if least:
+            v, h = np.array(sorted(least)).T
+            ax2.plot(v, h, marker="o", **style)
+    if constraints.clearance is not None:
+        sig = np.linspace(0, 1, 201)
+        need = [1000 * float(constraints.required_clearance(x)) for x in sig]
+        ax.plot(sig, need, "k--", lw=1, label="required (profile)")
+        ax2.axhline(1000 * constraints.clearance, color="k", ls="--", lw=1, label="clearance c")
+    ax.set_xlabel("fraction of the swing σ [-]")
+    ax.set_ylabel("height above the ground [mm]")
+    ax.set_title(f"Swing foot at v = {speed:g} m/s")
+    ax.set_ylim(bottom=-2)
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    ax2.set_ylim(0, 1000 * (constraints.clearance or 0.01) * 1.5)
+    ax2.ticklabel_format(axis="y", useOffset=False)
+    ax2.set_xlabel("speed v [m/s]")
+    ax2.set_ylabel("least heel/toe height, σ ∈ [0.1, 0.9] [mm]")
+    ax2.set_title("Clearance over the middle 80 % of the swing")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    return _save(fig, path)
+
+
 def param_sweep(rows: list[dict], path: Path, param: str) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     for knee in ("CK", "RK"):
@@ -207,10 +261,15 @@ def param_sweep(rows: list[dict], path: Path, param: str) -> Path:
     return _save(fig, path)
 
 
-def comparison_figures(out: Path, model_params, speed: float, step: float) -> list[Path]:
-    """Every figure of a comparison folder, from its summary.csv and trajectories."""
+def comparison_figures(out: Path, model_params, speed: float, step: float,
+                       constraints=None) -> list[Path]:
+    """Every figure of a comparison folder, from its summary.csv and trajectories;
+    ``constraints`` are the gait's (for the clearance profile; default settings if None)."""
+    from gaits.definitions import Constraints
     rows = read_summary(out / "summary.csv")
     figs = [cost_vs_speed(rows, out / "cost_vs_speed.png"),
+            swing_heights(rows, out, model_params, speed, constraints or Constraints(),
+                          out / "swing_heights.png"),
             torques(rows, out, speed, out / "torques.png"),
             joint_angles(rows, out, speed, out / "joint_angles.png"),
             ground_reaction(rows, out, speed, out / "ground_reaction.png", model_params.hp)]
