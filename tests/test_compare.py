@@ -191,11 +191,12 @@ def test_failure_is_reported_not_dropped(tmp_path):
 
 def test_figures_are_written_and_not_empty(compared):
     out = compared["out"]
-    names = ("cost_vs_speed.png", "torques.png", "joint_angles.png", "ground_reaction.png",
-             "chronophotography_CK.png", "chronophotography_RK.png", "walking_CK.gif", "walking_RK.gif")
+    names = ("cost_vs_speed.png", "swing_heights.png", "torques.png", "joint_angles.png",
+             "ground_reaction.png", "chronophotography_CK.png", "chronophotography_RK.png",
+             "walking_CK.gif", "walking_RK.gif")
     for name in names:
         assert (out / name).stat().st_size > 10_000, name
-    assert "8 figures" in compared["stdout"]
+    assert f"{len(names)} figures" in compared["stdout"]
 
 
 def test_figure_speed_picks_the_step_drawn(compared):
