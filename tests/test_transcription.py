@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.phase import Constraint, Phase
+from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, MultiPhaseProblem, PhaseGuess
 from ocp.transcription import make_transcription
 
@@ -73,3 +73,37 @@ def test_methods_agree_on_fine_mesh(reference):
 def test_unknown_method():
     with pytest.raises(ValueError, match="^method: must be one of"):
         make_transcription("euler")
+
+
+def _timed_problem(method: str, free: bool) -> MultiPhaseProblem:
+    """ÿ = u on two phases of 2 s in all, with the timed equality y = t/T at every
+    collocation point: in phase k, t/T = Σ_{j<k} τ_j + s·τ_k."""
+    y, v, a, u = (ca.SX.sym(n, 1) for n in "yvau")
+    f, p, s, tau = ca.SX.sym("f", 0), ca.SX.sym("p", 0), ca.SX.sym("s"), ca.SX.sym("tau", 2)
+    args = [y, v, a, u, f, p]
+    dyn = ca.Function("dyn", args, [a - u])
+    cost = ca.Function("L", args, [u**2 + (v - 0.5) ** 2])
+    phases = []
+    for k, (name, dur) in enumerate((("first", 0.3), ("second", 0.7))):
+        clock = sum((tau[j] for j in range(k)), ca.SX(0)) + s * tau[k]
+        timed = Constraint("clock", ca.Function("clock", args + [s, tau], [y - clock]), 0.0, 0.0, timed=True)
+        duration = (0.1, 0.9) if free else dur
+        phases.append(Phase(name, 1, 1, 0, dyn, cost, 6, duration, (timed,)))
+    return MultiPhaseProblem(phases, [Transition.continuous("join", 1)], make_transcription(method),
+                             period=2.0, cyclic=False)
+
+
+@pytest.mark.parametrize("method", ["trapezoidal", "hermite-simpson"])
+@pytest.mark.parametrize("free", [False, True])
+def test_timed_constraints_see_the_points_time_across_phases(method, free):
+    """Every collocation point, nodes and midpoints of both phases, gets its own time: the
+    solution satisfies y = t/T with t the point's time reported by the result."""
+    pr = _timed_problem(method, free)
+    s = np.linspace(0, 1, 5)
+    pg = lambda d: PhaseGuess(s, dict(y=s[:, None] * d, v=np.full((5, 1), 0.5), a=np.zeros((5, 1)),  # noqa: E731
+                                      u=np.zeros((5, 1)), f=np.zeros((5, 0))), d * 2.0)
+    res = pr.solve(Guess([pg(0.3), pg(0.7)]))
+    assert res.success, res.status
+    for ph in res.phases:
+        np.testing.assert_allclose(ph.values["y"][:, 0], ph.t / 2.0, atol=1e-8)
+    assert sum(ph.duration for ph in res.phases) == pytest.approx(2.0)
