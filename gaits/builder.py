@@ -1,27 +1,19 @@
 """Turn a :class:`~gaits.definitions.Gait` and a biped model into ``ocp`` phases.
 
-Coordinates in which the contacts hold by construction
-------------------------------------------------------
-Each contact set has its own chart, independent coordinates y whose configuration
-X(y) satisfies the contacts exactly, so that they hold in position, velocity and
-acceleration at every point of every transcription, midpoints included:
-Ẋ = J(y)·ẏ and Ẍ = J(y)·ÿ + J̇(y, ẏ)·ẏ with J = ∂X/∂y.
+Every phase is written in the chart of its contact set (:mod:`gaits.charts`), whose
+coordinates hold the contacts exactly, and its dynamics residual at every collocation
+point is the model's implicit equation
 
-* single support, y = (q1 … q6): the left foot is flat at the origin, its ankle at
-  a_L = (0, hp) and q0 = 0, and the hip is a_L minus the stance leg,
-  X(y) = [0, y, a_L − r(y)];
-* double support, y = (q1, q4, q6), the shins and the trunk: the right (rear) foot is
-  flat too, q5 = 0, its ankle at a_R = (−d, hp), and the thighs q2, q3 close the chain
-  (:func:`models.kinematics.closed_chain_thighs`);
-* single support on the left heel or toe, y = (q0 … q6): the foot turns about that point,
-  fixed where it is when the foot is flat at the origin (heel (−lp, 0), toe (Lp − lp, 0)),
-  X(y) = [y, c − r_c(y)].
+    D(X)·Ẍ + H(X, Ẋ) + Q(X) − B(X)·Γ − Σ_{feet on the ground} Acᵀ·F = 0.
 
-Both phases are then unconstrained in y: no closure constraint is imposed anywhere,
-so none is imposed twice.  The dynamics residual at every collocation point is the
-model's implicit equation
+Transitions (:mod:`gaits.contacts` says which is which): continuous when a foot or part
+of it leaves the ground (the new chart's coordinates of the same X, Ẋ); an impact when one
+touches down,
 
-    D(X)·Ẍ + H(X, Ẋ) + Q(X) − B(X)·Γ − Ac_Lᵀ·F_L − [Ac_Rᵀ·F_R] = 0.
+    D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Σ_{contacts after} Acᵀ·Λ,
+
+with X⁺ = X⁻ and Ẋ⁺ from the next chart (the contacts after hold by construction), the
+new contact at its anchor at X⁻, and, at the step's closing impact, the legs relabeled.
 """
 from __future__ import annotations
 
@@ -30,31 +22,28 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from gaits.charts import Chart, make_chart
+from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
 from models import BipedModel
-from models.kinematics import (REACH, closed_chain_thighs, joint_angles, knee_gap, leg_offset,
-                               relabel_matrix)
+from models.kinematics import REACH, joint_angles, knee_gap, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
-NY, NU = 6, 6  # single-support coordinates y = (q1 … q6), motor torques
-SINGLE = (1, 2, 3, 4, 5, 6)  # indices in X of the single-support coordinates (q1 … q6)
-DOUBLE = (1, 4, 6)  # indices in X of the double-support ones: the shins q1, q4, the trunk q6
-POINT = (0, 1, 2, 3, 4, 5, 6)  # indices in X on a heel or toe: the foot angle q0 too
+NU = 6  # motor torques
 
 
 def coordinates(spec: PhaseSpec) -> tuple[int, ...]:
-    """Indices in X of a phase's coordinates y (see :class:`Chart`)."""
-    if spec.contact_L != "flat":
-        return POINT
-    return DOUBLE if spec.contact_R == "flat" else SINGLE
+    """Indices in X of a phase's coordinates y (its contact set's chart)."""
+    return spec.contacts.coordinates
 
 
 def force_sizes(spec: PhaseSpec) -> tuple[int, int]:
     """Sizes of the left and right contact forces: 3 for a flat foot (Fx, Fz, M), 2 for a
     heel or toe (Fx, Fz), 0 for a foot in the air."""
-    size = {"none": 0, "flat": 3, "heel": 2, "toe": 2}
-    return size[spec.contact_L], size[spec.contact_R]
+    return spec.contacts.force_sizes
+
+
 N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
 
 
@@ -80,45 +69,6 @@ class StepTask:
         return self.step / self.speed
 
 
-@dataclass(frozen=True, eq=False)
-class Chart:
-    """Independent coordinates of one contact set.
-
-    coords : indices in X = [q0 … q6, xH, zH] of the coordinates y (so ẏ and ÿ are the
-        same components of Ẋ and Ẍ)
-    y, v, a : the SX symbols of y, ẏ, ÿ
-    X, dX, ddX : X(y), Ẋ and Ẍ as SX expressions of (y, v, a) and the NLP parameters p
-    state_map : Function (y, v, a, p) → (X, dX, ddX)
-    """
-
-    name: str
-    coords: tuple[int, ...]
-    y: ca.SX
-    v: ca.SX
-    a: ca.SX
-    X: ca.SX
-    dX: ca.SX
-    ddX: ca.SX
-    state_map: ca.Function
-
-    @property
-    def ny(self) -> int:
-        return len(self.coords)
-
-
-def _chart(name: str, coords: tuple[int, ...], configuration, prm: ca.SX) -> Chart:
-    """A chart from ``configuration(y) → X``, differentiated for Ẋ and Ẍ."""
-    n = len(coords)
-    y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
-    X = configuration(y)
-    J = ca.jacobian(X, y)
-    dX = J @ v
-    ddX = J @ a + ca.jtimes(dX, y, v)
-    fn = ca.Function(f"state_map_{name}", [y, v, a, prm], [X, dX, ddX], ["y", "v", "a", "p"],
-                     ["X", "dX", "ddX"])
-    return Chart(name, coords, y, v, a, X, dX, ddX, fn)
-
-
 class GaitBuilder:
     """Symbolic pieces shared by all phases of a gait for one biped model.
 
@@ -137,25 +87,7 @@ class GaitBuilder:
         self.speed, self.step, self.weights = self.prm[0], self.prm[1], self.prm[2:8]
         self.period = ca.Function("period", [self.prm], [self.step / self.speed])
         self.weight = float(p.total_mass) * p.g
-        a_L = ca.vertcat(0, p.hp)
-
-        def single(y):
-            hip = a_L - model.contact_point("L", "flat")(ca.vertcat(0, y, 0, 0))
-            return ca.vertcat(0, y, hip)
-
-        def double(y):
-            q1, q4, q6 = y[0], y[1], y[2]
-            a_R = ca.vertcat(-self.step, p.hp)
-            q2, q3 = closed_chain_thighs(p, model.knee, a_L, a_R, q1, q4)
-            return ca.vertcat(0, q1, q2, q3, q4, 0, q6, a_L - leg_offset(p, model.knee, q2, q1))
-
-        def on_point(mode):
-            c = {"heel": ca.vertcat(-p.lp, 0), "toe": ca.vertcat(p.Lp - p.lp, 0)}[mode]
-            return lambda y: ca.vertcat(y, c - model.contact_point("L", mode)(ca.vertcat(y, 0, 0)))
-
-        self.single = _chart("single", SINGLE, single, self.prm)
-        self.double = _chart("double", DOUBLE, double, self.prm)
-        self.point = {mode: _chart(mode, POINT, on_point(mode), self.prm) for mode in ("heel", "toe")}
+        self._charts: dict[ContactSet, Chart] = {}
         self.P = np.array(relabel_matrix())
         # controls: the motor torques Γ, and for the energy criterion the positive and
         # negative parts of each motor's power, P⁺, P⁻ ≥ 0 with Γi·φ̇i = P⁺i − P⁻i
@@ -165,10 +97,11 @@ class GaitBuilder:
 
     # -------------------------------------------------------------- pieces
     def chart(self, spec: PhaseSpec) -> Chart:
-        """The coordinates of a phase: on a heel or toe, in double support, or on a flat foot."""
-        if spec.contact_L != "flat":
-            return self.point[spec.contact_L]
-        return self.double if coordinates(spec) == DOUBLE else self.single
+        """The chart of a phase's contact set (built once per contact set)."""
+        cs = spec.contacts
+        if cs not in self._charts:
+            self._charts[cs] = make_chart(self.model, cs, self.prm, self.step)
+        return self._charts[cs]
 
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
         """Per phase name: (indices in X of its coordinates y, (y, ẏ, ÿ) → (X, Ẋ, Ẍ)) at step
@@ -262,48 +195,46 @@ class GaitBuilder:
         rows = [ca.jacobian(self.model.point(n)(Xs)[1], Xs) for n in points]
         return ca.Function("vertical_rates", [Xs], [ca.vertcat(*rows)])
 
-    def _swing_clearance(self, spec: PhaseSpec, args: list, heights: ca.SX) -> Constraint:
-        """heights − h_min(σ) ≥ 0 (:meth:`Constraints.required_clearance`), a timed constraint: σ is the point's fraction of
-        the swing, (Σ τ_j of the swing's earlier phases + s·τ_k) / Σ τ_j of its phases."""
-        k = self.gait.phases.index(spec)
-        swing = self.gait.swing_phases(k, "R")
+    def _swing_clearance(self, spec: PhaseSpec, side: str, args: list, heights: ca.SX) -> Constraint:
+        """heights − h_min(σ) ≥ 0 (:meth:`Constraints.required_clearance`), a timed
+        constraint: σ is the point's fraction of the swing of foot ``side``,
+        (Σ τ_j of the swing's earlier phases + s·τ_k) / Σ τ_j of its phases."""
+        k = [ph.name for ph in self.gait.phases].index(spec.name)
+        swing = self.gait.swing_phases(k, side)
         s, tau = ca.SX.sym("s"), ca.SX.sym("tau", len(self.gait.phases))
         before = sum((tau[j] for j in swing if j < k), ca.SX(0))
         sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
         need = self.gait.constraints.required_clearance(sigma)
-        fn = ca.Function("swing_clearance", args + [s, tau], [heights - need])
-        return Constraint("swing_clearance", fn, 0.0, timed=True)
+        fn = ca.Function(f"swing_clearance_{side}", args + [s, tau], [heights - need])
+        return Constraint(f"swing_clearance_{side}", fn, 0.0, timed=True)
 
     # -------------------------------------------------------------- phases
-    def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
-        """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
-        m, c, p = self.model, self.gait.constraints, self.model.params
-        ch = self.chart(spec)
-        X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
-        double = spec.contact_R == "flat"
-        nL, nR = force_sizes(spec)
-        f = ca.SX.sym("f", nL + nR)
-        args = [ch.y, ch.v, ch.a, self.u, f, self.prm]
-        res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u \
-            - m.contact_jacobian("L", spec.contact_L)(X).T @ f[:nL]
-        cons = self._wrench_constraints("F_L", f[:nL], args)
-        if spec.contact_L != "flat" and c.ground:  # the rest of the stance sole stays up
-            other = m.point("toe_L" if spec.contact_L == "heel" else "heel_L")(X)[1]
-            cons.append(Constraint("stance_sole", ca.Function("stance_sole", args, [other]), 0.0))
-        if double:  # the closure holds by construction (chart); only the rear foot's wrench
-            res -= m.contact_jacobian("R", "flat")(X).T @ f[nL:]
-            cons += self._wrench_constraints("F_R", f[nL:], args)
-            gap = knee_gap(p, ca.vertcat(0, p.hp), ca.vertcat(-self.step, p.hp), X[1], X[4])
+    def _contact_constraints(self, spec: PhaseSpec, X: ca.SX, f: ca.SX, args: list) -> tuple:
+        """Σ Acᵀ·F of the feet on the ground, and their constraints: wrenches admissible,
+        the points of each foot off the ground above it (clearance for a swinging foot),
+        and a closed double support within reach."""
+        m, c, p, cs = self.model, self.gait.constraints, self.model.params, spec.contacts
+        generalized, cons, k = ca.SX.zeros(9), [], 0
+        for side, size in zip(SIDES, cs.force_sizes):
+            mode, F = cs.mode(side), f[k:k + size]
+            k += size
+            if size:
+                generalized += m.contact_jacobian(side, mode)(X).T @ F
+                cons += self._wrench_constraints(f"F_{side}", F, args)
+            heights = ca.vertcat(*[m.point(f"{n}_{side}")(X)[1] for n in cs.off_ground(side)])
+            if c.ground and heights.numel():
+                cons.append(Constraint(f"ground_{side}", ca.Function(f"ground_{side}", args, [heights]), 0.0))
+            if mode == "none" and c.clearance is not None:  # h ≥ h_min(σ) over the whole swing
+                cons.append(self._swing_clearance(spec, side, args, heights))
+        if cs.double:
+            gap = knee_gap(p, m.point("ankle_L")(X), m.point("ankle_R")(X), X[1], X[4])
             cons.append(Constraint("reach", ca.Function("reach", args, [ca.sumsqr(gap)]),
                                    -np.inf, (REACH * 2 * p.l2) ** 2))
-        else:
-            heel_z, toe_z = m.point("heel_R")(X)[1], m.point("toe_R")(X)[1]
-            feet = ca.Function("swing_sole", args, [ca.vertcat(heel_z, toe_z)])
-            if c.ground:
-                cons.append(Constraint("swing_ground", feet, 0.0))
-            if c.clearance is not None:  # h ≥ h_min(σ) over the whole swing
-                cons.append(self._swing_clearance(spec, args, ca.vertcat(heel_z, toe_z)))
-        theta = joint_angles(X)
+        return generalized, cons
+
+    def _joint_constraints(self, X: ca.SX, args: list) -> list[Constraint]:
+        c, theta = self.gait.constraints, joint_angles(X)
+        cons = []
         if c.knee_limit:
             cons.append(Constraint("knee_limit", ca.Function("knee", args, [theta[[1, 4]]]), 0.0))
         if c.ankle_range is not None:
@@ -312,6 +243,24 @@ class GaitBuilder:
         if c.joint_range is not None:
             cons.append(Constraint("joint_range", ca.Function("range", args, [theta]),
                                    -c.joint_range, c.joint_range))
+        return cons
+
+    def _mesh(self, spec: PhaseSpec, intervals: int) -> tuple[float, ...]:
+        fine = max(1, intervals // 4)
+        first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
+        return (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
+            + (spec.end_grading,) * fine
+
+    def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
+        """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
+        m, c = self.model, self.gait.constraints
+        ch = self.chart(spec)
+        X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
+        f = ca.SX.sym("f", sum(spec.contacts.force_sizes))
+        args = [ch.y, ch.v, ch.a, self.u, f, self.prm]
+        generalized, cons = self._contact_constraints(spec, X, f, args)
+        res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - generalized
+        cons += self._joint_constraints(X, args)
         L, terms = self.running_cost(ch)
         dyn = ca.Function(f"dyn_{spec.name}", args, [res])
         cost = ca.Function(f"L_{spec.name}", args, [L])
@@ -325,70 +274,72 @@ class GaitBuilder:
                            np.r_[np.full(NU, tau), np.full(2 * NU, np.inf)])
         elif c.torque_bound is not None:
             bounds["u"] = (-tau, tau)
-        fine = max(1, intervals // 4)
-        first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
-        mesh = (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
-            + (spec.end_grading,) * fine
-        phase = Phase(spec.name, ch.ny, self.nu, nL + nR, dyn, cost, intervals, duration, tuple(cons),
-                      bounds, mesh)
+        phase = Phase(spec.name, ch.ny, self.nu, f.numel(), dyn, cost, intervals, duration, tuple(cons),
+                      bounds, self._mesh(spec, intervals))
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions
     def transition(self, spec: TransitionSpec, name: str, before: PhaseSpec,
                    after: PhaseSpec) -> Transition:
-        """The transition from phase ``before`` to phase ``after``.
+        """The transition ``name`` from phase ``before`` to phase ``after``.
 
         continuous:  y⁺ = X(y⁻)[coords⁺], ẏ⁺ = Ẋ(y⁻, ẏ⁻)[coords⁺] (identity within a chart).
-        impact of the right foot landing flat at (d, hp), then the legs relabeled (P):
-            touchdown(X⁻) = 0,   y⁺ = (P·X⁻)[coords⁺],
-            D(X⁻)·(P·Ẋ⁺(y⁺, ẏ⁺) − Ẋ⁻) = Ac_Rᵀ·Λ_R [+ Ac_Lᵀ·Λ_L if the rear foot stays];
-        the post-impact velocity of the feet on the ground is zero by construction of the
-        next phase's chart, so it is not imposed.
+        impact (see :meth:`_impact`).
         """
-        m, c, p, d = self.model, self.gait.constraints, self.model.params, self.step
+        i = [self.gait.transition_name(k) for k in range(len(self.gait.phases))].index(name)
+        imp = self.gait.impact(i)
         ca_, cb = self.chart(before), self.chart(after)
+        if imp is not None:
+            return self._impact(name, imp, ca_, cb)
+        if ca_ is cb:
+            return Transition.continuous(name, cb.ny, N_PARAMS)
         ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
         Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
-        if spec.kind == "continuous":
-            lifting = {(self.double, self.single), (self.single, self.point["heel"]),
-                       (self.single, self.point["toe"])}
-            if ca_ is not cb and (ca_, cb) not in lifting:
-                raise GaitError(f"{name}: from {before.name!r} to {after.name!r} a foot or part of it "
-                                "touches down, which needs an impact transition")
-            if ca_ is cb:
-                return Transition.continuous(name, cb.ny, N_PARAMS)
-            idx = list(cb.coords)
-            res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
-            return Transition(name, ca.Function(name, [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm], [res]))
-        stays = spec.other is not None
-        if spec.landing != "flat" or spec.other not in (None, "flat"):
-            raise GaitError(f"{name}: only flat-foot landings with the rear foot leaving or staying "
-                            "flat are supported")
-        if stays != (cb is self.double):
-            raise GaitError(f"{name}: the rear foot {'stays' if stays else 'leaves'} at the impact, "
-                            f"but the next phase has contact_R={after.contact_R!r}")
-        if stays and ca_ is not self.single:
-            raise GaitError(f"{name}: the rear foot can stay on the ground through the impact only "
-                            f"from a flat stance, not contact_L={before.contact_L!r}")
-        lam = ca.SX.sym("lam", 6 if stays else 3)
-        _, dXp_rel, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm)
-        dXp = self.P @ dXp_rel  # post-impact velocity in the pre-impact labels
-        relabeled = self.P @ Xm
-        touchdown = ca.vertcat(m.contact_point("R", "flat")(Xm) - ca.vertcat(d, p.hp), Xm[5])
-        momentum = m.D(Xm) @ (dXp - dXm) - m.contact_jacobian("R", "flat")(Xm).T @ lam[:3]
-        if stays:
-            momentum -= m.contact_jacobian("L", "flat")(Xm).T @ lam[3:]
-        eqs = [touchdown, yp - relabeled[list(cb.coords)], momentum]
+        idx = list(cb.coords)
+        res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
+        return Transition(name, ca.Function(name, [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm], [res]))
+
+    def _touchdown(self, imp: Impact, Xm: ca.SX) -> ca.SX:
+        """What becomes fixed at the impact, at X⁻: a new contact at its anchor (the right
+        foot's at the front footprint, +d, with its angle 0 if flat), or the foot angle of a
+        heel or toe stance that comes down flat."""
+        if not imp.new_contact:
+            return Xm[FOOT[imp.side]]
+        m, p = self.model, self.model.params
+        x0 = self.step if imp.closing else 0.0
+        target = ca.vertcat(*anchor(p, imp.side, imp.mode, x0))
+        res = m.contact_point(imp.side, imp.mode)(Xm) - target
+        return ca.vertcat(res, Xm[FOOT[imp.side]]) if imp.mode == "flat" else res
+
+    def _impact(self, name: str, imp: Impact, ca_: Chart, cb: Chart) -> Transition:
+        """D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Σ_{contacts after} Acᵀ·Λ, with Ẋ⁺ = [P·]Ẋ_b(y⁺, ẏ⁺) (P, the
+        relabeling, at the closing impact) and y⁺ = ([P·]X⁻)[coords_b]; the contacts after
+        hold at Ẋ⁺ by construction of the next chart, so they are not imposed.  Λ is
+        admissible for each contact, the landing points arrive from above and the points
+        that leave move up."""
+        m, c = self.model, self.gait.constraints
+        ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
+        yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
+        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
+        _, dXp, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm)
+        relabel = self.P if imp.closing else np.eye(9)
+        dXp, Xp = relabel @ dXp, relabel @ Xm  # post-impact velocity in the pre-impact labels
+        after = imp.after
+        lam = ca.SX.sym("lam", sum(after.force_sizes))
         args = [ym, vm, yp, vp, lam, self.prm]
-        cons = self._wrench_constraints("impulse_R", lam[:3], args)
-        if stays:
-            cons += self._wrench_constraints("impulse_L", lam[3:], args)
-        elif c.liftoff_up:  # heel and toe of the rear foot leave upwards
-            rates = self._vertical_rates(("heel_L", "toe_L"))
+        momentum, cons, k = m.D(Xm) @ (dXp - dXm), [], 0
+        for side, size in zip(SIDES, after.force_sizes):
+            if size:
+                momentum -= m.contact_jacobian(side, after.mode(side))(Xm).T @ lam[k:k + size]
+                cons += self._wrench_constraints(f"impulse_{side}", lam[k:k + size], args)
+            k += size
+        if imp.leaving and c.liftoff_up:
+            rates = self._vertical_rates(tuple(f"{n}_{other(imp.side)}" for n in imp.leaving))
             cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm) @ dXp]), 0.0))
-        if c.landing_down:  # the landing foot's heel and toe arrive from above
-            rates = self._vertical_rates(("heel_R", "toe_R"))
+        if c.landing_down:
+            rates = self._vertical_rates(tuple(f"{n}_{imp.side}" for n in imp.landing))
             cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm) @ dXm]),
                                    -np.inf, 0.0))
+        eqs = [self._touchdown(imp, Xm), yp - Xp[list(cb.coords)], momentum]
         return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons))

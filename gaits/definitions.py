@@ -1,9 +1,11 @@
 """Gaits as declarative data: phases, contacts, transitions, constraints and costs.
 
-Every phase is written in coordinates rooted at the *left* foot, which is flat on the
-ground at the origin: ``y = (q1 … q6)``, q0 = 0 and the hip follows from the stance
-leg.  At the end of a step the right foot lands at the step length d and the legs are
-relabeled, (q0, q1, q2) ↔ (q5, q4, q3), so that the next step is the same problem.
+A step is a sequence of phases, each with the contact of each foot (none, flat, heel or
+toe), and a transition after each: continuous where a foot or part of it leaves the
+ground, an impact where one touches down (:mod:`gaits.contacts`).  The left foot is the
+stance foot of the first phase, its footprint at the origin; the rear (right) footprint is
+at −d.  The step ends with the right foot landing at +d, and the legs are relabeled,
+(q0, q1, q2) ↔ (q5, q4, q3), so that the next step is the same problem.
 """
 from __future__ import annotations
 
@@ -12,7 +14,9 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-CONTACTS = ("none", "flat", "heel", "toe")
+from gaits.contacts import MODES as CONTACTS
+from gaits.contacts import ContactError, ContactSet, Impact, classify
+
 COSTS = ("torque", "energy", "joint-torque")
 
 
@@ -47,18 +51,15 @@ class PhaseSpec:
     end_grading: float = 1.0
     start_grading: float = 1.0
 
+    @property
+    def contacts(self) -> ContactSet:
+        return ContactSet(self.contact_L, self.contact_R)
+
     def __post_init__(self) -> None:
-        for side in ("L", "R"):
-            mode = getattr(self, f"contact_{side}")
-            if mode not in CONTACTS:
-                raise GaitError(f"{self.name}: contact_{side} must be one of {CONTACTS}, got {mode!r}")
-        if self.contact_L == "none":
-            raise GaitError(f"{self.name}: the left foot is the stance foot and must be on the ground")
-        if self.contact_R not in ("none", "flat"):
-            raise GaitError(f"{self.name}: contact_R must be 'none' or 'flat', got {self.contact_R!r}")
-        if self.contact_L != "flat" and self.contact_R != "none":
-            raise GaitError(f"{self.name}: double support on a heel or toe is not supported yet "
-                            f"(contact_L={self.contact_L!r}, contact_R={self.contact_R!r})")
+        try:
+            ContactSet(self.contact_L, self.contact_R)
+        except ContactError as exc:
+            raise GaitError(f"{self.name}: {exc}") from None
         for name in ("start_grading", "end_grading"):
             if not 0 < getattr(self, name) <= 1:
                 raise GaitError(f"{self.name}: {name} must be in (0, 1], got {getattr(self, name)}")
@@ -72,24 +73,16 @@ class PhaseSpec:
 
 @dataclass(frozen=True)
 class TransitionSpec:
-    """The passage from one phase to the next.
-
-    ``kind`` is 'continuous' (a foot lifts off smoothly) or 'impact': the right foot lands
-    in ``landing`` mode at the step length, the left foot either leaves the ground
-    (``other=None``) or stays on it in mode ``other``; then the legs are relabeled.
-    """
+    """The passage from one phase to the next: 'continuous' (a foot, or part of it, leaves
+    the ground) or 'impact' (a foot, or part of it, touches down).  What touches down and
+    what leaves follows from the two phases' contacts (:func:`gaits.contacts.classify`);
+    the last transition of a step is the right foot's landing, then the relabeling."""
 
     kind: str
-    landing: str = "flat"
-    other: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("continuous", "impact"):
             raise GaitError(f"transition kind must be 'continuous' or 'impact', got {self.kind!r}")
-        if self.kind == "impact" and self.landing != "flat":
-            raise GaitError(f"impact: only flat-foot landing is supported, got {self.landing!r}")
-        if self.other not in (None, "flat"):
-            raise GaitError(f"impact: the other foot must leave (None) or stay 'flat', got {self.other!r}")
 
 
 @dataclass(frozen=True)
@@ -197,13 +190,50 @@ class Gait:
         if len(self.transitions) != len(self.phases):
             raise GaitError(f"{self.name}: needs one transition per phase")
         if self.transitions[-1].kind != "impact":
-            raise GaitError(f"{self.name}: the step must end with an impact")
-        for ph, tr in zip(self.phases, self.transitions):
-            if tr.kind == "impact" and ph.contact_R != "none":
-                raise GaitError(f"{ph.name}: an impact needs the right foot swinging")
+            raise GaitError(f"{self.name}: the step must end with an impact (the right foot's landing)")
+        names = [p.name for p in self.phases]
+        if len(set(names)) != len(names):
+            raise GaitError(f"{self.name}: phase names must be unique, got {names}")
+        if self.phases[0].contact_L == "none":
+            raise GaitError(f"{self.phases[0].name}: the left foot is the stance foot of the first phase")
+        for i in range(len(self.phases)):
+            try:
+                self.impact(i)
+            except ContactError as exc:
+                raise GaitError(str(exc)) from None
+        self._left_stays_until_it_leaves()
         fixed = sum(p.time_share for p in self.phases if p.duration is None)
         if all(p.duration is None for p in self.phases) and abs(fixed - 1) > 1e-12:
             raise GaitError(f"{self.name}: fixed time shares must add up to 1")
+
+    def _left_stays_until_it_leaves(self) -> None:
+        """Within a step a foot that left the ground does not come back (only the right
+        foot's closing landing does, relabeled), and the right foot, once off, swings to it."""
+        for side in ("L", "R"):
+            air = [getattr(p, f"contact_{side}") == "none" for p in self.phases]
+            for k in range(1, len(air)):
+                if air[k - 1] and not air[k]:
+                    raise GaitError(f"{self.phases[k].name}: foot {side} touches down again within the "
+                                    "step; only the right foot's landing, which closes it, is allowed")
+
+    def transition_name(self, i: int) -> str:
+        n = len(self.phases)
+        return f"{self.phases[i].name}_to_{self.phases[(i + 1) % n].name}"
+
+    def impact(self, i: int) -> Impact | None:
+        """What touches down and what leaves at transition ``i`` (None if it is continuous);
+        the last one lands the right foot on the first phase's contacts, relabeled."""
+        n, closing = len(self.phases), i == len(self.phases) - 1
+        before = self.phases[i].contacts
+        after = self.phases[0].contacts.relabeled() if closing else self.phases[(i + 1) % n].contacts
+        return classify(self.transition_name(i), before, after, self.transitions[i].kind, closing)
+
+    def as_dict(self) -> dict:
+        """The whole definition, as a gait file or the solve JSON holds it."""
+        return {"name": self.name, "description": self.description,
+                "phases": [dataclasses.asdict(p) for p in self.phases],
+                "transitions": [dataclasses.asdict(t) for t in self.transitions],
+                "constraints": self.constraints.as_dict()}
 
     def swing_phases(self, index: int, side: str = "R") -> tuple[int, ...]:
         """Indices of the phases of the swing of foot ``side`` that phase ``index`` is in:
@@ -225,7 +255,7 @@ SS = Gait(
     name="ss",
     description="single support on a flat foot, then a flat-foot impact; the rear foot lifts off",
     phases=(PhaseSpec("ss", "flat", "none", end_grading=0.5),),
-    transitions=(TransitionSpec("impact", landing="flat", other=None),),
+    transitions=(TransitionSpec("impact"),),
 )
 
 DS_SS = Gait(
@@ -234,7 +264,7 @@ DS_SS = Gait(
     phases=(PhaseSpec("ds", "flat", "flat", share=0.1, duration=(0.05, 0.4)),
             PhaseSpec("ss", "flat", "none", share=0.9, duration=(0.5, 0.95), end_grading=0.5,
                       start_grading=0.5)),
-    transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other="flat")),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact")),
 )
 
 #: Experimental, not in GAITS (so not on the command line): the heel/toe stance machinery's
@@ -247,7 +277,7 @@ SS_TOE = Gait(
                 "impact; the rear foot leaves from its toe",
     phases=(PhaseSpec("ss", "flat", "none", share=0.6, duration=(0.2, 0.9)),
             PhaseSpec("toe", "toe", "none", share=0.4, duration=(0.1, 0.8), end_grading=0.5)),
-    transitions=(TransitionSpec("continuous"), TransitionSpec("impact", landing="flat", other=None)),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact")),
 )
 
 GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS)}

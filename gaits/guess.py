@@ -46,17 +46,18 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
     # time shares of the phases in the guess
     shares = np.array([ph.time_share if ph.duration is None else np.mean(ph.duration) for ph in gait.phases])
     shares = shares / shares.sum()
-    phases, t0 = [], 0.0
-    for spec, share in zip(gait.phases, shares):
+    starts = np.r_[0.0, np.cumsum(shares)[:-1]]
+    phases = []
+    for k, (spec, share, t0) in enumerate(zip(gait.phases, shares, starts)):
         s = np.linspace(0, 1, n)
         t = (t0 + share * s) * T  # time within the step
-        frac = t / T
         hip = np.column_stack([-d / 2 + task.speed * t, np.full(n, z_hip)])
         ankle_L = np.tile([0.0, p.hp], (n, 1))
-        if spec.contact_R == "flat":
+        if spec.contact_R != "none":  # the rear foot, on the ground behind
             ankle_R = np.tile([-d, p.hp], (n, 1))
         else:  # swing from behind to the landing point, lifted in between
-            swing = np.clip((frac - t0) / max(1 - t0, 1e-9), 0, 1)
+            lift_off = starts[gait.swing_phases(k, "R")[0]]
+            swing = np.clip((t / T - lift_off) / max(1 - lift_off, 1e-9), 0, 1)
             ankle_R = np.column_stack([-d + 2 * d * (3 * swing**2 - 2 * swing**3),
                                        p.hp + shape.lift * np.sin(np.pi * swing)])
         q2, q1 = leg_ik(hip, ankle_L, p.l2, p.l1)
@@ -65,21 +66,18 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         dt = share * T / (n - 1)
         v = np.gradient(q, dt, axis=0)
         a = np.gradient(v, dt, axis=0)
-        nL, nR = force_sizes(spec)
-        f = np.zeros((n, nL + nR))
-        f[:, 1] = builder.weight / (2 if nR else 1)  # Fz under each foot on the ground
-        if nR:
-            f[:, nL + 1] = builder.weight / 2
+        sizes = spec.contacts.force_sizes
+        f = np.zeros((n, sum(sizes)))
+        for col in (1, sizes[0] + 1)[:len(spec.contacts.grounded)]:  # Fz of each foot on the ground
+            f[:, col] = builder.weight / len(spec.contacts.grounded)
         u = np.zeros((n, builder.nu))
         sel = list(builder.chart(spec).coords)  # q holds X[0:7]
         phases.append(PhaseGuess(s, dict(y=q[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
-        t0 += share
     lambdas = []
-    for tr in gait.transitions:
-        if tr.kind == "impact":
-            lam = np.zeros(6 if tr.other else 3)
-            lam[1] = 0.1 * builder.weight * T
-            lambdas.append(lam)
-        else:
-            lambdas.append(np.zeros(0))
+    for i in range(len(gait.phases)):
+        imp = gait.impact(i)
+        lam = np.zeros(sum(imp.after.force_sizes) if imp else 0)
+        if imp and imp.closing:
+            lam[lam.size - 2] = 0.1 * builder.weight * T  # the landing (right) foot's normal impulse
+        lambdas.append(lam)
     return Guess(phases, lambdas, label=shape.label)

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from gaits.contacts import FOOT, anchor, other
 from gaits.definitions import Constraints, Gait
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap
@@ -159,33 +160,38 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
     """Every impact recomputed with ``model.impact_map`` from the pre-impact row.
 
     Returns (margins, errors): the touchdown, lift-off and impulse margins, and the errors
-    ``impact_velocity`` [m/s, rad/s] (|P·Ẋ⁺ − Ẋ of the next row|, P the relabeling of the
-    step's closing impact) and ``touchdown_position`` [m, rad] (the landing foot's contact
-    coordinates against the front footprint: ankle at (d, hp) and flat, or the heel or toe
-    where they lie when the foot is flat there).
+    ``impact_velocity`` [m/s, rad/s] (|[P·]Ẋ⁺ − Ẋ of the next row|, P the relabeling after
+    the step's closing impact) and ``touchdown_position`` [m, rad] (a new contact against
+    its anchor, the right foot's at the front footprint +d; or the angle of a heel or toe
+    stance that comes down flat).
     """
     c, p, margins, errors = gait.constraints, model.params, {}, {}
     P = np.array(model.relabel())
-    n = len(gait.phases)
-    for i, trn in enumerate(gait.transitions):
-        if trn.kind != "impact":
+    for i, rows in enumerate(phase_rows):
+        imp = gait.impact(i)
+        if imp is None:
             continue
-        a, b = phase_rows[i][-1], phase_rows[(i + 1) % n][0]
+        a, b = rows[-1], phase_rows[(i + 1) % len(phase_rows)][0]
         Xm, dXm = tr.X[a], tr.dX[a]
-        dXp, lam_R, lam_L = (np.array(v).ravel() for v in
-                             model.impact_map("R", trn.landing, trn.other)(Xm, dXm))
-        closing = i == n - 1
-        _merge(errors, {"impact_velocity": float(np.abs((P @ dXp if closing else dXp) - tr.dX[b]).max())})
-        target = {"flat": [step, p.hp], "heel": [step - p.lp, 0.0], "toe": [step + p.Lp - p.lp, 0.0]}
-        pos = np.array(model.contact_point("R", trn.landing)(Xm)).ravel() - target[trn.landing]
-        tilt = [Xm[5]] if trn.landing == "flat" else []
-        _merge(errors, {"touchdown_position": float(np.abs(np.r_[pos, tilt]).max())})
-        _merge(margins, wrench_margins(model, c, "R", trn.landing, Xm, lam_R), "impulse_")
-        if trn.other is not None:
-            _merge(margins, wrench_margins(model, c, "L", trn.other, Xm, lam_L), "impulse_")
-        elif c.liftoff_up:
-            _merge(margins, {"liftoff": min(_z_rate(model, f"{n_}_L", Xm, dXp) for n_ in ("heel", "toe"))})
+        dXp, lam_side, lam_other = (np.array(v).ravel() for v in
+                                    model.impact_map(imp.side, imp.mode, imp.other_mode)(Xm, dXm))
+        _merge(errors, {"impact_velocity": float(np.abs((P @ dXp if imp.closing else dXp) - tr.dX[b]).max())})
+        foot_angle = Xm[FOOT[imp.side]]
+        if imp.new_contact:
+            target = anchor(p, imp.side, imp.mode, step if imp.closing else 0.0)
+            pos = np.array(model.contact_point(imp.side, imp.mode)(Xm)).ravel() - target
+            miss = np.r_[pos, [foot_angle] if imp.mode == "flat" else []]
+        else:
+            miss = np.array([foot_angle])
+        _merge(errors, {"touchdown_position": float(np.abs(miss).max())})
+        _merge(margins, wrench_margins(model, c, imp.side, imp.mode, Xm, lam_side), "impulse_")
+        if imp.other_mode is not None:
+            _merge(margins, wrench_margins(model, c, other(imp.side), imp.other_mode, Xm, lam_other),
+                   "impulse_")
+        if imp.leaving and c.liftoff_up:
+            rates = [_z_rate(model, f"{n}_{other(imp.side)}", Xm, dXp) for n in imp.leaving]
+            _merge(margins, {"liftoff": min(rates)})
         if c.landing_down:
-            landing = ("heel", "toe") if trn.landing == "flat" else (trn.landing,)
-            _merge(margins, {"touchdown": min(-_z_rate(model, f"{n_}_R", Xm, dXm) for n_ in landing)})
+            _merge(margins, {"touchdown": min(-_z_rate(model, f"{n}_{imp.side}", Xm, dXm)
+                                               for n in imp.landing)})
     return margins, errors

@@ -210,30 +210,33 @@ def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
 
 
 def impacts(sol: GaitSolution) -> list[dict]:
-    """Impulses [N·s, N·m·s] and post-impact velocities (pre-impact labels) of each impact."""
+    """Each impact: which foot touches down and how, the impulses [N·s, N·m·s] of the
+    contacts after it by foot, and the post-impact velocity (pre-impact labels)."""
     out, res, b = [], sol.result, sol.builder
-    for i, tr in enumerate(sol.gait.transitions):
-        if tr.kind != "impact":
+    for i in range(len(sol.gait.phases)):
+        imp = sol.gait.impact(i)
+        if imp is None:
             continue
         j = (i + 1) % len(res.phases)
         nxt, chart = res.phases[j], b.chart(sol.gait.phases[j])
-        _, dXp_rel, _ = chart.state_map(nxt.values["y"][0], nxt.values["v"][0], np.zeros(chart.ny),
-                                        b.nlp_parameters(sol.task))
-        lam = res.lambdas[i]
-        out.append(dict(after_phase=sol.gait.phases[i].name, landing_foot="R", landing=tr.landing,
-                        other=tr.other or "leaves", impulse_R=lam[:3].tolist(),
-                        impulse_L=lam[3:].tolist(),
-                        dX_plus=(b.P @ np.array(dXp_rel).ravel()).tolist()))
+        _, dXp, _ = chart.state_map(nxt.values["y"][0], nxt.values["v"][0], np.zeros(chart.ny),
+                                    b.nlp_parameters(sol.task))
+        dXp = np.array(dXp).ravel()
+        lam, k, impulse = res.lambdas[i], 0, {}
+        for side, size in zip("LR", imp.after.force_sizes):
+            impulse[f"impulse_{side}"] = lam[k:k + size].tolist()
+            k += size
+        out.append(dict(after_phase=sol.gait.phases[i].name, landing_foot=imp.side, landing=imp.mode,
+                        other=imp.other_mode or "leaves", **impulse,
+                        dX_plus=(b.P @ dXp if imp.closing else dXp).tolist()))
     return out
 
 
 def estimate_impulses(model: BipedModel, gait: Gait, X_minus: np.ndarray, dX_minus: np.ndarray,
                       dX_plus: np.ndarray, transition_index: int) -> np.ndarray:
     """Least-squares impulses from the momentum jump D·(dX⁺ − dX⁻) = Acᵀ·Λ (for warm starts)."""
-    tr = gait.transitions[transition_index]
-    rows = [np.array(model.contact_jacobian("R", "flat")(X_minus))]
-    if tr.other is not None:
-        rows.append(np.array(model.contact_jacobian("L", "flat")(X_minus)))
+    after = gait.impact(transition_index).after
+    rows = [np.array(model.contact_jacobian(side, after.mode(side))(X_minus)) for side in after.grounded]
     A = np.vstack(rows)
     jump = np.array(model.D(X_minus)) @ (dX_plus - dX_minus)
     return np.linalg.lstsq(A.T, jump, rcond=None)[0]

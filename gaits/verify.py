@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
 from gaits.margins import impact_checks, row_margins
 from gaits.solve import GaitSolution, trajectory
@@ -161,17 +162,6 @@ def _contacts(tr: Trajectory, k: int) -> tuple[tuple[str, str], ...]:
     return tuple((side, mode) for side, mode in modes if mode != "none")
 
 
-def _footholds(model: BipedModel, step: float) -> dict[tuple[str, str], np.ndarray]:
-    """Where each contact point lies: the left footprint at the origin (ankle at (0, hp)
-    when flat), the rear right one at −d; a heel or toe where it is when its foot is flat."""
-    p, out = model.params, {}
-    for side, x0 in (("L", 0.0), ("R", -step)):
-        out[side, "flat"] = np.array([x0, p.hp])
-        out[side, "heel"] = np.array([x0 - p.lp, 0.0])
-        out[side, "toe"] = np.array([x0 + p.Lp - p.lp, 0.0])
-    return out
-
-
 def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, rows: np.ndarray,
                      coordinate_map: tuple, figures: dict) -> list[tuple]:
     """Local and open-loop re-simulation of each interval of a phase, and the dynamics
@@ -210,13 +200,16 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
 
 
 def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
-    """Largest |p_c − p_c,ref| [m] and |Ac·Ẋ| [m/s] of the contacts that hold, over rows."""
-    ref, drift = _footholds(model, step), 0.0
+    """Largest |p_c − anchor| [m] (and a flat foot's angle [rad]) and |Ac·Ẋ| [m/s, rad/s] of
+    the contacts that hold, over rows (anchors: :func:`gaits.contacts.anchor`)."""
+    p, drift = model.params, 0.0
     for k in rows:
         for side, mode in _contacts(tr, k):
-            pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel()
+            pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel() \
+                - anchor(p, side, mode, footprint(side, step))
+            tilt = [tr.X[k][FOOT[side]]] if mode == "flat" else []
             vel = np.array(model.contact_jacobian(side, mode)(tr.X[k])) @ tr.dX[k]
-            drift = max(drift, np.abs(pos - ref[side, mode]).max(), np.abs(vel).max())
+            drift = max(drift, np.abs(np.r_[pos, tilt]).max(), np.abs(vel).max())
     return drift
 
 
@@ -257,8 +250,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     rep.figures["open_loop_phase_drift"] = float(figures["open_loop_phase_drift"])
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
-        last = gait.transitions[-1]  # the simulated pre-impact state through the impact map
-        dXp = np.array(model.impact_map("R", last.landing, last.other)(x_end[:9], x_end[9:])[0]).ravel()
+        last = gait.impact(len(gait.phases) - 1)  # the simulated pre-impact state, impact map
+        dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[:9], x_end[9:])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
     for k, v in sorted({**margins, **impact_margins}.items()):

@@ -216,26 +216,34 @@ def test_why_ds_ss_lands_softly(solutions, knee):
 
 
 @pytest.mark.parametrize("phases,transitions,needle", [
-    # the rear foot cannot stay through the impact when it was on its toe
+    # two feet touching down at once: the toe comes down flat as the right foot lands
     ((("ds", "flat", "flat"), ("ss", "flat", "none"), ("toe", "toe", "none")),
-     (("continuous", None), ("continuous", None), ("impact", "flat")), "only from a flat stance"),
+     ("continuous", "continuous", "impact"), "exactly one foot touching down"),
     # a foot touching down needs an impact
     ((("ss1", "flat", "none"), ("ds", "flat", "flat"), ("ss2", "flat", "none")),
-     (("continuous", None), ("continuous", None), ("impact", None)), "needs an impact"),
-    # the rear foot leaves, but the next phase keeps it down
-    ((("ds", "flat", "flat"), ("ss", "flat", "none")),
-     (("continuous", None), ("impact", None)), "leaves at the impact"),
+     ("continuous", "continuous", "impact"), "needs an impact"),
+    # an impact that adds no contact point
+    ((("ss", "flat", "none"), ("toe", "toe", "none")), ("impact", "impact"), "exactly one foot"),
+    # a heel stance cannot turn into a toe stance without coming down flat
+    ((("heel", "heel", "none"), ("toe", "toe", "none")), ("continuous", "impact"), "not a contact change"),
+    # at an impact the other foot keeps its contact or leaves
+    ((("ds", "heel", "flat"), ("ss", "flat", "toe")), ("impact", "impact"), "can only keep its contact"),
+    # a foot that left does not come back within the step
+    ((("ds", "flat", "toe"), ("ss", "toe", "none"), ("ds2", "toe", "toe")),
+     ("continuous", "impact", "impact"), "touches down again"),
+    # flight is not supported
+    ((("fly", "none", "none"),), ("impact",), "flight"),
+    # the step ends with an impact
+    ((("ds", "flat", "flat"), ("ss", "flat", "none")), ("continuous", "continuous"), "must end with an impact"),
+    ((("a", "flat", "none"), ("a", "toe", "none")), ("continuous", "impact"), "unique"),
 ])
-def test_inconsistent_gaits_are_refused(models, phases, transitions, needle):
-    from gaits.builder import GaitBuilder
+def test_inconsistent_gaits_are_refused(phases, transitions, needle):
+    """Impossible sequences are refused when the gait is defined, naming the phase or
+    transition."""
     from gaits.definitions import Gait, GaitError, PhaseSpec, TransitionSpec
-    from gaits.solve import build_problem
-    specs = tuple(PhaseSpec(n, cl, cr, share=0.3, duration=(0.1, 0.8)) for n, cl, cr in phases)
-    trans = tuple(TransitionSpec(kind, other=other) if kind == "impact" else TransitionSpec(kind)
-                  for kind, other in transitions)
-    gait = Gait("odd", "a gait the builder must refuse", specs, trans)
     with pytest.raises(GaitError, match=needle):
-        build_problem(GaitBuilder(models["CK"], gait), 8, "hermite-simpson")
+        specs = tuple(PhaseSpec(n, cl, cr, share=0.3, duration=(0.1, 0.8)) for n, cl, cr in phases)
+        Gait("odd", "a gait that must be refused", specs, tuple(TransitionSpec(k) for k in transitions))
 
 
 def test_a_torque_solution_warm_starts_the_energy_nlp_with_its_power_split(solutions):
@@ -269,9 +277,10 @@ def test_solved_impact_is_the_models_impact_map(solutions, knee, gait):
     solved by the model independently of the transcription; Ẋ⁺ of the solution is the next
     step's first row relabeled back (P), Λ the transition's multipliers [N·s, N·m·s]."""
     sol = solutions[knee, gait]
-    (tr_spec,) = [t for t in sol.gait.transitions if t.kind == "impact"]
+    rear = sol.gait.phases[0].contact_R  # the rear foot stays if the step starts with it down
     X, dX = _pre_impact(sol)
-    dXp, lam_R, lam_L = (np.array(v).ravel() for v in sol.model.impact_map("R", "flat", tr_spec.other)(X, dX))
+    other = None if rear == "none" else "flat" if gait != "ss-toe" else None
+    dXp, lam_R, lam_L = (np.array(v).ravel() for v in sol.model.impact_map("R", "flat", other)(X, dX))
     (imp,) = impacts(sol)
     P = np.array(sol.model.relabel())
     np.testing.assert_allclose(P @ trajectory(sol)["dX"][0], dXp, rtol=0, atol=1e-8)
@@ -294,12 +303,13 @@ def test_impact_transition_vanishes_on_the_impact_map(solutions, knee, other):
     b, gait = sol.builder, sol.gait
     i = next(k for k, t in enumerate(gait.transitions) if t.kind == "impact")
     before, after = gait.phases[i], gait.phases[(i + 1) % len(gait.phases)]
-    tr = b.transition(gait.transitions[i], "impact", before, after)
+    tr = b.transition(gait.transitions[i], gait.transition_name(i), before, after)
     dXp, lam_R, lam_L = (np.array(v).ravel() for v in sol.model.impact_map("R", "flat", other)(X, dX))
     assert np.abs(lam_R).max() > 1.0 and (other is None or np.abs(lam_L).max() > 1.0)
     P = np.array(sol.model.relabel())
     cm, cp = list(b.chart(before).coords), list(b.chart(after).coords)
-    res = np.array(tr.residual(X[cm], dX[cm], (P @ X)[cp], (P @ dXp)[cp], np.r_[lam_R, lam_L],
+    lam = np.r_[lam_L, lam_R]  # the builder's order: the contacts after the impact, left first
+    res = np.array(tr.residual(X[cm], dX[cm], (P @ X)[cp], (P @ dXp)[cp], lam,
                          b.nlp_parameters(sol.task))).ravel()
     np.testing.assert_allclose(res, 0, atol=1e-10)
 

@@ -1,0 +1,100 @@
+"""Charts: independent coordinates of each contact set, in which its contacts hold exactly.
+
+For a contact set (:class:`gaits.contacts.ContactSet`) the chart's coordinates y are the
+components ``coords`` of X = [q0 … q6, xH, zH] listed by
+:attr:`~gaits.contacts.ContactSet.coordinates`, and X(y) places the contacts at their
+anchors (:func:`gaits.contacts.anchor`), so that they hold in position, velocity and
+acceleration at every point of every transcription, midpoints included:
+
+    Ẋ = J(y)·ẏ,   Ẍ = J(y)·ÿ + J̇(y, ẏ)·ẏ,   J = ∂X/∂y.
+
+* single support on foot S in mode m: the hip is the anchor of S's contact point minus
+  that point's position with the hip at the origin, X(y) = [q(y), a_S − p_S(q(y), 0)];
+  a flat foot's angle is 0, a heel's or toe's is a coordinate;
+* double support (the left foot in front, the rear right one at −d): each ankle follows
+  from its anchor and its foot angle, a = a_c − (p_c − p_ankle)(q_foot), and the thighs
+  close the chain from the two ankles and shins (:func:`models.kinematics.closed_chain_thighs`);
+  the hip is the left ankle minus the left leg.
+
+Both are unconstrained in y: no closure constraint is imposed anywhere, so none twice.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from gaits.contacts import SIDES, ContactSet, anchor, footprint
+from models import BipedModel
+from models.kinematics import closed_chain_thighs, leg_offset
+
+
+@dataclass(frozen=True, eq=False)
+class Chart:
+    """Independent coordinates of one contact set.
+
+    contacts : the contact set
+    coords : indices in X = [q0 … q6, xH, zH] of the coordinates y (so ẏ and ÿ are the
+        same components of Ẋ and Ẍ)
+    y, v, a : the SX symbols of y, ẏ, ÿ
+    X, dX, ddX : X(y), Ẋ and Ẍ as SX expressions of (y, v, a) and the NLP parameters p
+    state_map : Function (y, v, a, p) → (X, dX, ddX)
+    """
+
+    contacts: ContactSet
+    coords: tuple[int, ...]
+    y: ca.SX
+    v: ca.SX
+    a: ca.SX
+    X: ca.SX
+    dX: ca.SX
+    ddX: ca.SX
+    state_map: ca.Function
+
+    @property
+    def name(self) -> str:
+        return f"L{self.contacts.L}_R{self.contacts.R}"
+
+    @property
+    def ny(self) -> int:
+        return len(self.coords)
+
+
+def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX) -> ca.SX:
+    """X(y) [rad, m] of a contact set, for the step length ``step`` [m] (see the module)."""
+    p, q = model.params, [ca.SX(0)] * 7
+    for k, i in enumerate(contacts.coordinates):
+        q[i] = y[k]
+
+    def at_origin() -> ca.SX:
+        return ca.vertcat(*q, 0, 0)
+
+    def anchored(side: str) -> ca.SX:
+        return ca.vertcat(*anchor(p, side, contacts.mode(side), footprint(side, 1.0) * step))
+
+    if not contacts.double:
+        (side,) = contacts.grounded
+        hip = anchored(side) - model.contact_point(side, contacts.mode(side))(at_origin())
+        return ca.vertcat(*q, hip)
+    ankles = {}
+    for side in SIDES:
+        X0 = at_origin()  # (contact point − ankle) depends on the foot angle only
+        offset = model.contact_point(side, contacts.mode(side))(X0) - model.point(f"ankle_{side}")(X0)
+        ankles[side] = anchored(side) - offset
+    q[2], q[3] = closed_chain_thighs(p, model.knee, ankles["L"], ankles["R"], q[1], q[4])
+    return ca.vertcat(*q, ankles["L"] - leg_offset(p, model.knee, q[2], q[1]))
+
+
+def make_chart(model: BipedModel, contacts: ContactSet, prm: ca.SX, step: ca.SX) -> Chart:
+    """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``step`` is the step
+    length as an expression of the NLP parameters ``prm``."""
+    n = len(contacts.coordinates)
+    y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
+    X = configuration(model, contacts, step, y)
+    J = ca.jacobian(X, y)
+    dX = J @ v
+    ddX = J @ a + ca.jtimes(dX, y, v)
+    name = f"L{contacts.L}_R{contacts.R}"
+    fn = ca.Function(f"state_map_{name}", [y, v, a, prm], [X, dX, ddX], ["y", "v", "a", "p"],
+                     ["X", "dX", "ddX"])
+    return Chart(contacts, contacts.coordinates, y, v, a, X, dX, ddX, fn)
