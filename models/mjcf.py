@@ -29,7 +29,8 @@ i.e. minus the child's qpos, so every gear is −1; the RK knee motor drives the
 Contacts: only the floor (``contype = 1, conaffinity = 0``) collides; every robot geom has
 ``contype = 0, conaffinity = 1``, so robot bodies never collide with each other. The soles
 (class ``sole``) are the intended contacts; the segment capsules (class ``body``) touch the floor
-only when the robot falls. Friction μ = 0.7 on every contact.
+only when the robot falls. Friction μ = 0.7 on every contact; the floor and the soles are stiff (``CONTACT_SOLREF``) so that
+a landing is close to the plan's instantaneous inelastic impact.
 """
 from __future__ import annotations
 
@@ -46,7 +47,14 @@ HINGE_AXIS = "0 -1 0"
 MU = 0.7
 SOLE_HALF_WIDTH = 0.05  # [m] half the sole's width along y (out of plane: only for contact)
 SOLE_HALF_THICKNESS = 0.01  # [m]
-TIMESTEP = 0.001  # [s]
+#: time step [s]: five steps per contact time constant (MuJoCo needs at least two)
+TIMESTEP = 2e-4
+#: sole–floor contact: time constant [s] and damping ratio.  The plan's impacts are perfectly
+#: inelastic and instantaneous; MuJoCo's default (0.02 s) lets a landing foot sink for 20–35 ms
+#: while the rear foot, already a swing foot for the controller, stays loaded (1.5 m·g) and
+#: pushes off: replayed steps came out 0.63 m long and 46 % too fast (docs/replay.md).  At
+#: 1 ms the impact is over in about 1 ms and the rear foot lifts at once, as planned.
+CONTACT_SOLREF = "0.001 1"
 #: the rolling equality, far stiffer than MuJoCo's default (0.02 s): with the default the
 #: knee loads of walking opened the bar/shin pair by up to 1 rad (measured in a replay)
 EQUALITY_SOLREF = "0.002 1"  # time constant [s] (>= 2 time steps), damping ratio
@@ -208,7 +216,8 @@ def _defaults(root: ET.Element) -> None:
     for cls, rgba in (("visual", "0.6 0.6 0.7 0.5"), ("body", "0.3 0.5 0.8 1"),
                       ("sole", "0.2 0.2 0.2 1")):
         c = ET.SubElement(d, "default", **{"class": cls})
-        ET.SubElement(c, "geom", rgba=rgba, conaffinity="0" if cls == "visual" else "1")
+        ET.SubElement(c, "geom", rgba=rgba, conaffinity="0" if cls == "visual" else "1",
+                      **({"solref": CONTACT_SOLREF} if cls == "sole" else {}))
 
 
 def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
@@ -232,7 +241,7 @@ def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 -3 3", dir="0 1 -1")
     ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.1", contype="1",
-                  conaffinity="0", rgba="0.8 0.8 0.75 1")
+                  conaffinity="0", rgba="0.8 0.8 0.75 1", solref=CONTACT_SOLREF)
     trunk = ET.SubElement(world, "body", name="trunk", pos="0 0 0")
     ET.SubElement(trunk, "joint", name="hip_x", type="slide", axis="1 0 0")
     ET.SubElement(trunk, "joint", name="hip_z", type="slide", axis="0 0 1")
