@@ -327,11 +327,15 @@ def step_count(text: str) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     """Simulate a solved gait in MuJoCo (biped/replay.py); exit 0 only if every step completed."""
     try:
-        from biped.replay import Gains, Plan, report, simulate, summary_lines, write_report
+        from biped.replay import Controller, Plan, simulate
+        from biped.replay_report import report, summary_lines, write_report
     except ImportError as exc:
         raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
     from biped.io import InputFileError
 
+    name = args.name or f"{Path(args.result).stem}_replay"
+    if Path(name).name != name or name in (".", ".."):
+        raise UsageError(f"--name: must be a plain file stem, got {name!r}")
     csv_path = Path(args.result)
     json_path = Path(args.json) if args.json else csv_path.with_suffix(".json")
     try:
@@ -339,15 +343,24 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     out = _check_out_dir(Path(args.out))
-    walk, sim = simulate(plan, args.steps, args.control, torque_bound=args.torque_bound,
-                         index=args.index)
-    rep = report(plan, walk, args.steps, args.control, Gains(), args.torque_bound, sim, args.index)
+    ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
+                      torque_bound=args.torque_bound)
+    frames = [] if args.gif else None
+    walk, sim, probe = simulate(plan, args.steps, ctrl,
+                                record=None if frames is None else lambda s: frames.append(s.state()[0]))
+    rep = report(plan, walk, args.steps, ctrl, sim, probe)
     rep["result"] = str(csv_path)
-    path = out / f"{args.name or csv_path.stem + '_replay'}.json"
+    path = out / f"{name}.json"
     write_report(rep, path)
     print("\n".join(summary_lines(rep)))
     print(f"  wrote {path}")
-    return 0 if rep["completed"] else 1
+    if frames:
+        from biped.plots import states_gif
+        from models import BipedModel
+        gif = states_gif(BipedModel(plan.knee, plan.params), frames, out / f"{name}.gif",
+                         f"{plan.knee} {plan.gait} in MuJoCo ({args.control})")
+        print(f"  wrote {gif}")
+    return exitcodes.OK if rep["completed"] else exitcodes.NOT_COMPLETED
 
 
 def add_clearance_option(s: argparse.ArgumentParser) -> None:
@@ -429,13 +442,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result", metavar="RESULT.csv")
     s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
     s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
-    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd")
+    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
+                   help="feedback law (default pd; see biped/replay_control.py)")
+    s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
+                   help="reference velocity: the plan's at the current phase (default, a velocity "
+                        "field), or scaled by the measured phase rate")
     s.add_argument("--index", choices=("phase", "time"), default="phase",
                    help="what indexes the reference: the hip's progress (default) or the time")
     s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
                    help="|torque| clip of every motor [N·m] (default 200)")
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="report file stem (default RESULT_replay)")
+    s.add_argument("--gif", action="store_true", help="also draw the MuJoCo states as DIR/NAME.gif")
     s.set_defaults(func=cmd_replay)
 
     s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")

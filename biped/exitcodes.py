@@ -11,6 +11,8 @@ from collections.abc import Iterable
 
 OK = 0
 SOLVE_FAILED = 1
+#: ``replay``: fewer steps completed than requested (the robot fell or stalled)
+NOT_COMPLETED = 1
 BAD_INPUT = 2
 UNVERIFIED = 3
 INTERRUPTED = 130
@@ -29,6 +31,8 @@ exit codes:
   | 130  | interrupted (no partial output is written) |
   compare and sweep exit with the worst code of their rows: 1 if any solve failed,
   else 3 if any result fails its verification, else 0.
+  replay exits 0 only when every requested step completed, 1 when not (it fell or
+  stalled; the report is written either way), 2 on bad input.
 """
 
 

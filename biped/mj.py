@@ -120,3 +120,10 @@ class MjBiped:
     def site(self, name: str) -> np.ndarray:
         """(x, z) of a site [m]."""
         return self.data.site(name).xpos[[0, 2]].copy()
+
+    def site_velocity(self, name: str) -> np.ndarray:
+        """(ẋ, ż) of a site in the world frame [m/s]."""
+        v = np.zeros(6)  # (angular, linear)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
+                                 self.model.site(name).id, v, 0)
+        return v[[3, 5]].copy()

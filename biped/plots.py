@@ -167,13 +167,25 @@ def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: i
         Xi = X if i % 2 == 0 else X @ P.T
         Xi = Xi + np.r_[np.zeros(7), i * step, 0]
         frames.extend(Xi[::stride])
-    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=80)
+    return states_gif(model, frames, path, f"{model.knee} walking at {data['speed']:g} m/s",
+                      xlim=(-0.8, steps * step + 0.5), fps=15)
+
+
+def states_gif(model: BipedModel, states, path: Path, title: str,
+               xlim: tuple[float, float] | None = None, fps: int = 25) -> Path:
+    """Animated GIF of the stick figure at each state Xe of ``states`` (rows of 9), e.g. the
+    states of a MuJoCo replay; ``xlim`` [m] defaults to the hip's range ± 0.8 m."""
+    frames = np.asarray(states, dtype=float)
+    if xlim is None:
+        x = frames[:, COORDINATES.index("xH")]
+        xlim = (float(x.min()) - 0.8, float(x.max()) + 0.8)
+    fig, ax = plt.subplots(figsize=(min(16.0, 2.0 + 1.6 * (xlim[1] - xlim[0])), 3.5), dpi=80)
     lines = [ax.plot([], [], color=c, lw=2, animated=True)[0] for c in ("k", "tab:blue", "tab:red")]
     ax.axhline(0, color="0.4")
-    ax.set_xlim(-0.8, steps * step + 0.5)
+    ax.set_xlim(*xlim)
     ax.set_ylim(-0.05, 1.9)
     ax.set_aspect("equal")
-    ax.set_title(f"{model.knee} walking at {data['speed']:g} m/s")
+    ax.set_title(title)
 
     images = []
     fig.canvas.draw()  # axes once; each frame then blits only the stick figure
@@ -187,7 +199,7 @@ def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: i
         images.append(Image.fromarray(rgba[..., :3].copy()).convert("P", palette=Image.Palette.ADAPTIVE, colors=16))
     plt.close(fig)
     tmp = path.with_name(f".{path.name}.tmp.gif")
-    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // 15, loop=0)
+    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
     tmp.replace(path)
     return path
 

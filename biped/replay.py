@@ -7,70 +7,70 @@ The replay walks several steps by seeing the robot, at every instant, through th
 - **plan frame**: the MuJoCo state Xe with the legs relabeled when the right foot is in stance
   (``P·Xe``) and the hip's x measured from the stance footprint, so the stance leg is always
   "L" as in the CSV (and the torques Γ are mapped back by the joints' relabeling);
-- **phase** s = (xH − x_footprint − xH_plan(0)) / d ∈ [0, 1]: the hip's horizontal progress over
-  the stance footprint per step length d indexes the reference (not the time), so a slow or
-  fast step meets the plan where the robot actually is; the footprint is the stance ankle's x
-  when that foot landed;
-- **touchdown**: the swing sole's normal force in MuJoCo exceeding ``TOUCHDOWN_FORCE`` (of the
-  robot's weight), once s > ``TOUCHDOWN_MIN_PHASE``, with the swing ankle more than
+- **phase** s = (xH − x_footprint − xH_plan(0)) / d: the hip's horizontal progress over the
+  stance footprint per step length d indexes the reference (not the time), so a slow or fast
+  step meets the plan where the robot actually is; the footprint is the stance ankle's x when
+  that foot landed, so the phase is re-aligned at every touchdown to where the foot landed;
+- **touchdown switch**: the swing sole's normal force in MuJoCo exceeding ``TOUCHDOWN_FORCE``
+  (of the robot's weight), once s > ``TOUCHDOWN_MIN_PHASE``, with the swing ankle more than
   ``TOUCHDOWN_MIN_STEP``·d ahead of the stance ankle and ``TOUCHDOWN_MIN_TIME`` of the planned
-  step time after the last touchdown, switches the stance leg and counts a step.
+  step time after the last touchdown, switches the stance leg and counts a step;
+- **feet in contact**: the soles carrying more than ``CONTACT_FORCE``·m·g in MuJoCo, the
+  contacts whose Jacobians the computed-torque law uses;
+- the control laws, the reference's velocity and the impact window: ``biped.replay_control``;
+  the touchdown measurements: ``biped.replay_impacts``; the report: ``biped.replay_report``.
 
-Two control laws, both on top of the plan's torques Γ_plan(s), clipped at the torque bound:
-
-- ``pd``: joint-space PD on θ = [q1−q0, q2−q1, q6−q2, q6−q3, q3−q4, q4−q5],
-  Γ = Γ_plan + G⁻ᵀ·(Kp·(θ_ref − θ) + Kd·(θ̇_ref·r − θ̇)), where G = ∂φ/∂θ maps the joint
-  angles to the motor angles (RK knee motor: r1/(r1+r2)) so the gains are joint stiffnesses,
-  and r = ẋH/ẋH_plan(s) (clipped to ``RATE_LIMITS``) is the phase rate, dθ_ref/dt = θ_ref'(s)·ṡ;
-- ``computed-torque``: with the model's D, H, Q, B and contact Jacobians and the plan's contact
-  wrenches F_plan(s), Γ solves the six rows q1 … q6 of B·Γ = D·Ẍ* + H + Q − Σ Acᵀ·F_plan
-  (the rows q0, xH, zH are the stance foot's ground wrench's to balance), with
-  Ẍ* = Ẍ_plan·r² + ω²·(X_ref − X) + 2ζω·(Ẋ_ref·r − Ẋ) on all nine coordinates.
+Every motor is clipped at the torque bound; the replay counts the control steps that hit it.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-import casadi as ca
+import mujoco
 import numpy as np
 
-from biped.io import DX, DDX, FORCES, TORQUES, InputFileError, read_trajectory
+from biped.io import DDX, DX, FORCES, TORQUES, InputFileError, read_trajectory
 from biped.mj import SOLES, MjBiped
+from biped.replay_control import (IMPACT_WINDOW, LAWS, Gains, Terms, damping_weight, phase_rate,
+                                  reference)
+from biped.replay_impacts import ImpactProbe
 from models import COORDINATES, BipedModel, RobotParams
-from models._io import atomic_write_text
-from models.kinematics import joint_angles, relabel_matrix
 
-CONTROLS = ("pd", "computed-torque")
 INDEXES = ("phase", "time")  # what indexes the reference: the hip's progress, or the time
-#: names of Γ1 … Γ6 in the plan frame: the stance leg is the plan's left leg
-ROLES = ("stance_ankle", "stance_knee", "stance_hip", "swing_hip", "swing_knee", "swing_ankle")
 TOUCHDOWN_FORCE = 0.05  # swing sole normal force that counts as a landing [fraction of m·g]
 TOUCHDOWN_MIN_PHASE = 0.5  # no landing is looked for before this phase
 TOUCHDOWN_MIN_STEP = 0.5  # ... nor with the swing ankle less than this many d ahead [1]
 TOUCHDOWN_MIN_TIME = 0.3  # ... nor sooner than this many planned step times [1]
-RATE_LIMITS = (0.0, 2.0)  # clip of the phase rate r = ẋH / ẋH_plan(s)
+CONTACT_FORCE = 0.01  # sole normal force that counts as "in contact" [fraction of m·g]
 FALL_HEIGHT = 0.8  # fell when the hip drops below this fraction of the plan's lowest hip [1]
-STALL_FACTOR = 3.0
-TIMESTEP = 2e-4  # a step taking this many planned step times has stalled
+STALL_FACTOR = 3.0  # a step taking this many planned step times has stalled [1]
+RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
 
 
 @dataclass(frozen=True)
-class Gains:
-    """Feedback gains.
+class Controller:
+    """The replay's controller settings (``biped.replay_control`` describes each part).
 
     Attributes
     ----------
-    kp, kd : PD joint stiffness [N·m/rad] and damping [N·m·s/rad]
-    omega, zeta : computed-torque natural frequency [rad/s] and damping ratio [1]
+    control : 'pd' or 'computed-torque'
+    gains : feedback gains
+    velocity : the reference's rate, 'plan' (velocity field) or 'measured' (phase rate)
+    index : 'phase' (the hip's progress) or 'time' (time since the touchdown / (d/v))
+    impact_window : velocity feedback off after a touchdown for this long, then ramped in
+        over as long again [s]
+    torque_bound : |Γ| clip of every motor [N·m]
     """
 
-    kp: float = 4000.0
-    kd: float = 150.0
-    omega: float = 20.0
-    zeta: float = 1.0
+    control: str = "pd"
+    gains: Gains = Gains()
+    velocity: str = "plan"
+    index: str = "phase"
+    impact_window: float = IMPACT_WINDOW
+    torque_bound: float = 200.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -79,9 +79,11 @@ class Plan:
     """One solved step, indexed by its phase s ∈ [0, 1] (rows of the CSV in time order)."""
 
     knee: str
+    gait: str
     params: RobotParams
     step: float  # d [m]
     speed: float  # [m/s]
+    rear_leaves: bool  # the rear foot leaves at the impact (ss) or stays flat (ds-ss)
     s: np.ndarray  # (n,) phase of each row
     columns: dict[str, np.ndarray]  # (n, k) blocks: X, dX, ddX, G, FL, FR
 
@@ -92,9 +94,10 @@ class Plan:
             meta = json.loads(Path(json_path).read_text())
             knee, step, speed = meta["knee"], float(meta["step"]), float(meta["speed"])
             params = RobotParams.from_dict(meta["params"])
+            rear_leaves = meta["impacts"][-1]["other"] == "leaves"
         except FileNotFoundError:
             raise InputFileError(f"{json_path}: summary JSON not found (give it with --json)") from None
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        except (json.JSONDecodeError, KeyError, IndexError, TypeError, ValueError) as exc:
             raise InputFileError(f"{json_path}: not a biped solve summary ({exc})") from None
         data = read_trajectory(csv_path)
         keep = np.concatenate([[True], np.diff(data["t"]) > 0])  # phase boundaries appear twice
@@ -106,7 +109,7 @@ class Plan:
         if np.any(np.diff(s) <= 0):
             raise InputFileError(f"{csv_path}: the hip does not move forward at every row; "
                                  "the replay indexes the plan by the hip's progress")
-        return cls(knee, params, step, speed, s, cols)
+        return cls(knee, meta.get("gait", "ss"), params, step, speed, rear_leaves, s, cols)
 
     @property
     def hip_x0(self) -> float:
@@ -126,61 +129,6 @@ class Plan:
         return {k: (1 - w) * v[i] + w * v[i + 1] for k, v in self.columns.items()}
 
 
-# --------------------------------------------------------- frames and terms
-class Terms:
-    """Constant matrices and the model's Functions the controllers need (numeric)."""
-
-    def __init__(self, model: BipedModel) -> None:
-        X = ca.SX.sym("X", 9)
-        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(9)))
-        self.P = np.array(relabel_matrix())
-        self.R = self.T @ self.P @ np.linalg.pinv(self.T)  # θ(P·X) = R·θ(X): joints reversed
-        B0 = np.array(model.B(np.zeros(9)))
-        self.G = B0.T @ np.linalg.pinv(self.T)  # φ = G·θ (constant: φ linear in X)
-        self.model = model
-
-    def to_plan(self, X: np.ndarray, dX: np.ndarray, stance: str, footprint: float):
-        """World (X, dX) → plan frame: legs relabeled when the right foot is in stance."""
-        if stance == "R":
-            X, dX = self.P @ X, self.P @ dX
-        X = X.copy()
-        X[COORDINATES.index("xH")] -= footprint
-        return X, dX
-
-    def torques_to_world(self, G: np.ndarray, stance: str) -> np.ndarray:
-        return self.R @ G if stance == "R" else G
-
-
-def pd_law(terms: Terms, ref: dict, X: np.ndarray, dX: np.ndarray, rate: float,
-           gains: Gains) -> np.ndarray:
-    """Γ = Γ_plan + G⁻ᵀ·(Kp·(θ_ref − θ) + Kd·(θ̇_ref·r − θ̇)) [N·m] (plan frame)."""
-    T = terms.T
-    e, de = T @ (ref["X"] - X), T @ (ref["dX"] * rate - dX)
-    return ref["G"] + np.linalg.solve(terms.G.T, gains.kp * e + gains.kd * de)
-
-
-#: coordinates the stance foot's ground wrench holds (plan frame): their rows of the equation
-#: of motion are left to the ground, the other six determine the six motor torques
-GROUND_HELD = ("q0", "xH", "zH")
-
-
-def computed_torque_law(terms: Terms, ref: dict, X: np.ndarray, dX: np.ndarray, rate: float,
-                        gains: Gains) -> np.ndarray:
-    """Motor torques [N·m] realizing Ẍ* with the plan's contact wrenches: the rows of
-    D·Ẍ* + H + Q − Σ Acᵀ·F_plan = B·Γ but those of :data:`GROUND_HELD`, solved for Γ."""
-    m, w, z = terms.model, gains.omega, gains.zeta
-    acc = ref["ddX"] * rate ** 2 + w * w * (ref["X"] - X) + 2 * z * w * (ref["dX"] * rate - dX)
-    rhs = np.array(m.D(X) @ acc + m.H(X, dX) + m.Q(X)).ravel()
-    for side, F in (("L", ref["FL"]), ("R", ref["FR"])):
-        if np.any(F):
-            rhs -= np.array(m.contact_jacobian(side, "flat")(X)).T @ F
-    rows = [COORDINATES.index(c) for c in COORDINATES if c not in GROUND_HELD]
-    return np.linalg.solve(np.array(m.B(X))[rows], rhs[rows])
-
-
-LAWS = {"pd": pd_law, "computed-torque": computed_torque_law}
-
-
 # -------------------------------------------------------------- the replay
 @dataclass
 class Walk:
@@ -190,11 +138,17 @@ class Walk:
     footprint: float = 0.0  # stance ankle x when it landed [m]
     touchdowns: list[float] = field(default_factory=list)  # [s]
     hip_x_at_touchdown: list[float] = field(default_factory=list)  # [m]
+    step_error: list[float] = field(default_factory=list)  # worst joint error of each step [rad]
     t_step: float = 0.0  # when the current step began [s]
     fell_at: float | None = None
     fall_reason: str | None = None
     worst_error: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [rad]
+    current_error: float = 0.0  # worst joint error of the current step [rad]
     peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [N·m]
+    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(6))  # before the clip [N·m]
+    clipped: np.ndarray = field(default_factory=lambda: np.zeros(6, int))  # control steps per motor
+    clipped_steps: int = 0  # control steps with any motor at the bound
+    control_steps: int = 0
 
 
 def initial_state(sim: MjBiped, plan: Plan) -> None:
@@ -206,7 +160,7 @@ def initial_state(sim: MjBiped, plan: Plan) -> None:
     sim.set_state(X, dX)
 
 
-def _fall(sim: MjBiped, contacts: dict[str, float], zH: float, low: float) -> str | None:
+def _fall(contacts: dict[str, float], zH: float, low: float) -> str | None:
     others = sorted(set(contacts) - set(SOLES.values()))
     if others:
         return f"{', '.join(others)} touched the floor"
@@ -226,116 +180,90 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
             and late > TOUCHDOWN_MIN_TIME)
 
 
-def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, law, gains: Gains,
-                  bound: float, index: str) -> float:
-    """Set the motors for the current state; returns the phase s (see :data:`INDEXES`)."""
-    Xw, dXw = sim.state()
-    X, dX = terms.to_plan(Xw, dXw, walk.stance, walk.footprint)
-    ix = COORDINATES.index("xH")
-    if index == "phase":
-        s = (X[ix] - plan.hip_x0) / plan.step
+def feet_in_contact(contacts: dict[str, float], stance: str, weight: float) -> tuple[str, ...]:
+    """Plan-frame sides of the soles carrying over ``CONTACT_FORCE``·m·g (stance first)."""
+    swing = "R" if stance == "L" else "L"
+    return tuple(plan_side for plan_side, side in (("L", stance), ("R", swing))
+                 if contacts.get(SOLES[side], 0.0) > CONTACT_FORCE * weight)
+
+
+def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Controller,
+                  X: np.ndarray, dX: np.ndarray, feet: tuple[str, ...]) -> float:
+    """Set the motors for the plan-frame state (X, Ẋ); returns the phase s."""
+    if ctrl.index == "phase":
+        s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.step
     else:
         s = (sim.data.time - walk.t_step) / plan.duration
-    ref = plan.at(s)
-    rate = float(np.clip(dX[ix] / max(ref["dX"][ix], 1e-6), *RATE_LIMITS))
-    G = np.clip(law(terms, ref, X, dX, rate, gains), -bound, bound)
-    walk.worst_error = np.maximum(walk.worst_error, np.abs(terms.T @ (ref["X"] - X)))
+    at = plan.at(s)
+    ref = reference(at, phase_rate(at, dX, ctrl.velocity))
+    since = sim.data.time - walk.t_step if walk.touchdowns else None
+    damp = damping_weight(since, ctrl.impact_window)
+    demand = LAWS[ctrl.control](terms, ref, X, dX, feet, ctrl.gains, damp)
+    G = np.clip(demand, -ctrl.torque_bound, ctrl.torque_bound)
+    over = np.abs(demand) > ctrl.torque_bound
+    walk.clipped += over
+    walk.clipped_steps += bool(over.any())
+    walk.control_steps += 1
+    error = np.abs(terms.T @ (ref.X - X))
+    walk.worst_error = np.maximum(walk.worst_error, error)
+    walk.current_error = max(walk.current_error, float(error.max()))
     walk.peak_torque = np.maximum(walk.peak_torque, np.abs(G))
+    walk.peak_demand = np.maximum(walk.peak_demand, np.abs(demand))
     sim.set_torques(terms.torques_to_world(G, walk.stance))
     return s
 
 
-def simulate(plan: Plan, steps: int, control: str = "pd", gains: Gains = Gains(),
-             torque_bound: float = 200.0, index: str = "phase",
-             record: Callable[[MjBiped], None] | None = None) -> tuple[Walk, MjBiped]:
+def _switch(sim: MjBiped, walk: Walk) -> None:
+    """Count the step and make the landed foot the stance foot."""
+    swing = "R" if walk.stance == "L" else "L"
+    walk.touchdowns.append(float(sim.data.time))
+    walk.hip_x_at_touchdown.append(float(sim.state()[0][COORDINATES.index("xH")]))
+    walk.step_error.append(walk.current_error)
+    walk.current_error = 0.0
+    walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
+    walk.t_step = float(sim.data.time)
+
+
+def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
+             record: Callable[[MjBiped], None] | None = None
+             ) -> tuple[Walk, MjBiped, ImpactProbe]:
     """Walk ``steps`` steps of ``plan`` in MuJoCo until they are done, it falls or stalls.
 
     Parameters
     ----------
     plan : the solved step
     steps : number of touchdowns to reach
-    control : one of :data:`CONTROLS`
-    gains : feedback gains
-    torque_bound : |Γ| clip of every motor [N·m]
-    index : 'phase' (the hip's progress) or 'time' (time since the step's touchdown / d·v⁻¹)
-    record : called with the simulation every 10 ms (e.g. to draw frames)
+    ctrl : the controller's settings
+    record : called with the simulation every ``RECORD_EVERY`` (e.g. to draw frames)
     """
-    import mujoco
-
-    sim = MjBiped(plan.params, plan.knee, torque_bound)
-    sim.model.opt.timestep = TIMESTEP
-    terms, law, walk = Terms(BipedModel(plan.knee, plan.params)), LAWS[control], Walk()
-    initial_state(sim, plan)
+    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound)
+    terms, walk = Terms(BipedModel(plan.knee, plan.params)), Walk()
     weight = float(plan.params.total_mass) * float(plan.params.g)
+    probe = ImpactProbe(terms, plan.columns, plan.rear_leaves, weight)
+    initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].min())
-    dt = sim.model.opt.timestep
-    every = max(1, int(round(0.01 / dt)))
-    k = 0
+    every = max(1, int(round(RECORD_EVERY / sim.model.opt.timestep)))
+    k, contacts = 0, sim.floor_contacts()
     while len(walk.touchdowns) < steps:
-        s = _control_step(sim, plan, terms, walk, law, gains, torque_bound, index)
+        X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
+        probe.update(sim, dX, contacts)
+        s = _control_step(sim, plan, terms, walk, ctrl, X, dX,
+                          feet_in_contact(contacts, walk.stance, weight))
         mujoco.mj_step(sim.model, sim.data)
         k += 1
         if record is not None and k % every == 0:
             record(sim)
-        t = sim.data.time
-        contacts = sim.floor_contacts()
-        reason = _fall(sim, contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]], low)
+        t, contacts = float(sim.data.time), sim.floor_contacts()
+        reason = _fall(contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]], low)
         if reason is None and t - walk.t_step > STALL_FACTOR * plan.duration:
             reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
         if reason is not None:
-            walk.fell_at, walk.fall_reason = float(t), reason
+            walk.fell_at, walk.fall_reason = t, reason
             break
         swing = "R" if walk.stance == "L" else "L"
         if _landed(sim, plan, walk, s, contacts.get(SOLES[swing], 0.0) / weight):
-            walk.touchdowns.append(float(t))
-            walk.hip_x_at_touchdown.append(float(sim.state()[0][COORDINATES.index("xH")]))
-            walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
-            walk.t_step = t
-    return walk, sim
-
-
-# ------------------------------------------------------------------ report
-def report(plan: Plan, walk: Walk, steps: int, control: str, gains: Gains,
-           torque_bound: float, sim: MjBiped, index: str = "phase") -> dict:
-    """The replay's figures (JSON-ready): distances [m], speeds [m/s], times [s], errors
-    [rad] and torques [N·m]; errors and torques per joint role (:data:`ROLES`), the largest
-    of all steps."""
-    x0 = float(plan.hip_x0)
-    if walk.touchdowns:
-        t_end, x_end = walk.touchdowns[-1], walk.hip_x_at_touchdown[-1]
-    else:
-        t_end, x_end = float(sim.data.time), float(sim.state()[0][COORDINATES.index("xH")])
-    plan_peak = np.abs(plan.columns["G"]).max(axis=0)
-    return {
-        "knee": plan.knee, "control": control, "index": index, "gains": asdict(gains),
-        "steps_requested": steps, "steps_completed": len(walk.touchdowns),
-        "completed": len(walk.touchdowns) >= steps,
-        "fell": walk.fell_at is not None, "fell_at": walk.fell_at, "fall_reason": walk.fall_reason,
-        "touchdown_times": walk.touchdowns, "hip_x_at_touchdown": walk.hip_x_at_touchdown,
-        "distance": x_end - x0, "planned_distance": plan.step * len(walk.touchdowns),
-        "mean_speed": (x_end - x0) / t_end if t_end > 0 else 0.0, "planned_speed": plan.speed,
-        "worst_tracking_error": float(walk.worst_error.max()),
-        "tracking_error": dict(zip(ROLES, walk.worst_error.tolist())),
-        "peak_torque": dict(zip(ROLES, walk.peak_torque.tolist())),
-        "planned_peak_torque": dict(zip(ROLES, plan_peak.tolist())),
-        "torque_bound": torque_bound,
-    }
-
-
-def write_report(rep: dict, path: Path) -> None:
-    atomic_write_text(path, json.dumps(rep, indent=2, allow_nan=False) + "\n")
-
-
-def summary_lines(rep: dict) -> list[str]:
-    """A short human-readable summary of :func:`report`'s dict."""
-    lines = [f"{rep['knee']} replay ({rep['control']}, {rep['index']}-indexed): {rep['steps_completed']}/"
-             f"{rep['steps_requested']} steps, hip {rep['distance']:.3f} m "
-             f"(planned {rep['planned_distance']:.3f} m)",
-             f"  mean speed {rep['mean_speed']:.3f} m/s (planned {rep['planned_speed']:.3f})"
-             f"  worst tracking error {rep['worst_tracking_error']:.3f} rad"]
-    peaks = "  ".join(f"{j} {rep['peak_torque'][j]:.0f}/{rep['planned_peak_torque'][j]:.0f}"
-                      for j in ROLES)
-    lines.append(f"  peak |torque| replay/plan [N·m]: {peaks}")
-    if rep["fell"]:
-        lines.append(f"  FELL at t = {rep['fell_at']:.3f} s: {rep['fall_reason']}")
-    return lines
+            probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
+                            walk.stance, s)
+            _switch(sim, walk)
+    probe.close()
+    return walk, sim, probe

@@ -1,0 +1,166 @@
+"""The replay's control laws, in the plan frame (the stance leg is the plan's left leg).
+
+Parts, each named where it is implemented:
+
+- **reference** (:func:`reference`): the plan at phase s; its velocities are the plan's at s
+  times a rate r and its accelerations times r².  ``velocity = "plan"`` (the default) takes
+  r = 1, a *velocity field*: the reference velocity at each place is the plan's at that place,
+  so the damping also regulates the forward speed.  ``"measured"`` takes r = ẋH/ẋH_plan(s)
+  (clipped to ``RATE_LIMITS``), dθ_ref/dt = θ_ref'(s)·ṡ exactly: pure path following, but then
+  nothing feeds the speed back and the replay ran 6–11 % fast (docs/replay.md);
+- **impact window** (:func:`damping_weight`): for ``IMPACT_WINDOW`` after a detected touchdown
+  the velocity feedback is off, and it is ramped back in linearly over the next
+  ``IMPACT_WINDOW``.  The reference velocity has jumped to the plan's post-impact one while
+  MuJoCo's contact is still producing that jump: Kd·Δθ̇ asked for 1100–1900 N·m there, and
+  switched back on at once it still met joint-rate errors of 1 rad/s (300–580 N·m);
+- ``pd``: Γ = Γ_ref + G⁻ᵀ·(Kp·(θ_ref − θ) + Kd·(θ̇_ref − θ̇)), with θ = T·X the joint angles
+  and φ = G·θ the motor angles (RK knee motor: r1/(r1+r2)·θ), so the gains are joint stiffness
+  and damping;
+- ``computed-torque`` (:func:`computed_torque_law`): with the model's D, H, Q, B and the
+  contact Jacobians Ac of the feet actually on the floor (MuJoCo's contacts),
+
+      θ̈* = T·Ẍ_ref + ω²·T·(X_ref − X) + w·2ζω·T·(Ẋ_ref − Ẋ),
+      Ẍ  = argmin |T·Ẍ − θ̈*|² + ε·|Ẍ − Ẍ_ref|²  subject to  Ac·Ẍ = −(dAc/dt)·Ẋ,
+      (Γ, F) = argmin |(Γ, F) − (Γ_ref, F_ref)|²  subject to  B·Γ + Acᵀ·F = D·Ẍ + H + Q;
+
+  on one flat foot both are square and exact (the plan's wrench F_ref plays no part); on two
+  feet the split of the wrenches nearest the plan's is taken.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from models import COORDINATES, BipedModel
+from models.kinematics import SIDES, joint_angles, relabel_matrix
+
+CONTROLS = ("pd", "computed-torque")
+VELOCITIES = ("plan", "measured")  # the reference's rate r: 1, or the measured phase rate
+RATE_LIMITS = (0.0, 2.0)  # clip of the measured phase rate r = ẋH / ẋH_plan(s) [1]
+#: velocity feedback off after a touchdown [s]: two contact time constants
+#: (models.mjcf.CONTACT_SOLREF); the joint rates settle to their post-impact values in 1.2 ms
+IMPACT_WINDOW = 2e-3
+EPSILON = 1e-6  # weight of Ẍ_ref in the computed-torque accelerations [1]
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Feedback gains.
+
+    Attributes
+    ----------
+    kp, kd : PD joint stiffness [N·m/rad] and damping [N·m·s/rad]
+    omega, zeta : computed-torque natural frequency [rad/s] and damping ratio [1]
+    """
+
+    kp: float = 4000.0
+    kd: float = 150.0
+    omega: float = 20.0
+    zeta: float = 1.0
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The plan at one phase, velocities and accelerations at rate r (plan frame, SI)."""
+
+    X: np.ndarray  # (9,) [rad, m]
+    dX: np.ndarray  # (9,) Ẋ_plan·r
+    ddX: np.ndarray  # (9,) Ẍ_plan·r²
+    G: np.ndarray  # (6,) motor torques [N·m]
+    F: dict[str, np.ndarray]  # side → (Fx, Fz, M) flat-foot wrench [N, N, N·m]
+    rate: float
+
+
+def reference(at: dict[str, np.ndarray], rate: float) -> Reference:
+    """A :class:`Reference` from the plan's interpolated blocks ``at`` (``Plan.at``)."""
+    return Reference(at["X"], at["dX"] * rate, at["ddX"] * rate ** 2, at["G"],
+                     {"L": at["FL"], "R": at["FR"]}, rate)
+
+
+def phase_rate(at: dict[str, np.ndarray], dX: np.ndarray, velocity: str) -> float:
+    """r of :func:`reference`: 1 (``velocity="plan"``) or ẋH/ẋH_plan(s), clipped."""
+    if velocity == "plan":
+        return 1.0
+    ix = COORDINATES.index("xH")
+    return float(np.clip(dX[ix] / max(at["dX"][ix], 1e-6), *RATE_LIMITS))
+
+
+class Terms:
+    """Constant maps and the model's terms in one numeric call (plan frame)."""
+
+    def __init__(self, model: BipedModel) -> None:
+        X, dX = ca.SX.sym("X", 9), ca.SX.sym("dX", 9)
+        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(9)))
+        self.P = np.array(relabel_matrix())
+        self.R = self.T @ self.P @ np.linalg.pinv(self.T)  # θ(P·X) = R·θ(X): joints reversed
+        B0 = np.array(model.B(np.zeros(9)))
+        self.G = B0.T @ np.linalg.pinv(self.T)  # φ = G·θ (constant: φ linear in X)
+        outs = [model.D(X), model.H(X, dX) + model.Q(X), model.B(X)]
+        for side in SIDES:
+            Ac = model.contact_jacobian(side, "flat")(X)
+            outs += [Ac, ca.jtimes(Ac @ dX, X, dX)]  # Ac and (dAc/dt)·Ẋ
+        self._f = ca.Function("terms", [X, dX], outs).expand()
+        self.model = model
+
+    def dynamics(self, X: np.ndarray, dX: np.ndarray) -> dict:
+        """D, H + Q, B and, per side, (Ac, dAc/dt·Ẋ) of the flat foot at (X, Ẋ)."""
+        D, HQ, B, AL, aL, AR, aR = (np.array(v) for v in self._f(X, dX))
+        return {"D": D, "HQ": HQ.ravel(), "B": B, "L": (AL, aL.ravel()), "R": (AR, aR.ravel())}
+
+    def to_plan(self, X: np.ndarray, dX: np.ndarray, stance: str, footprint: float):
+        """World (X, Ẋ) → plan frame: legs relabeled when the right foot is in stance, and
+        the hip's x measured from the stance footprint [m]."""
+        if stance == "R":
+            X, dX = self.P @ X, self.P @ dX
+        X = X.copy()
+        X[COORDINATES.index("xH")] -= footprint
+        return X, dX
+
+    def torques_to_world(self, G: np.ndarray, stance: str) -> np.ndarray:
+        return self.R @ G if stance == "R" else G
+
+
+def damping_weight(since_touchdown: float | None, window: float) -> float:
+    """The velocity feedback's weight w ∈ [0, 1] at ``since_touchdown`` [s] after the last
+    touchdown (None: none yet): 0 for t < window, (t − window)/window up to 2·window, then 1."""
+    if since_touchdown is None or window <= 0:
+        return 1.0
+    return float(np.clip(since_touchdown / window - 1.0, 0.0, 1.0))
+
+
+def pd_law(terms: Terms, ref: Reference, X: np.ndarray, dX: np.ndarray, feet: tuple[str, ...],
+           gains: Gains, damp: float = 1.0) -> np.ndarray:
+    """Γ = Γ_ref + G⁻ᵀ·(Kp·T·(X_ref − X) + w·Kd·T·(Ẋ_ref − Ẋ)) [N·m], w = ``damp``;
+    ``feet`` unused."""
+    fb = gains.kp * (terms.T @ (ref.X - X)) + damp * gains.kd * (terms.T @ (ref.dX - dX))
+    return ref.G + np.linalg.solve(terms.G.T, fb)
+
+
+def _constrained_least_squares(A: np.ndarray, a: np.ndarray, C: np.ndarray, c: np.ndarray,
+                               x0: np.ndarray, weight: float) -> np.ndarray:
+    """argmin |A·x − a|² + weight·|x − x0|² subject to C·x = c (KKT system)."""
+    n, m = A.shape[1], C.shape[0]
+    K = np.block([[A.T @ A + weight * np.eye(n), C.T], [C, np.zeros((m, m))]])
+    rhs = np.concatenate([A.T @ a + weight * x0, c])
+    return np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
+
+
+def computed_torque_law(terms: Terms, ref: Reference, X: np.ndarray, dX: np.ndarray,
+                        feet: tuple[str, ...], gains: Gains, damp: float = 1.0) -> np.ndarray:
+    """Motor torques [N·m] realizing θ̈* on the feet ``feet`` (plan-frame sides) in contact;
+    the module's docstring has the equations."""
+    w, z = gains.omega, gains.zeta
+    T, dyn = terms.T, terms.dynamics(X, dX)
+    target = T @ ref.ddX + w * w * (T @ (ref.X - X)) + damp * 2 * z * w * (T @ (ref.dX - dX))
+    Ac = np.vstack([dyn[f][0] for f in feet]) if feet else np.zeros((0, 9))
+    drift = np.concatenate([dyn[f][1] for f in feet]) if feet else np.zeros(0)
+    ddX = _constrained_least_squares(T, target, Ac, -drift, ref.ddX, EPSILON)
+    M = np.hstack([dyn["B"], Ac.T])  # unknowns (Γ, F of each foot in contact)
+    z0 = np.concatenate([ref.G, *(ref.F[f] for f in feet)])
+    rhs = dyn["D"] @ ddX + dyn["HQ"]
+    return (z0 + np.linalg.lstsq(M, rhs - M @ z0, rcond=None)[0])[:6]
+
+
+LAWS = {"pd": pd_law, "computed-torque": computed_torque_law}
