@@ -7,24 +7,20 @@ eliminates the bar/shin hinge pair by the rolling relation.
 """
 from __future__ import annotations
 
-import importlib
-import os
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
 from biped.cli import main
-from conftest import random_params, random_state
+from conftest import random_params, random_state, require
 from models import BipedModel, RobotParams
 from models.mjcf import joint_layout, mjcf_xml
 
 
 def require_mujoco():
-    """mujoco, or a skip; when the environment variable CI is set a missing mujoco is an error."""
-    if os.environ.get("CI"):
-        return importlib.import_module("mujoco")
-    return pytest.importorskip("mujoco")
+    """mujoco, or a skip; when the environment variable CI is set a missing mujoco fails."""
+    return require("mujoco")
 
 
 KNEES = ("CK", "RK")
@@ -158,41 +154,60 @@ def test_only_the_floor_collides(mj):
 # ------------------------------------------------------------------ replay
 @pytest.fixture(scope="module")
 def small_gait(tmp_path_factory):
-    """A coarse CK gait (12 intervals), solved once for the replay tests."""
+    """A coarse CK gait (12 intervals), solved once for the replay tests.  At 12 intervals it
+    may fail its verification (exit 3); its CSV is written all the same."""
     require_mujoco()
     out = tmp_path_factory.mktemp("gait")
-    assert main(["solve", "--knee", "CK", "--nodes", "12", "--out", str(out), "--name", "ck"]) in (0, 1)
+    assert main(["solve", "--knee", "CK", "--intervals", "12", "--out", str(out), "--name", "ck"]) in (0, 3)
     return out / "ck.csv"
 
 
 REPORT_FIELDS = {"steps_requested", "steps_completed", "completed", "fell", "fell_at", "fall_reason",
-                 "mean_speed", "planned_speed", "worst_tracking_error", "tracking_error",
-                 "peak_torque", "planned_peak_torque", "touchdown_times"}
+                 "mean_speed", "planned_speed", "speed_ratio", "worst_tracking_error", "tracking_error",
+                 "step_tracking_error", "peak_torque", "peak_demand", "planned_peak_torque",
+                 "touchdown_times", "step_lengths", "progress_vs_plan", "clipping", "within_bound",
+                 "touchdowns", "torque_bound"}
+
+
+def check_report(rep: dict, code: int, steps: int) -> None:
+    """The report's fields and the exit code's relation to the steps completed."""
+    assert REPORT_FIELDS <= set(rep)
+    assert code == (0 if rep["steps_completed"] >= steps else 1)
+    assert rep["completed"] == (code == 0) and rep["steps_requested"] == steps
+    n = rep["steps_completed"]
+    assert len(rep["touchdown_times"]) == len(rep["step_lengths"]) == len(rep["touchdowns"]) == n
+    assert rep["fell"] == (code == 1) and bool(rep["fall_reason"]) == (code == 1)
+    assert max(rep["peak_torque"].values()) <= rep["torque_bound"] + 1e-9
+    assert rep["within_bound"] == (rep["clipping"]["clipped_steps"] == 0)
+
+
+@pytest.mark.parametrize("argv, steps", [([], 2), (["--torque-bound", "5"], 2)])
+def test_replay_report_and_exit_code(small_gait, tmp_path, capsys, argv, steps):
+    import json
+    code = main(["replay", str(small_gait), "--steps", str(steps), "--out", str(tmp_path), *argv])
+    rep = json.loads((tmp_path / "ck_replay.json").read_text())
+    check_report(rep, code, steps)
+    assert "steps" in capsys.readouterr().out
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # atomic: no leftovers
+    if "--torque-bound" in argv:  # 5 N·m cannot hold the robot up
+        assert code == 1 and rep["steps_completed"] < steps
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("argv", [[], ["--control", "computed-torque"], ["--torque-bound", "5"]])
-def test_replay_report_and_exit_code(small_gait, tmp_path, capsys, argv):
+def test_replay_computed_torque_and_gif(small_gait, tmp_path):
     import json
-    code = main(["replay", str(small_gait), "--steps", "2", "--out", str(tmp_path), *argv])
-    rep = json.loads((tmp_path / "ck_replay.json").read_text())
-    assert REPORT_FIELDS <= set(rep)
-    assert code == (0 if rep["steps_completed"] >= 2 else 1)
-    assert rep["completed"] == (code == 0) and rep["steps_requested"] == 2
-    assert len(rep["touchdown_times"]) == rep["steps_completed"]
-    if code:
-        assert rep["fell"] and rep["fall_reason"]
-    bound = float(argv[-1]) if "--torque-bound" in argv else 200.0
-    assert max(rep["peak_torque"].values()) <= bound + 1e-9
-    assert "steps" in capsys.readouterr().out
-    if "--torque-bound" in argv:  # 5 N·m cannot hold the robot up
-        assert code == 1
+    code = main(["replay", str(small_gait), "--steps", "1", "--control", "computed-torque",
+                 "--gif", "--out", str(tmp_path), "--name", "ct"])
+    check_report(json.loads((tmp_path / "ct.json").read_text()), code, 1)
+    assert (tmp_path / "ct.gif").stat().st_size > 0
 
 
 @pytest.mark.parametrize("argv, option", [
     (["/no/such.csv"], "/no/such"),
     (["RESULT", "--steps", "0"], "--steps"),
     (["RESULT", "--control", "lqr"], "--control"),
+    (["RESULT", "--velocity", "fast"], "--velocity"),
+    (["RESULT", "--name", "a/b"], "--name"),
 ])
 def test_replay_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option):
     argv = [str(small_gait) if a == "RESULT" else a for a in argv]
@@ -208,3 +223,45 @@ def test_plan_phase_runs_from_0_to_1(small_gait):
     assert plan.s[0] == 0 and abs(plan.s[-1] - 1) < 1e-6 and np.all(np.diff(plan.s) > 0)
     mid = plan.at(0.5)
     assert set(mid) == {"X", "dX", "ddX", "G", "FL", "FR"} and mid["X"].shape == (9,)
+
+
+def test_computed_torque_reproduces_the_plan_on_its_own_states(small_gait, models):
+    """On the plan's state, with the stance foot in contact, the law returns the plan's torques:
+    the plan's accelerations already satisfy the contact and the equations of motion."""
+    require_mujoco()
+    from biped.replay import Plan
+    from biped.replay_control import Gains, Terms, computed_torque_law, reference
+    plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
+    terms = Terms(models["CK"])
+    for s in plan.s[1:-1:7]:
+        at = plan.at(float(s))
+        G = computed_torque_law(terms, reference(at, 1.0), at["X"], at["dX"], ("L",), Gains())
+        assert np.allclose(G, at["G"], atol=1e-6 * max(1.0, np.abs(at["G"]).max()))
+
+
+@pytest.fixture(scope="module")
+def default_gaits(tmp_path_factory):
+    """The default CK and RK ss gaits (biped solve at its defaults), solved once."""
+    require_mujoco()
+    out = tmp_path_factory.mktemp("default_gaits")
+    for knee in KNEES:
+        assert main(["solve", "--knee", knee, "--out", str(out), "--name", knee.lower()]) == 0
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("knee", KNEES)
+def test_default_gaits_walk_ten_steps_within_the_torque_bound(default_gaits, tmp_path, knee):
+    """The issue's goal: at least 10 steps in MuJoCo, every motor within the 200 N·m bound (the
+    clip is hit only in the first milliseconds after a few touchdowns: under 1 % of the time),
+    the hip within 5 % of the planned 5 m and tracking errors under 0.1 rad."""
+    import json
+    code = main(["replay", str(default_gaits / f"{knee.lower()}.csv"), "--steps", "10",
+                 "--out", str(tmp_path), "--name", "r"])
+    rep = json.loads((tmp_path / "r.json").read_text())
+    check_report(rep, code, 10)
+    assert code == 0 and rep["steps_completed"] >= 10 and not rep["fell"]
+    assert max(rep["peak_torque"].values()) <= 200.0 + 1e-9
+    assert rep["clipping"]["fraction"] < 0.01
+    assert abs(rep["distance"] - rep["planned_distance"]) < 0.05 * rep["planned_distance"]
+    assert rep["worst_tracking_error"] < 0.1
