@@ -233,3 +233,22 @@ def comparison_figures(out: Path, model_params, speed: float, step: float) -> li
             figs.append(chronophotography(model, data, out / f"chronophotography_{knee}.png"))
             figs.append(walking_gif(model, data, step, out / f"walking_{knee}.gif"))
     return figs
+
+
+def replay_steps(reports: dict[str, dict], path: Path) -> Path:
+    """Per step of MuJoCo replays (``biped replay`` reports, by label): the hip's progress
+    against the plan's, x_hip(k) − x_hip(0) − k·d [m], and the step's worst joint tracking
+    error [rad]."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for label, rep in reports.items():
+        k = np.arange(1, len(rep["progress_vs_plan"]) + 1)
+        a1.plot(k, 100 * np.array(rep["progress_vs_plan"]), marker="o", label=label)
+        a2.plot(k, rep["step_tracking_error"], marker="o", label=label)
+    a1.set_ylabel("hip ahead of the plan [cm]")
+    a2.set_ylabel("worst joint tracking error [rad]")
+    for a in (a1, a2):
+        a.set_xlabel("step")
+        a.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    fig.suptitle("MuJoCo replay, per step")
+    return _save(fig, path)
