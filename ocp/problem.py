@@ -2,10 +2,12 @@
 
 The builder knows transcription, not robots: it takes :class:`~ocp.phase.Phase` and
 :class:`~ocp.phase.Transition` objects and a :class:`~ocp.transcription.Transcription`.
-Unknowns per phase: node values (y, v, a, u, f), inner-point values (a, u, f), and the
-duration when it is free.  Dynamics and path constraints are evaluated with
-``Function.map`` over the collocation points, and Ipopt gets exact derivatives assembled
-per block (:mod:`ocp.assembly`).
+Unknowns: the free entries of the static vectors (:mod:`ocp.static`: the phases' duration
+fractions τ where free, and the problem's own), then per phase the node values
+(y, v, a, u, f) and inner-point values (a, u, f), then the transitions' λ.  Dynamics and
+path constraints are evaluated with ``Function.map`` over the collocation points, and
+Ipopt gets exact derivatives assembled per block (:mod:`ocp.assembly`).  Guesses and
+results are in :mod:`ocp.solution`.
 """
 from __future__ import annotations
 
@@ -13,13 +15,14 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from ocp.assembly import Block, BlockNLP
-from ocp.phase import Constraint, Phase, Transition
+from ocp.phase import Phase, Transition, call
+from ocp.solution import Guess, PhaseGuess, PhaseResult, Result  # noqa: F401 (re-exported)
+from ocp.static import DURATIONS, StaticLayout, StaticVariable
 from ocp.transcription import Transcription
 
 KINDS = ("y", "v", "a", "u", "f")
@@ -32,60 +35,6 @@ DEFAULT_IPOPT = {
     # refines a coarse optimum in about half the iterations
     "ipopt.warm_start_init_point": "yes",
 }
-
-
-@dataclass
-class PhaseGuess:
-    """Values at normalized times s ∈ [0, 1] of a phase, one row per time."""
-
-    s: np.ndarray
-    values: dict[str, np.ndarray]  # kind -> (len(s), n)
-    duration: float
-
-    def at(self, s_new: np.ndarray, kind: str) -> np.ndarray:
-        vals = self.values[kind]
-        return np.column_stack([np.interp(s_new, self.s, vals[:, j]) for j in range(vals.shape[1])]) \
-            if vals.shape[1] else np.zeros((len(s_new), 0))
-
-
-@dataclass
-class Guess:
-    phases: list[PhaseGuess]
-    lambdas: list[np.ndarray] = field(default_factory=list)
-    label: str = "guess"
-
-
-@dataclass
-class PhaseResult:
-    """Solution of one phase at its collocation points, in time order."""
-
-    name: str
-    t: np.ndarray
-    s: np.ndarray
-    is_node: np.ndarray
-    values: dict[str, np.ndarray]
-    duration: float
-    start: float
-
-
-@dataclass
-class Result:
-    phases: list[PhaseResult]
-    lambdas: list[np.ndarray]
-    cost: float
-    cost_terms: np.ndarray | None
-    status: str
-    success: bool
-    iterations: int
-    solve_time: float
-    max_violation: float
-    transcription: str
-    intervals: list[int]
-    label: str = ""
-
-    def as_guess(self) -> Guess:
-        return Guess([PhaseGuess(p.s, p.values, p.duration) for p in self.phases],
-                     [lam.copy() for lam in self.lambdas], label=self.label)
 
 
 @contextmanager
@@ -130,14 +79,6 @@ class _Vars:
         self.size += n
         return index
 
-    def unpack(self, x: np.ndarray) -> list[np.ndarray]:
-        out, k = [], 0
-        for shape in self.shapes:
-            n = shape[0] * shape[1]
-            out.append(x[k:k + n].reshape(shape, order="F"))
-            k += n
-        return out
-
 
 class _Rows:
     """Collects the constraint rows of one block: expressions with their bounds."""
@@ -175,36 +116,80 @@ class MultiPhaseProblem:
     transitions : ``len(phases)`` transitions if ``cyclic`` (the last closes the cycle),
         else ``len(phases) - 1``
     transcription : collocation scheme
-    period : total duration [s], a number or a Function p → T of the parameters; phase
-        durations are fractions of it, and their sum is 1 when some are free
-    n_params : size of the parameter vector p that every Function takes last; one solver
-        then serves every value of p (for example every speed of a sweep)
-    cost_terms : optional Function (y, v, a, u, f, p) → vector whose integrals are reported
-        (for example each joint's share of the cost); per phase, same output size
+    period : total duration T [s], a number or a Function p → T of the parameters; phase
+        k lasts τ_k·T, and Σ τ_k = 1 when some τ_k are free
+    n_params : size of the parameter vector p that every Function takes after the point;
+        one solver then serves every value of p (for example every speed of a sweep)
+    cyclic : whether the last transition joins the last phase to the first
+    cost_terms : optional Functions (y, v, a, u, f, p[, θ…]) → vector whose integrals are
+        reported (for example each joint's share of the cost); one per phase, same output
+        size, taking the phase's static vectors like its other Functions
+    static : the static vectors (:class:`~ocp.static.StaticVariable`) that phases and
+        transitions may name in their ``static``.  The duration fractions are one more,
+        declared here as ``"tau"`` (n_phases × 1): τ_k is free within phase k's duration
+        bounds, or fixed at its duration; timed constraints receive it, and any phase or
+        transition may name it.
     """
 
     def __init__(self, phases: list[Phase], transitions: list[Transition],
                  transcription: Transcription, period: float | ca.Function = 1.0,
                  n_params: int = 0, cyclic: bool = True,
-                 cost_terms: list[ca.Function] | None = None) -> None:
+                 cost_terms: list[ca.Function] | None = None,
+                 static: tuple[StaticVariable, ...] = ()) -> None:
         expected = len(phases) if cyclic else len(phases) - 1
         if len(transitions) != expected:
             raise ValueError(f"transitions: expected {expected}, got {len(transitions)}")
+        if any(v.name == DURATIONS for v in static):
+            raise ValueError(f"static: {DURATIONS!r} is the duration fractions' name")
         self.phases, self.transitions, self.tr = phases, transitions, transcription
         self.period, self.n_params = period, n_params
         self.cyclic, self.cost_terms = cyclic, cost_terms
+        self.static = (self._durations(),) + tuple(static)
         self._period_fn = period if isinstance(period, ca.Function) else \
             ca.Function("period", [ca.SX.sym("p", n_params)], [ca.SX(float(period))])
+        self._check_static()
         self._build()
+
+    def _durations(self) -> StaticVariable:
+        """τ as a static vector: τ_k = (duration of phase k)/T, between the bounds of a free
+        duration (started at their middle unless the guess says otherwise), or fixed."""
+        lo = [ph.duration[0] if ph.free_duration else float(ph.duration) for ph in self.phases]
+        hi = [ph.duration[1] if ph.free_duration else float(ph.duration) for ph in self.phases]
+        return StaticVariable(DURATIONS, len(self.phases), np.array(lo), np.array(hi), 1.0,
+                              (np.array(lo) + np.array(hi)) / 2)
+
+    def _check_static(self) -> None:
+        """Every named static vector is declared, and every Function that takes static
+        vectors takes them with their sizes."""
+        sizes = {v.name: v.size for v in self.static}
+        owners = [(ph, [(ph.dynamics, 6), (ph.running_cost, 6)]
+                   + [(c.fn, c.arity) for c in ph.constraints]
+                   + ([(self.cost_terms[i], 6)] if self.cost_terms is not None else []))
+                  for i, ph in enumerate(self.phases)]
+        owners += [(trn, [(trn.residual, 6)] + [(c.fn, 6) for c in trn.constraints])
+                   for trn in self.transitions]
+        for owner, fns in owners:
+            missing = [n for n in owner.static if n not in sizes]
+            if missing:
+                raise ValueError(f"{owner.name}: static {missing} not declared (have {list(sizes)})")
+            for fn, base in fns:
+                if fn.n_in() == base:
+                    continue
+                got = [fn.size_in(base + k) for k in range(fn.n_in() - base)]
+                want = [(sizes[n], 1) for n in owner.static]
+                if got != want:
+                    raise ValueError(f"{owner.name}: {fn.name()} takes static inputs of sizes "
+                                     f"{got}, expected {want} for {list(owner.static)}")
 
     # ------------------------------------------------------------------ build
     def _interval_function(self, ph: Phase, index: int) -> tuple[ca.Function, np.ndarray, np.ndarray]:
         """SX Function of one mesh interval: its constraints, cost and cost terms.
 
-        Inputs (h, s0, ws, tau, y0, v0, a0, u0, f0, y1, v1, a1, u1, f1, a_in, u_in, f_in, p):
-        the interval's length h [s], its start s0 and width ws in the phase's normalized
-        time, the phases' duration fractions tau (for timed constraints); the collocation
-        points are node 0 and the inner points (node 1 belongs to the next interval).
+        Inputs (h, s0, ws, tau, y0, v0, a0, u0, f0, y1, v1, a1, u1, f1, a_in, u_in, f_in, p,
+        θ…): the interval's length h [s], its start s0 and width ws in the phase's
+        normalized time, the phases' duration fractions tau (for timed constraints), the
+        collocation points (node 0 and the inner points; node 1 belongs to the next
+        interval), the parameters and the phase's static vectors.
         """
         tr, ni = self.tr, self.tr.n_inner
         n = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
@@ -214,6 +199,8 @@ class MultiPhaseProblem:
         p1 = [ca.SX.sym(f"{k}1", n[k]) for k in KINDS]
         inner = [ca.SX.sym(f"{k}_in", n[k], ni) for k in "auf"]
         prm = ca.SX.sym("p", self.n_params)
+        sizes = {v.name: v.size for v in self.static}
+        th = [ca.SX.sym(name, sizes[name]) for name in ph.static]
         st = tr.inner_states(h, *p0[:3], *p1[:3])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
         times = [s0] + [s0 + t * ws for t in tr.inner_tau]
@@ -222,120 +209,127 @@ class MultiPhaseProblem:
         for d in tr.defects(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)]):
             rows.add(d, 0.0, 0.0)
         for k, pt in enumerate(pts):
-            rows.add(ph.dynamics(*pt), 0.0, 0.0)
+            rows.add(call(ph.dynamics, pt, th), 0.0, 0.0)
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
-                    rows.add(c(pt, times[k], tau), *c.bounds())
+                    rows.add(c(pt, times[k], tau, th), *c.bounds())
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
-                rows.add(c(pts[0], s0, tau), *c.bounds())
-        L = [ph.running_cost(*pt) for pt in pts] + [ph.running_cost(*p1)]
+                rows.add(c(pts[0], s0, tau, th), *c.bounds())
+        L = [call(ph.running_cost, pt, th) for pt in pts + [p1]]
         cost = tr.quadrature(h, L[0], L[1:-1], L[-1])
         if self.cost_terms is not None:
-            T = [self.cost_terms[index](*pt) for pt in pts] + [self.cost_terms[index](*p1)]
+            T = [call(self.cost_terms[index], pt, th) for pt in pts + [p1]]
             terms = tr.quadrature(h, T[0], T[1:-1], T[-1])
         else:
             terms = ca.SX.zeros(1)
-        fn = ca.Function(f"interval_{ph.name}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm],
+        fn = ca.Function(f"interval_{ph.name}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm, *th],
                          [ca.vertcat(*rows.g), cost, terms])
         return fn, *rows.bounds()
 
-    def _durations(self, layout: list, i: int) -> tuple[np.ndarray, np.ndarray, callable]:
-        """Where the blocks of phase ``i`` find the duration fractions τ.
-
-        A phase with timed constraints sees every phase's τ, the others only their own.
-        Returns the positions in x of the free fractions used, the values of the fixed
-        ones, and ``build(z_tau, w_tau)`` → τ (n_phases × 1; 0 where unused).
-        """
-        timed = any(c.timed for c in self.phases[i].constraints)
-        used = range(len(self.phases)) if timed else [i]
-        free = [j for j in used if self.phases[j].free_duration]
-        fixed = [j for j in used if not self.phases[j].free_duration]
-
-        def build(z_tau: ca.SX, w_tau: ca.SX) -> ca.SX:
-            tau = [ca.SX(0)] * len(self.phases)
-            for k, j in enumerate(free):
-                tau[j] = z_tau[k]
-            for k, j in enumerate(fixed):
-                tau[j] = w_tau[k]
-            return ca.vertcat(*tau)
-        index = np.array([int(layout[j][0][0, 0]) for j in free], int)
-        return index, np.array([float(self.phases[j].duration) for j in fixed]), build
-
     def _interval_block(self, i: int, layout: list, p: ca.SX) -> tuple[Block, tuple]:
-        """The mapped block of phase ``i``'s mesh intervals, and its cost-terms part."""
+        """The mapped block of phase ``i``'s mesh intervals, and its cost-terms part.
+
+        Local variables z: the free entries of τ and of the phase's static vectors, then
+        nodes 0 and 1 and the inner points; data w: (ws, s0) and the fixed static entries.
+        The interval lasts h = τ_i·T(p)·ws.
+        """
         ph, ni = self.phases[i], self.tr.n_inner
-        N, (_, node, inner) = ph.intervals, layout[i]
+        N, (node, inner) = ph.intervals, layout[i]
         sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
         fn, lb, ub = self._interval_function(ph, i)
-        tau_index, tau_fixed, build = self._durations(layout, i)
-        pieces = [np.tile(tau_index[:, None], (1, N))] + [node[k][:, :-1] for k in KINDS] \
+        st = self._static.inputs((DURATIONS, *ph.static))
+        pieces = [np.tile(st.index[:, None], (1, N))] + [node[k][:, :-1] for k in KINDS] \
             + [node[k][:, 1:] for k in KINDS] + [inner[k].reshape(sizes[k] * ni, N, order="F") for k in "auf"]
         index = np.vstack(pieces)
-        z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2 + tau_fixed.size)
+        z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2 + st.data.size)
         parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
-        tau = build(parts.pop(0), w[2:])
+        theta = st.build(parts.pop(0), w[2:])
+        tau = theta[DURATIONS]
         h = tau[i] * self._period_fn(p) * w[0]
         args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
-        g, cost, terms = fn(h, w[1], w[0], tau, *args, p)
+        g, cost, terms = fn(h, w[1], w[0], tau, *args, p, *(theta[n] for n in ph.static))
         lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
         n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
         if n_as:  # the first interval's node 0 is the phase start: free these rows
             r0 = lbg.shape[0] - n_as
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
-        data = np.vstack([ph.widths, ph.edges[:-1], np.tile(tau_fixed[:, None], (1, N))])
+        data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
         block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
         return block, (ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data)
 
     def _node_blocks(self, i: int, layout: list, p: ca.SX) -> list[Block]:
-        """Blocks of phase ``i``'s last node and of its constraints imposed at one node."""
-        ph, (_, node, _) = self.phases[i], layout[i]
-        tau_index, tau_fixed, build = self._durations(layout, i)
+        """Blocks of phase ``i``'s last node and of its constraints imposed at one node.
+
+        z: the node's (y, v, a, u, f), then the free entries of the phase's static vectors
+        (and of τ if a constraint is timed); w: their fixed entries.
+        """
+        ph, (node, _) = self.phases[i], layout[i]
+        timed = any(c.timed for c in ph.constraints)
+        st = self._static.inputs(((DURATIONS,) if timed else ()) + ph.static)
         parts = [ca.SX.sym(kind, n) for kind, n in zip(KINDS, (ph.ny, ph.ny, ph.ny, ph.nu, ph.nf))]
-        z_tau, w_tau = ca.SX.sym("z_tau", tau_index.size), ca.SX.sym("w_tau", tau_fixed.size)
-        z, point, tau = ca.vertcat(*parts, z_tau), parts + [p], build(z_tau, w_tau)
+        z_s, w_s = ca.SX.sym("z_s", st.index.size), ca.SX.sym("w_s", st.data.size)
+        theta = st.build(z_s, w_s)
+        z, point, tau = ca.vertcat(*parts, z_s), parts + [p], theta.get(DURATIONS)
+        th = [theta[n] for n in ph.static]
 
         def column(k: int) -> np.ndarray:
-            return np.concatenate([node[kind][:, k] for kind in KINDS] + [tau_index])[:, None]
+            return np.concatenate([node[kind][:, k] for kind in KINDS] + [st.index])[:, None]
         rows = _Rows()
-        rows.add(ph.dynamics(*point), 0, 0)
+        rows.add(call(ph.dynamics, point, th), 0, 0)
         for c in ph.constraints:
             if c.where in ("all", "after_start", "nodes", "end"):
-                rows.add(c(point, 1.0, tau), *c.bounds())
-        blocks = [rows.block(f"end_{ph.name}", z, p, column(ph.intervals), w_tau, tau_fixed)]
+                rows.add(c(point, 1.0, tau, th), *c.bounds())
+        blocks = [rows.block(f"end_{ph.name}", z, p, column(ph.intervals), w_s, st.data)]
         for c in ph.constraints:
             if c.where in ("start", "middle"):
                 k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
                 rows = _Rows()
-                rows.add(c(point, float(ph.edges[k]), tau), *c.bounds())
-                blocks.append(rows.block(f"{c.name}_{ph.name}", z, p, column(k), w_tau, tau_fixed))
+                rows.add(c(point, float(ph.edges[k]), tau, th), *c.bounds())
+                blocks.append(rows.block(f"{c.name}_{ph.name}", z, p, column(k), w_s, st.data))
         return blocks
 
     def _transition_block(self, i: int, layout: list, lam: np.ndarray, p: ca.SX) -> Block:
+        """z: (y⁻, v⁻) at the end of phase i, (y⁺, v⁺) at the start of the next, λ, then the
+        free entries of the transition's static vectors; w: their fixed entries."""
         trn = self.transitions[i]
         a, b = i, (i + 1) % len(self.phases)
-        na, nb = layout[a][1], layout[b][1]
+        na, nb = layout[a][0], layout[b][0]
+        st = self._static.inputs(trn.static)
         index = np.concatenate([na["y"][:, -1], na["v"][:, -1], nb["y"][:, 0], nb["v"][:, 0],
-                                lam[:, 0]])[:, None]
+                                lam[:, 0], st.index])[:, None]
         ny_a, ny_b = self.phases[a].ny, self.phases[b].ny
-        z = ca.SX.sym("z", index.shape[0])
-        targs = ca.vertsplit(z, np.cumsum([0, ny_a, ny_a, ny_b, ny_b, trn.n_lambda]).tolist()) + [p]
+        z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", st.data.size)
+        sizes = [0, ny_a, ny_a, ny_b, ny_b, trn.n_lambda, st.index.size]
+        targs = ca.vertsplit(z, np.cumsum(sizes).tolist())
+        theta = st.build(targs.pop(), w)
+        targs, th = targs + [p], [theta[n] for n in trn.static]
         rows = _Rows()
-        rows.add(trn.residual(*targs), 0, 0)
+        rows.add(call(trn.residual, targs, th), 0, 0)
         for c in trn.constraints:
-            rows.add(c.fn(*targs), *c.bounds())
-        return rows.block(trn.name, z, p, index)
+            rows.add(c(targs, static=th), *c.bounds())
+        return rows.block(trn.name, z, p, index, w, st.data)
+
+    def _sum_block(self, p: ca.SX) -> list[Block]:
+        """Σ_k τ_k = 1 over all phases (fixed τ_k as data), when some τ_k are free."""
+        st = self._static.inputs((DURATIONS,))
+        if not st.index.size:
+            return []
+        z, w = ca.SX.sym("z", st.index.size), ca.SX.sym("w", st.data.size)
+        rows = _Rows()
+        rows.add(ca.sum1(st.build(z, w)[DURATIONS]) - 1, 0, 0)
+        return [rows.block("durations", z, p, st.index[:, None], w, st.data)]
 
     def _build(self) -> None:
         V, ni, npar = _Vars(), self.tr.n_inner, self.n_params
+        self._static = StaticLayout(list(self.static), V.add)
         layout = []
         for ph in self.phases:
             sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
-            frac = V.add((1, 1), *ph.duration) if ph.free_duration else None
             box = {k: ph.bounds.get(k, (-np.inf, np.inf)) for k in KINDS}
             node = {k: V.add((sizes[k], ph.intervals + 1), *box[k]) for k in KINDS}
             inner = {k: V.add((sizes[k], ph.intervals * ni), *box[k]) for k in "auf"}
-            layout.append((frac, node, inner))
+            layout.append((node, inner))
         lams = [V.add((trn.n_lambda, 1)) for trn in self.transitions]
         p = ca.SX.sym("p", npar)
         blocks: list[Block] = []
@@ -345,14 +339,9 @@ class MultiPhaseProblem:
             blocks += [block] + self._node_blocks(i, layout, p)
             terms_parts.append(terms)
         blocks += [self._transition_block(i, layout, lam, p) for i, lam in enumerate(lams)]
-        free = [int(f[0, 0]) for f, _, _ in layout if f is not None]
-        if free:
-            z = ca.SX.sym("z", len(free))
-            rows = _Rows()
-            rows.add(ca.sum1(z) - 1, 0, 0)
-            blocks.append(rows.block("durations", z, p, np.array(free)[:, None]))
+        blocks += self._sum_block(p)
 
-        self._vars = V
+        self._layout, self._lams = layout, lams
         self._lbx, self._ubx = np.concatenate(V.lb), np.concatenate(V.ub)
         self._nlp = BlockNLP(blocks, V.size, npar)
         self._lbg, self._ubg = self._nlp.lbg, self._nlp.ubg
@@ -361,9 +350,7 @@ class MultiPhaseProblem:
         terms = 0
         for fn, index, data in terms_parts:
             terms += ca.sum2(fn.map(index.shape[1])(*self._nlp.local(index, data)))
-        durations = [(x[f[0, 0]] if f is not None else float(ph.duration)) * self._period_fn(pm)
-                     for ph, (f, _, _) in zip(self.phases, layout)]
-        self._eval = ca.Function("eval", [x, pm], [self._f, terms] + durations)
+        self._eval = ca.Function("eval", [x, pm], [self._f, terms])
 
     @property
     def n_variables(self) -> int:
@@ -375,12 +362,20 @@ class MultiPhaseProblem:
 
     # ----------------------------------------------------------------- guess
     def _initial_point(self, guess: Guess, p: np.ndarray) -> np.ndarray:
+        """x0 from the guess, in the layout of x, clipped to the bounds: the static
+        vectors' free entries ξ = θ/σ (θ from ``guess.static``, τ otherwise from the phase
+        durations over the period, the rest from their declared guess; names the problem
+        does not have are ignored), the phases' values interpolated at the collocation
+        points, the λ."""
         x0 = []
         tr, period = self.tr, float(self._period_fn(p))
+        for v in self.static:
+            value = guess.static.get(v.name)
+            if value is None and v.name == DURATIONS:
+                value = [pg.duration / period for pg in guess.phases]
+            x0.append(self._static.initial(v.name, value))
         for i, ph in enumerate(self.phases):
             pg = guess.phases[i]
-            if ph.free_duration:
-                x0.append(np.clip([pg.duration / period], *ph.duration))
             s_nodes, s_inner = ph.edges, ph.inner_times(tr.inner_tau)
             for kind in KINDS:
                 x0.append(pg.at(s_nodes, kind).T.ravel(order="F"))
@@ -417,52 +412,52 @@ class MultiPhaseProblem:
         return self._result(np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel(), p, stats,
                             elapsed, guess.label)
 
+    def _phase_result(self, ph: Phase, x: np.ndarray, layout: tuple, T: float,
+                      start: float) -> PhaseResult:
+        """Phase ``ph`` at its collocation points in time order, lasting T from ``start``."""
+        tr, ni = self.tr, self.tr.n_inner
+        node = {kind: x[idx] for kind, idx in layout[0].items()}
+        inner = {kind: x[idx] for kind, idx in layout[1].items()}
+        N, h, edges, s_inner = ph.intervals, T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
+        y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
+        y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
+        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
+        cols = {kind: [] for kind in KINDS}
+        s, is_node = [], []
+        for kk in range(N + 1):
+            for kind in KINDS:
+                cols[kind].append(node[kind][:, kk])
+            s.append(edges[kk])
+            is_node.append(True)
+            if kk == N:
+                break
+            for j in range(ni):
+                cols["y"].append(st[j][0][:, kk])
+                cols["v"].append(st[j][1][:, kk])
+                for kind in "auf":
+                    cols[kind].append(inner[kind][:, kk * ni + j])
+                s.append(s_inner[kk * ni + j])
+                is_node.append(False)
+        s = np.array(s)
+        values = {kind: np.array(cols[kind]).reshape(len(s), -1) for kind in KINDS}
+        return PhaseResult(ph.name, start + s * T, s, np.array(is_node), values, T, start)
+
     def _result(self, x, gval, p, stats, elapsed, label) -> Result:
-        parts = self._vars.unpack(x)
-        J, terms, *Ts = (np.array(v, float).ravel() for v in self._eval(x, p))
+        J, terms = (np.array(v, float).ravel() for v in self._eval(x, p))
         viol = max(np.max(np.maximum(self._lbg - gval, 0), initial=0),
                    np.max(np.maximum(gval - self._ubg, 0), initial=0),
                    np.max(np.maximum(self._lbx - x, 0), initial=0),
                    np.max(np.maximum(x - self._ubx, 0), initial=0))
-        phases, k, start = [], 0, 0.0
-        tr, ni = self.tr, self.tr.n_inner
-        for i, ph in enumerate(self.phases):
-            if ph.free_duration:
-                k += 1
-            node = {kind: parts[k + j] for j, kind in enumerate(KINDS)}
-            inner = {kind: parts[k + 5 + j] for j, kind in enumerate("auf")}
-            k += 8
-            N, T = ph.intervals, float(Ts[i][0])
-            h, edges, s_inner = T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
-            y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
-            y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
-            st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
-            cols = {kind: [] for kind in KINDS}
-            s, is_node = [], []
-            for kk in range(N + 1):
-                for kind in KINDS:
-                    cols[kind].append(node[kind][:, kk])
-                s.append(edges[kk])
-                is_node.append(True)
-                if kk == N:
-                    break
-                for j in range(ni):
-                    cols["y"].append(st[j][0][:, kk])
-                    cols["v"].append(st[j][1][:, kk])
-                    for kind in "auf":
-                        cols[kind].append(inner[kind][:, kk * ni + j])
-                    s.append(s_inner[kk * ni + j])
-                    is_node.append(False)
-            s = np.array(s)
-            values = {kind: np.array(cols[kind]).reshape(len(s), -1) for kind in KINDS}
-            phases.append(PhaseResult(ph.name, start + s * T, s, np.array(is_node), values, T, start))
-            start += T
-        lambdas = [np.array(p).ravel() for p in parts[k:k + len(self.transitions)]]
+        static, period = self._static.values(x), float(self._period_fn(p))
+        phases, start = [], 0.0
+        for ph, layout, tau in zip(self.phases, self._layout, static[DURATIONS]):
+            phases.append(self._phase_result(ph, x, layout, float(tau * period), start))
+            start += phases[-1].duration
         status = stats.get("return_status", "unknown")
         return Result(
-            phases=phases, lambdas=lambdas, cost=float(J[0]),
+            phases=phases, lambdas=[x[lam[:, 0]] for lam in self._lams], cost=float(J[0]),
             cost_terms=terms if self.cost_terms is not None else None, status=status,
             success=bool(stats.get("success", False)) and status in ("Solve_Succeeded",),
             iterations=int(stats.get("iter_count", -1)), solve_time=elapsed,
-            max_violation=float(viol), transcription=tr.name,
-            intervals=[ph.intervals for ph in self.phases], label=label)
+            max_violation=float(viol), transcription=self.tr.name,
+            intervals=[ph.intervals for ph in self.phases], label=label, static=static)
