@@ -74,3 +74,55 @@ def test_gait_nlp_derivatives_match_casadi(gait, method):
     problem = build_problem(GaitBuilder(BipedModel("RK"), get_gait(gait)), 6, method)
     p = np.r_[0.8, 0.5, np.linspace(0.5, 1.5, 6)]  # (v, d, joint weights): a reachable step
     _compare(problem._nlp, np.random.default_rng(2), scale=0.3, p_fixed=p)
+
+
+def _static_problem(method: str):
+    """Two phases of a damped oscillator with static vectors everywhere: θ = (c, m, k) with
+    the damping c free (scale 2), the mass m free (scale 0.5) and k = 2 fixed, in the
+    dynamics, a path constraint, a start constraint and the cost; a kick κ (scale 10) in the
+    transitions; free durations, a timed constraint and a period that depends on p."""
+    from ocp.phase import Constraint, Phase, Transition
+    from ocp.problem import MultiPhaseProblem
+    from ocp.static import StaticVariable
+    from ocp.transcription import make_transcription
+
+    y, v, a, u, f, p = (ca.SX.sym(n, k) for n, k in zip("yvaufp", (1, 1, 1, 1, 0, 1)))
+    th, kick = ca.SX.sym("theta", 3), ca.SX.sym("kick", 1)
+    s, tau = ca.SX.sym("s"), ca.SX.sym("tau", 2)
+    args = [y, v, a, u, f, p]
+    dyn = ca.Function("dyn", args + [th], [th[1] * a + th[0] * v * ca.fabs(v) + th[2] * ca.sin(y) - u])
+    cost = ca.Function("L", args + [th], [u**2 * (1 + th[0] * th[1]) + p[0] * th[0]**2 * y**2])
+    path = Constraint("path", ca.Function("path", args + [th], [th[1] * y**2 + th[0] * v]), -3.0, 3.0)
+    timed = Constraint("timed", ca.Function("timed", args + [s, tau, th],
+                                            [y - (tau[0] + s * tau[1]) * th[0]]), -5.0, 5.0, timed=True)
+    plain = Constraint("plain", ca.Function("plain", args, [u * v]), -4.0, 4.0, where="nodes")
+    first = Constraint("first", ca.Function("first", args + [th], [th[1] * y * v]), -1.0, 1.0,
+                       where="start")
+    ph = [Phase("A", 1, 1, 0, dyn, cost, 3, (0.2, 0.8), (path, plain, first), static=("theta",)),
+          Phase("B", 1, 1, 0, dyn, cost, 4, (0.2, 0.8), (path, timed), static=("theta",))]
+    ym, vm, yp, vp, lam = (ca.SX.sym(n, 1) for n in ("ym", "vm", "yp", "vp", "lam"))
+    targs = [ym, vm, yp, vp, lam, p, th, kick]
+    jump = ca.Function("jump", targs, [ca.vertcat(yp - ym, th[1] * (vp - vm) - kick * lam)])
+    limit = Constraint("limit", ca.Function("limit", targs, [lam * kick + th[0] * vm**2]), -1.0, 1.0)
+    trs = [Transition(f"t{i}", jump, 1, (limit,), static=("theta", "kick")) for i in range(2)]
+    period = ca.Function("T", [p], [1 + p[0] ** 2])
+    static = (StaticVariable("theta", 3, [0.0, 0.1, 2.0], [5.0, 4.0, 2.0], [2.0, 0.5, 1.0], 1.0),
+              StaticVariable("kick", 1, -1.0, 1.0, 10.0))
+    return MultiPhaseProblem(ph, trs, make_transcription(method), period, 1, static=static)
+
+
+@pytest.mark.parametrize("method", ["hermite-simpson", "trapezoidal"])
+def test_static_vectors_in_every_block_match_casadi(method):
+    """Static vectors shared by the intervals, end nodes, node constraints, transitions and
+    the durations' sum: their derivatives from many blocks are summed like any shared
+    variable's, through the scale, with the fixed entry as data."""
+    problem = _static_problem(method)
+    # x starts with the statics' free entries, scaled: τ_A, τ_B, c/2, m/0.5, κ/10
+    np.testing.assert_allclose(problem._lbx[:5], [0.2, 0.2, 0.0, 0.2, -0.1])
+    np.testing.assert_allclose(problem._ubx[:5], [0.8, 0.8, 2.5, 8.0, 0.1])
+    users = {j: {b.fn.name() for b in problem._nlp.blocks if np.any(b.index == j)} for j in range(5)}
+    assert users[2] == users[3] == {"intervals_A", "intervals_B", "end_A", "first_A", "end_B",
+                                    "t0", "t1"}
+    assert users[4] == {"t0", "t1"}
+    assert users[0] == {"intervals_A", "intervals_B", "end_B", "durations"}
+    _compare(problem._nlp, np.random.default_rng(3))
