@@ -15,12 +15,13 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 
 from ocp.assembly import Block, BlockNLP
-from ocp.phase import Phase, Transition, call
+from ocp.phase import Phase, Transition, call, check_static_names
 from ocp.solution import Guess, PhaseGuess, PhaseResult, Result  # noqa: F401 (re-exported)
 from ocp.static import DURATIONS, StaticLayout, StaticVariable
 from ocp.transcription import Transcription
@@ -116,8 +117,9 @@ class MultiPhaseProblem:
     transitions : ``len(phases)`` transitions if ``cyclic`` (the last closes the cycle),
         else ``len(phases) - 1``
     transcription : collocation scheme
-    period : total duration T [s], a number or a Function p → T of the parameters; phase
-        k lasts τ_k·T, and Σ τ_k = 1 when some τ_k are free
+    period : total duration T [s], a number or a Function (p[, θ…]) → T of the
+        parameters and of the static vectors named in ``period_static``; phase k lasts
+        τ_k·T, and Σ τ_k = 1 when some τ_k are free
     n_params : size of the parameter vector p that every Function takes after the point;
         one solver then serves every value of p (for example every speed of a sweep)
     cyclic : whether the last transition joins the last phase to the first
@@ -129,13 +131,16 @@ class MultiPhaseProblem:
         declared here as ``"tau"`` (n_phases × 1): τ_k is free within phase k's duration
         bounds, or fixed at its duration; timed constraints receive it, and any phase or
         transition may name it.
+    period_static : names of the static vectors that ``period`` takes after p (say a free
+        step length d, with T = d/v); every mesh interval then uses them
     """
 
     def __init__(self, phases: list[Phase], transitions: list[Transition],
                  transcription: Transcription, period: float | ca.Function = 1.0,
                  n_params: int = 0, cyclic: bool = True,
                  cost_terms: list[ca.Function] | None = None,
-                 static: tuple[StaticVariable, ...] = ()) -> None:
+                 static: tuple[StaticVariable, ...] = (),
+                 period_static: tuple[str, ...] = ()) -> None:
         expected = len(phases) if cyclic else len(phases) - 1
         if len(transitions) != expected:
             raise ValueError(f"transitions: expected {expected}, got {len(transitions)}")
@@ -147,6 +152,10 @@ class MultiPhaseProblem:
         self.static = (self._durations(),) + tuple(static)
         self._period_fn = period if isinstance(period, ca.Function) else \
             ca.Function("period", [ca.SX.sym("p", n_params)], [ca.SX(float(period))])
+        self.period_static = tuple(period_static)
+        check_static_names("period", self.period_static)
+        if self._period_fn.n_in() != 1 + len(self.period_static):
+            raise ValueError(f"period: must take p and the static vectors {list(period_static)}")
         self._check_static()
         self._build()
 
@@ -168,6 +177,8 @@ class MultiPhaseProblem:
                   for i, ph in enumerate(self.phases)]
         owners += [(trn, [(trn.residual, 6)] + [(c.fn, 6) for c in trn.constraints])
                    for trn in self.transitions]
+        owners.append((SimpleNamespace(name="period", static=self.period_static),
+                       [(self._period_fn, 1)]))
         for owner, fns in owners:
             missing = [n for n in owner.static if n not in sizes]
             if missing:
@@ -230,15 +241,15 @@ class MultiPhaseProblem:
     def _interval_block(self, i: int, layout: list, p: ca.SX) -> tuple[Block, tuple]:
         """The mapped block of phase ``i``'s mesh intervals, and its cost-terms part.
 
-        Local variables z: the free entries of τ and of the phase's static vectors, then
-        nodes 0 and 1 and the inner points; data w: (ws, s0) and the fixed static entries.
-        The interval lasts h = τ_i·T(p)·ws.
+        Local variables z: the free entries of τ, of the phase's static vectors and of the
+        period's, then nodes 0 and 1 and the inner points; data w: (ws, s0) and the fixed
+        static entries.  The interval lasts h = τ_i·T(p, θ…)·ws.
         """
         ph, ni = self.phases[i], self.tr.n_inner
         N, (node, inner) = ph.intervals, layout[i]
         sizes = dict(y=ph.ny, v=ph.ny, a=ph.ny, u=ph.nu, f=ph.nf)
         fn, lb, ub = self._interval_function(ph, i)
-        st = self._static.inputs((DURATIONS, *ph.static))
+        st = self._static.inputs((DURATIONS, *ph.static, *self.period_static))
         pieces = [np.tile(st.index[:, None], (1, N))] + [node[k][:, :-1] for k in KINDS] \
             + [node[k][:, 1:] for k in KINDS] + [inner[k].reshape(sizes[k] * ni, N, order="F") for k in "auf"]
         index = np.vstack(pieces)
@@ -246,7 +257,7 @@ class MultiPhaseProblem:
         parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
         theta = st.build(parts.pop(0), w[2:])
         tau = theta[DURATIONS]
-        h = tau[i] * self._period_fn(p) * w[0]
+        h = tau[i] * self._period(p, theta) * w[0]
         args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
         g, cost, terms = fn(h, w[1], w[0], tau, *args, p, *(theta[n] for n in ph.static))
         lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
@@ -352,6 +363,10 @@ class MultiPhaseProblem:
             terms += ca.sum2(fn.map(index.shape[1])(*self._nlp.local(index, data)))
         self._eval = ca.Function("eval", [x, pm], [self._f, terms])
 
+    def _period(self, p, theta: dict):
+        """T(p, θ…) with the period's static vectors taken from ``theta`` by name."""
+        return call(self._period_fn, [p], [theta[n] for n in self.period_static])
+
     @property
     def n_variables(self) -> int:
         return self._nlp.n_x
@@ -367,8 +382,9 @@ class MultiPhaseProblem:
         durations over the period, the rest from their declared guess; names the problem
         does not have are ignored), the phases' values interpolated at the collocation
         points, the λ."""
-        x0 = []
-        tr, period = self.tr, float(self._period_fn(p))
+        x0, tr = [], self.tr
+        period = float(self._period(p, {n: self._static.start(n, guess.static.get(n))
+                                        for n in self.period_static}))
         for v in self.static:
             value = guess.static.get(v.name)
             if value is None and v.name == DURATIONS:
@@ -448,7 +464,8 @@ class MultiPhaseProblem:
                    np.max(np.maximum(gval - self._ubg, 0), initial=0),
                    np.max(np.maximum(self._lbx - x, 0), initial=0),
                    np.max(np.maximum(x - self._ubx, 0), initial=0))
-        static, period = self._static.values(x), float(self._period_fn(p))
+        static = self._static.values(x)
+        period = float(self._period(p, static))
         phases, start = [], 0.0
         for ph, layout, tau in zip(self.phases, self._layout, static[DURATIONS]):
             phases.append(self._phase_result(ph, x, layout, float(tau * period), start))

@@ -152,12 +152,16 @@ class StaticLayout:
             return out
         return StaticInputs(names, index, data, build)
 
-    def initial(self, name: str, value=None) -> np.ndarray:
-        """Start ξ = θ/σ of the free entries of ``name`` from the value θ (its declared
-        guess when ``None``)."""
+    def start(self, name: str, value=None) -> np.ndarray:
+        """The start θ₀ of ``name``: ``value`` (its declared guess when ``None``) clipped to
+        the bounds, so the constant on the fixed entries."""
         v = self.variables[name]
-        theta = v.vector(v.guess if value is None else value)
-        return (theta / v.vector(v.scale))[v.free]
+        return np.clip(v.vector(v.guess if value is None else value), v.vector(v.lb), v.vector(v.ub))
+
+    def initial(self, name: str, value=None) -> np.ndarray:
+        """Start ξ₀ = θ₀/σ of the free entries of ``name`` (see :meth:`start`)."""
+        v = self.variables[name]
+        return (self.start(name, value) / v.vector(v.scale))[v.free]
 
     def values(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Every vector's value θ at the NLP point x: σ·ξ where free, the constant where

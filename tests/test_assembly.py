@@ -80,7 +80,8 @@ def _static_problem(method: str):
     """Two phases of a damped oscillator with static vectors everywhere: θ = (c, m, k) with
     the damping c free (scale 2), the mass m free (scale 0.5) and k = 2 fixed, in the
     dynamics, a path constraint, a start constraint and the cost; a kick κ (scale 10) in the
-    transitions; free durations, a timed constraint and a period that depends on p."""
+    transitions; free durations, a timed constraint and a period T = (1 + p²)·T0 with T0
+    free (scale 3)."""
     from ocp.phase import Constraint, Phase, Transition
     from ocp.problem import MultiPhaseProblem
     from ocp.static import StaticVariable
@@ -105,10 +106,12 @@ def _static_problem(method: str):
     jump = ca.Function("jump", targs, [ca.vertcat(yp - ym, th[1] * (vp - vm) - kick * lam)])
     limit = Constraint("limit", ca.Function("limit", targs, [lam * kick + th[0] * vm**2]), -1.0, 1.0)
     trs = [Transition(f"t{i}", jump, 1, (limit,), static=("theta", "kick")) for i in range(2)]
-    period = ca.Function("T", [p], [1 + p[0] ** 2])
+    T0 = ca.SX.sym("T0")
+    period = ca.Function("T", [p, T0], [(1 + p[0] ** 2) * T0])
     static = (StaticVariable("theta", 3, [0.0, 0.1, 2.0], [5.0, 4.0, 2.0], [2.0, 0.5, 1.0], 1.0),
-              StaticVariable("kick", 1, -1.0, 1.0, 10.0))
-    return MultiPhaseProblem(ph, trs, make_transcription(method), period, 1, static=static)
+              StaticVariable("kick", 1, -1.0, 1.0, 10.0), StaticVariable("T0", 1, 0.5, 2.0, 3.0))
+    return MultiPhaseProblem(ph, trs, make_transcription(method), period, 1, static=static,
+                             period_static=("T0",))
 
 
 @pytest.mark.parametrize("method", ["hermite-simpson", "trapezoidal"])
@@ -117,12 +120,13 @@ def test_static_vectors_in_every_block_match_casadi(method):
     the durations' sum: their derivatives from many blocks are summed like any shared
     variable's, through the scale, with the fixed entry as data."""
     problem = _static_problem(method)
-    # x starts with the statics' free entries, scaled: τ_A, τ_B, c/2, m/0.5, κ/10
-    np.testing.assert_allclose(problem._lbx[:5], [0.2, 0.2, 0.0, 0.2, -0.1])
-    np.testing.assert_allclose(problem._ubx[:5], [0.8, 0.8, 2.5, 8.0, 0.1])
-    users = {j: {b.fn.name() for b in problem._nlp.blocks if np.any(b.index == j)} for j in range(5)}
+    # x starts with the statics' free entries, scaled: τ_A, τ_B, c/2, m/0.5, κ/10, T0/3
+    np.testing.assert_allclose(problem._lbx[:6], [0.2, 0.2, 0.0, 0.2, -0.1, 0.5 / 3])
+    np.testing.assert_allclose(problem._ubx[:6], [0.8, 0.8, 2.5, 8.0, 0.1, 2 / 3])
+    users = {j: {b.fn.name() for b in problem._nlp.blocks if np.any(b.index == j)} for j in range(6)}
     assert users[2] == users[3] == {"intervals_A", "intervals_B", "end_A", "first_A", "end_B",
                                     "t0", "t1"}
     assert users[4] == {"t0", "t1"}
     assert users[0] == {"intervals_A", "intervals_B", "end_B", "durations"}
+    assert users[5] == {"intervals_A", "intervals_B"}
     _compare(problem._nlp, np.random.default_rng(3))

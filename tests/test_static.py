@@ -192,3 +192,24 @@ def test_declarations_are_checked():
         StaticVariable("F", scale=0.0)
     with pytest.raises(ValueError, match="broadcast"):
         StaticVariable("F", 2, guess=[1.0, 2.0, 3.0])
+
+
+def test_a_free_period_is_a_static_variable():
+    """Rest to rest over y = 1 with ÿ = u, minimizing ∫(u² + 1) dt over the duration T too:
+    for a given T the optimum costs 12/T³ + T (u linear), least where 36/T⁴ = 1, T* = √6, with
+    J* = 8/√6.  T is a static vector that the period takes; Hermite–Simpson is exact."""
+    args, T = _symbols("T")
+    a, u = args[2], args[3]
+    dyn = ca.Function("dyn", args, [a - u])
+    cost = ca.Function("L", args, [u**2 + 1])
+    ph = Phase("move", 1, 1, 0, dyn, cost, 6, 1.0, _ends(args, (0.0, 0.0), (1.0, 0.0)))
+    period = ca.Function("period", [args[5], T], [T])
+    for scale in (1.0, 10.0):
+        problem = MultiPhaseProblem([ph], [], make_transcription("hermite-simpson"), period,
+                                    cyclic=False, period_static=("T",),
+                                    static=(StaticVariable("T", 1, 0.5, 10.0, scale, 1.0),))
+        res = problem.solve(line_guess(0, 1))
+        assert res.success, res.status
+        assert res.static["T"] == pytest.approx([6 ** 0.5], abs=1e-8)
+        assert res.phases[0].duration == pytest.approx(6 ** 0.5, abs=1e-8)
+        assert res.cost == pytest.approx(8 / 6 ** 0.5, abs=1e-9)
