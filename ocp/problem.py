@@ -81,6 +81,18 @@ class _Vars:
         return index
 
 
+def _drop_unused(z: ca.SX, index: np.ndarray, droppable: np.ndarray,
+                 exprs: list) -> tuple[ca.SX, np.ndarray]:
+    """z and its rows of ``index`` without the ``droppable`` entries (the static ones) on
+    which no expression depends, so that a block holds only the static unknowns it uses
+    (not, say, τ_j of another phase when it has no timed constraint)."""
+    e = ca.vertcat(*[ca.vec(x) for x in exprs])
+    keep = [k for k in range(z.numel()) if not droppable[k] or ca.depends_on(e, z[k])]
+    if len(keep) == z.numel():
+        return z, index
+    return (ca.vertcat(*[z[k] for k in keep]) if keep else ca.SX.sym("z", 0)), index[keep]
+
+
 class _Rows:
     """Collects the constraint rows of one block: expressions with their bounds."""
 
@@ -96,11 +108,15 @@ class _Rows:
         return tuple(np.concatenate(b) if b else np.zeros(0) for b in (self.lb, self.ub))
 
     def block(self, name: str, z: ca.SX, p: ca.SX, index: np.ndarray, w: ca.SX | None = None,
-              data: np.ndarray | None = None) -> Block:
+              data: np.ndarray | None = None, n_static: int = 0) -> Block:
         """A cost-free block of these rows on variables z, with data w (the same values
-        ``data`` for every instance; none by default)."""
+        ``data`` for every instance; none by default); the last ``n_static`` entries of z
+        are static ones, dropped where unused."""
         w = ca.SX.sym("w", 0) if w is None else w
-        fn = ca.Function(name, [z, w, p], [ca.vertcat(*self.g), 0])
+        g = ca.vertcat(*self.g)
+        droppable = np.arange(z.numel()) >= z.numel() - n_static
+        z, index = _drop_unused(z, index, droppable, [g])
+        fn = ca.Function(name, [z, w, p], [g, 0])
         n = index.shape[1]
         data = np.zeros(0) if data is None else np.asarray(data, float)
         lb, ub = self.bounds()
@@ -255,6 +271,7 @@ class MultiPhaseProblem:
         index = np.vstack(pieces)
         z, w = ca.SX.sym("z", index.shape[0]), ca.SX.sym("w", 2 + st.data.size)
         parts = ca.vertsplit(z, np.cumsum([0] + [q.shape[0] for q in pieces]).tolist())
+        droppable = np.arange(index.shape[0]) < st.index.size
         theta = st.build(parts.pop(0), w[2:])
         tau = theta[DURATIONS]
         h = tau[i] * self._period(p, theta) * w[0]
@@ -266,6 +283,7 @@ class MultiPhaseProblem:
             r0 = lbg.shape[0] - n_as
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
         data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
+        z, index = _drop_unused(z, index, droppable, [g, cost, terms])
         block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
         return block, (ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data)
 
@@ -291,13 +309,14 @@ class MultiPhaseProblem:
         for c in ph.constraints:
             if c.where in ("all", "after_start", "nodes", "end"):
                 rows.add(c(point, 1.0, tau, th), *c.bounds())
-        blocks = [rows.block(f"end_{ph.name}", z, p, column(ph.intervals), w_s, st.data)]
+        blocks = [rows.block(f"end_{ph.name}", z, p, column(ph.intervals), w_s, st.data, z_s.numel())]
         for c in ph.constraints:
             if c.where in ("start", "middle"):
                 k = 0 if c.where == "start" else int(np.argmin(np.abs(ph.edges - 0.5)))
                 rows = _Rows()
                 rows.add(c(point, float(ph.edges[k]), tau, th), *c.bounds())
-                blocks.append(rows.block(f"{c.name}_{ph.name}", z, p, column(k), w_s, st.data))
+                blocks.append(rows.block(f"{c.name}_{ph.name}", z, p, column(k), w_s, st.data,
+                                         z_s.numel()))
         return blocks
 
     def _transition_block(self, i: int, layout: list, lam: np.ndarray, p: ca.SX) -> Block:
@@ -319,7 +338,7 @@ class MultiPhaseProblem:
         rows.add(call(trn.residual, targs, th), 0, 0)
         for c in trn.constraints:
             rows.add(c(targs, static=th), *c.bounds())
-        return rows.block(trn.name, z, p, index, w, st.data)
+        return rows.block(trn.name, z, p, index, w, st.data, st.index.size)
 
     def _sum_block(self, p: ca.SX) -> list[Block]:
         """Σ_k τ_k = 1 over all phases (fixed τ_k as data), when some τ_k are free."""

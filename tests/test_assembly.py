@@ -124,9 +124,10 @@ def test_static_vectors_in_every_block_match_casadi(method):
     np.testing.assert_allclose(problem._lbx[:6], [0.2, 0.2, 0.0, 0.2, -0.1, 0.5 / 3])
     np.testing.assert_allclose(problem._ubx[:6], [0.8, 0.8, 2.5, 8.0, 0.1, 2 / 3])
     users = {j: {b.fn.name() for b in problem._nlp.blocks if np.any(b.index == j)} for j in range(6)}
-    assert users[2] == users[3] == {"intervals_A", "intervals_B", "end_A", "first_A", "end_B",
-                                    "t0", "t1"}
+    assert users[3] == {"intervals_A", "intervals_B", "end_A", "first_A", "end_B", "t0", "t1"}
+    assert users[2] == users[3] - {"first_A"}  # m·y·v: c is no unknown of that block
     assert users[4] == {"t0", "t1"}
     assert users[0] == {"intervals_A", "intervals_B", "end_B", "durations"}
     assert users[5] == {"intervals_A", "intervals_B"}
+    assert users[1] == {"intervals_B", "end_B", "durations"}  # phase A has no timed constraint
     _compare(problem._nlp, np.random.default_rng(3))
