@@ -176,8 +176,8 @@ class Transition:
 
     ``residual(y_minus, v_minus, y_plus, v_plus, lam, p[, θ…]) = 0`` with ``lam`` extra
     unknowns (for example impact impulses), and the static vectors θ named in ``static``
-    if it takes them (so for its constraints).  A continuous transition is y⁺ = y⁻,
-    v⁺ = v⁻.
+    if it takes them; its constraints follow the same rule.  A continuous transition is
+    y⁺ = y⁻, v⁺ = v⁻.
     """
 
     name: str

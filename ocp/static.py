@@ -14,10 +14,12 @@ Entry by entry, with the scale σ > 0:
 * a **fixed** entry (lb = ub) is a constant θ = lb: no NLP variable, it reaches the blocks
   as numeric data (like a fixed phase duration).
 
-A block that uses θ holds its free entries among its local variables z, once per
-instance, and its fixed ones in its data w; the derivatives of the many blocks that share
-an entry are summed by the assembly (:mod:`ocp.assembly`) like those of any shared
-variable.
+A block that uses θ holds the free entries its expressions depend on among its local
+variables z, once per instance, and the fixed ones in its data w; the derivatives of the
+many blocks that share an entry are summed by the assembly (:mod:`ocp.assembly`) like
+those of any shared variable:
+
+    ∂g/∂ξ_j = σ_j·∂g/∂θ_j,      ∇²_ξ L = Σ_{blocks b, instances i} P_biᵀ·∇²_z L_bi·P_bi.
 """
 from __future__ import annotations
 
