@@ -14,6 +14,7 @@ from pathlib import Path
 
 from biped import exitcodes
 from gaits.definitions import COSTS, GAITS, Constraints, GaitError, get_gait, with_constraints
+from gaits.files import gait_from_dict, resolve_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
 from ocp.transcription import TRANSCRIPTIONS
 
@@ -90,6 +91,19 @@ def _check_out_dir(path: Path) -> Path:
     return path
 
 
+def cmd_gaits(args: argparse.Namespace) -> int:
+    """List the built-in gaits: phases, contacts and transitions."""
+    for gait in GAITS.values():
+        print(f"{gait.name}: {gait.description}")
+        for i, ph in enumerate(gait.phases):
+            dur = f"free in {ph.duration}" if ph.duration else f"fixed {ph.time_share:g}"
+            imp = gait.impact(i)
+            after = "continuous" if imp is None else \
+                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {'L' if imp.side == 'R' else 'R'} leaves")
+            print(f"  {ph.name:>6}  L {ph.contact_L:<5} R {ph.contact_R:<5} duration {dur:<22} then {after}")
+    return 0
+
+
 def cmd_summary(args: argparse.Namespace) -> int:
     params = _load_params(args.params)
     for knee in args.knee or KNEES:
@@ -104,7 +118,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     t_start = time.perf_counter()
     params = _load_params(args.params)
     model = BipedModel(args.knee, params)
-    gait = with_constraints(get_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = with_constraints(resolve_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
     out = _check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -121,7 +135,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             print(f"{s.task.intervals:>9} {s.result.cost:>12.6g} {change:>8} "
                   f"{sum(a['solve_time'] for a in s.attempts):>8.2f}  {s.result.status}")
         sol = sols[-1]
-    name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
+    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
     extra = {"verified": False}  # a failed solve is not verified
     if sol.success:
         from gaits.verify import verify_solution
@@ -131,7 +145,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
     r = sol.result
-    print(f"{args.knee} {args.gait} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={sol.task.intervals}")
+    print(f"{args.knee} {gait.name} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={sol.task.intervals}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
           f"  solve {r.solve_time:.2f} s  max violation {r.max_violation:.2e}")
     if "verification" in extra:
@@ -189,13 +203,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = _load_params(args.params)
-    get_gait(args.gait)
+    resolve_gait(args.gait)
     out = _check_out_dir(Path(args.out))
     series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                (("clearance", args.clearance),))
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
-    gait = with_constraints(get_gait(args.gait), clearance=args.clearance)
+    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)
     figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({_tally(rows)}) and {len(figs)} figures")
     return _report_rows(rows)
@@ -235,7 +249,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         p = base.replace(**{args.param: v})
         for knee in args.knee or ["CK", "RK"]:
             BipedModel(knee, p)
-    get_gait(args.gait)
+    resolve_gait(args.gait)
     out = _check_out_dir(Path(args.out))
     series = [Series(knee, ("torque",), args.gait, (args.speed,), args.step,
                      base.replace(**{args.param: v}).as_dict(), args.intervals, str(out), args.param, v,
@@ -270,12 +284,13 @@ def cmd_verify(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     model = BipedModel(knee, params)
-    gait = get_gait(gait_name)
-    if "constraints" in meta:  # the settings it was solved with (--clearance, --torque-bound)
-        try:
+    try:  # the gait as it was solved: its definition and settings, not a name
+        gait = gait_from_dict(meta["gait_definition"], f"{json_path}: gait_definition") \
+            if "gait_definition" in meta else get_gait(gait_name)
+        if "constraints" in meta:  # --clearance, --torque-bound
             gait = dataclasses.replace(gait, constraints=Constraints.from_dict(meta["constraints"]))
-        except (GaitError, TypeError) as exc:
-            raise UsageError(f"{json_path}: {exc}") from None
+    except (GaitError, TypeError) as exc:
+        raise UsageError(f"{json_path}: {exc}") from None
     builder = GaitBuilder(model, gait)
     thresholds = {"local_error": args.max_local_error, "closed_loop_error": args.max_closed_loop_error,
                   "contact_drift": args.max_contact_drift, "margin": -args.margin_tolerance,
@@ -376,6 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="biped", description=__doc__, epilog=exitcodes.TABLE,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("gaits", help="list the built-in gaits (phases, contacts, transitions)")
+    s.set_defaults(func=cmd_gaits)
+
     s = sub.add_parser("summary", help="print the model parameters")
     s.add_argument("--knee", choices=KNEES, action="append")
     s.add_argument("--params", metavar="FILE.toml")
@@ -383,7 +401,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("solve", help="solve one periodic gait; write NAME.csv and NAME.json")
     s.add_argument("--knee", choices=KNEES, default="CK")
-    s.add_argument("--gait", choices=sorted(GAITS), default="ss")
+    s.add_argument("--gait", default="ss", metavar="NAME|FILE.toml",
+                   help=f"a built-in gait ({', '.join(GAITS)}; `biped gaits` lists them) or a gait file")
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75, help="mean speed [m/s]")
     s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
@@ -404,7 +423,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_solve)
 
     def sweep_options(s, default_out):
-        s.add_argument("--gait", choices=sorted(GAITS), default="ss")
+        s.add_argument("--gait", default="ss", metavar="NAME|FILE.toml",
+                   help=f"a built-in gait ({', '.join(GAITS)}; `biped gaits` lists them) or a gait file")
         add_clearance_option(s)
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from biped.io import write_outputs
-from gaits.definitions import get_gait, with_constraints
+from gaits.definitions import with_constraints
+from gaits.files import resolve_gait
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
 from gaits.verify import verify_solution
 from models import JOINTS, BipedModel, RobotParams
@@ -82,7 +83,7 @@ def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str
     r = sol.result
     shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
-    row = dict(knee=s.knee, gait=s.gait, criterion=criterion, param=s.param, value=s.value,
+    row = dict(knee=s.knee, gait=sol.gait.name, criterion=criterion, param=s.param, value=s.value,
                speed=sol.task.speed, step=sol.task.step, intervals=sol.task.intervals,
                status=r.status, success=r.success,
                cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
@@ -143,7 +144,7 @@ def run_series(s: Series, done: Callable[[], None] | None = None) -> list[dict]:
 
     ``done()`` is called once per row, when its gait is final (see :func:`continuation`)."""
     model = BipedModel(s.knee, RobotParams.from_dict(s.params))
-    gait = with_constraints(get_gait(s.gait), **dict(s.constraints))
+    gait = with_constraints(resolve_gait(s.gait), **dict(s.constraints))
     solvers: dict[int, GaitSolver] = {}
 
     def solver_for(v: float) -> GaitSolver:
@@ -157,7 +158,7 @@ def run_series(s: Series, done: Callable[[], None] | None = None) -> list[dict]:
     rows = []
     for criterion in s.criteria:
         for v, (start, sol) in zip(s.speeds, continuation(solver_for, s.speeds, s.step, criterion, done)):
-            name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
+            name = f"{s.label(criterion)}_{gait.name}_v{v:g}"
             row_verification, json_verification = _verification(sol)
             paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start,
                                                          **json_verification})

@@ -50,6 +50,7 @@ def summary(sol: GaitSolution, extra: dict | None = None) -> dict:
         "knee": sol.model.knee, "gait": sol.gait.name, "speed": t.speed, "step": t.step,
         "cost_criterion": t.cost, "params": sol.model.params.as_dict(),
         "constraints": sol.gait.constraints.as_dict(),
+        "gait_definition": sol.gait.as_dict(),
         "phases": [{"name": p.name, "start": p.start, "duration": p.duration,
                     "contact_L": s.contact_L, "contact_R": s.contact_R, "intervals": n}
                    for p, s, n in zip(r.phases, sol.gait.phases, r.intervals)],
