@@ -57,7 +57,7 @@ def _phase(k: int, value) -> PhaseSpec:
     for key in ("name", "contact_L", "contact_R"):
         if key not in d:
             raise GaitError(f"{where}: missing key {key!r}")
-    if "duration" in d:
+    if d.get("duration") is not None:  # absent (or None in a JSON): a fixed share
         dur = d["duration"]
         if not (isinstance(dur, (list, tuple)) and len(dur) == 2 and all(isinstance(x, (int, float)) for x in dur)):
             raise GaitError(f"{where}.duration: expected [lower, upper], got {dur!r}")
