@@ -280,7 +280,20 @@ SS_TOE = Gait(
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact")),
 )
 
-GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS)}
+HEEL_TOE = Gait(
+    name="heel-toe",
+    description="human-like step from heel strike to heel strike: double support on the front "
+                "heel and the rear toe, the rear toe leaves, the front sole comes down (impact), "
+                "heel-off, the other heel strikes",
+    phases=(PhaseSpec("ds", "heel", "toe", share=0.06, duration=(0.01, 0.4)),
+            PhaseSpec("heel", "heel", "none", share=0.06, duration=(0.01, 0.4)),
+            PhaseSpec("flat", "flat", "none", share=0.76, duration=(0.1, 0.97), start_grading=0.5),
+            PhaseSpec("toe", "toe", "none", share=0.12, duration=(0.01, 0.4), end_grading=0.5)),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact"), TransitionSpec("continuous"),
+                 TransitionSpec("impact")),
+)
+
+GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS, HEEL_TOE)}
 
 
 def with_constraints(gait: Gait, **settings) -> Gait:

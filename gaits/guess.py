@@ -81,3 +81,39 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
             lam[lam.size - 2] = 0.1 * builder.weight * T  # the landing (right) foot's normal impulse
         lambdas.append(lam)
     return Guess(phases, lambdas, label=shape.label)
+
+
+def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], label: str,
+                    n: int = 41) -> Guess:
+    """A start for the builder's gait from another gait's rows of the same step (a homotopy
+    seed: say the ss optimum, for a gait that splits its stance into heel, flat and toe).
+
+    ``rows`` holds t, X, dX, ddX, G (as :func:`gaits.solve.trajectory`); ``durations`` [s]
+    are the phases' durations, which cut the rows' time span in order.  Each phase takes
+    its own coordinates of the interpolated X, Ẋ, Ẍ (the contacts it adds hold only
+    approximately, which the solve then corrects), its torques, and each foot on the
+    ground carries its share of the weight; impulses start at zero.
+    """
+    t = rows["t"] - rows["t"][0]
+    keep = np.r_[True, np.diff(t) > 0]
+    t = t[keep]
+    starts = np.r_[0.0, np.cumsum(durations)[:-1]] * t[-1] / sum(durations)
+    scale = t[-1] / sum(durations)
+    phases = []
+    for spec, t0, dur in zip(builder.gait.phases, starts, durations):
+        s = np.linspace(0, 1, n)
+        tt = t0 + s * dur * scale
+        at = {k: np.column_stack([np.interp(tt, t, rows[k][keep][:, j]) for j in range(rows[k].shape[1])])
+              for k in ("X", "dX", "ddX", "G")}
+        sel = list(builder.chart(spec).coords)
+        sizes = spec.contacts.force_sizes
+        f = np.zeros((n, sum(sizes)))
+        for col in (1, sizes[0] + 1)[:len(spec.contacts.grounded)]:
+            f[:, col] = builder.weight / len(spec.contacts.grounded)
+        u = np.zeros((n, builder.nu))
+        u[:, :at["G"].shape[1]] = at["G"]
+        phases.append(PhaseGuess(s, dict(y=at["X"][:, sel], v=at["dX"][:, sel], a=at["ddX"][:, sel],
+                                         u=u, f=f), dur * scale))
+    lambdas = [np.zeros(sum(imp.after.force_sizes) if imp else 0)
+               for imp in (builder.gait.impact(i) for i in range(len(builder.gait.phases)))]
+    return Guess(phases, lambdas, label=label)

@@ -231,7 +231,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     figures = dict(local_error=0.0, open_loop_phase_drift=0.0, midpoint_residual=0.0)
     drift, worst_cl, between, x_end = 0.0, 0.0, [], None
     phase_rows = _phases(tr)
-    for rows in phase_rows:
+    for i, rows in enumerate(phase_rows):
         between += _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
                                     figures)
         drift = max(drift, _contact_drift(model, tr, rows, step))
@@ -239,6 +239,10 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
             fwd = ver.accelerations(_contacts(tr, rows[0]))
             err, x_end = _closed_loop(ver, fwd, tr, rows, x_end if rows[0] else None)
             worst_cl = max(worst_cl, err)
+            imp = gait.impact(i)
+            if imp is not None and not imp.closing:  # an impact within the step: the model's map
+                dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[:9], x_end[9:])[0]
+                x_end = np.r_[x_end[:9], np.array(dXp).ravel()]
     margins = row_margins(model, gait, tr, between)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
     rep.check("local_error", figures["local_error"], lim["local_error"])
