@@ -285,10 +285,10 @@ HEEL_TOE = Gait(
     description="human-like step from heel strike to heel strike: double support on the front "
                 "heel and the rear toe, the rear toe leaves, the front sole comes down (impact), "
                 "heel-off, the other heel strikes",
-    phases=(PhaseSpec("ds", "heel", "toe", share=0.06, duration=(0.01, 0.4)),
-            PhaseSpec("heel", "heel", "none", share=0.06, duration=(0.01, 0.4)),
-            PhaseSpec("flat", "flat", "none", share=0.76, duration=(0.1, 0.97), start_grading=0.5),
-            PhaseSpec("toe", "toe", "none", share=0.12, duration=(0.01, 0.4), end_grading=0.5)),
+    phases=(PhaseSpec("ds", "heel", "toe", share=0.1, duration=(0.01, 0.15)),
+            PhaseSpec("heel", "heel", "none", share=0.1, duration=(0.01, 0.15)),
+            PhaseSpec("flat", "flat", "none", share=0.6, duration=(0.4, 0.97), start_grading=0.5),
+            PhaseSpec("toe", "toe", "none", share=0.2, duration=(0.01, 0.25), end_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact"), TransitionSpec("continuous"),
                  TransitionSpec("impact")),
 )
