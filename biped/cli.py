@@ -99,7 +99,8 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from biped.io import InputFileError, guess_from_csv, write_outputs
-    from gaits.solve import GaitSolver, default_intervals, refine
+    from gaits.refine import solve_verified
+    from gaits.solve import GaitSolver, default_intervals
 
     t_start = time.perf_counter()
     params = _load_params(args.params)
@@ -112,22 +113,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--warm-start: {exc}") from None
     intervals = args.intervals or default_intervals(args.speed, args.step)
     solver = GaitSolver(model, gait, args.cost, args.method, intervals)
-    sol = solver.solve(args.speed, args.step, warm_start=warm)
-    if args.refine and sol.success:
-        sols = refine(solver, sol, args.refine_tol)
-        print(f"{'intervals':>9} {'cost':>12} {'change':>8} {'solve s':>8}  status")
-        for i, s in enumerate(sols):
-            change = "" if i == 0 else f"{100 * (s.result.cost - sols[i - 1].result.cost) / sols[i - 1].result.cost:+.2f}%"
-            print(f"{s.task.intervals:>9} {s.result.cost:>12.6g} {change:>8} "
-                  f"{sum(a['solve_time'] for a in s.attempts):>8.2f}  {s.result.status}")
-        sol = sols[-1]
+    done = solve_verified(solver, args.speed, args.step, warm, mode=args.refine, refine_tol=args.refine_tol)
+    sol = done.solution
+    if len(done.history) > 1:
+        print_history(done)
     name = args.name or f"{args.knee}_{args.gait}_v{args.speed:g}"
-    extra = {"verified": False}  # a failed solve is not verified
-    if sol.success:
-        from gaits.verify import verify_solution
-        rep = verify_solution(sol)
-        extra["verified"] = rep.passed
-        extra["verification"] = dict(rep.figures, passed=rep.passed, failures=rep.failures)
+    extra = done.json()  # a failed solve is not verified
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
     r = sol.result
@@ -148,6 +139,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"biped: the solve reached an optimum but fails its verification: "
               f"{'; '.join(extra['verification']['failures'])}", file=sys.stderr)
     return code
+
+
+def print_history(done) -> None:
+    """The mesh history of a refined solve, one line per mesh."""
+    print(f"{'intervals':>9} {'cost':>12} {'change':>8} {'local err':>9} {'split':>5} {'time s':>7}  status")
+    prev = None
+    for h in done.history:
+        change = "" if prev is None else f"{100 * (h['cost'] - prev) / prev:+.2f}%"
+        err = "" if h["local_error"] is None else f"{h['local_error']:.2e}"
+        print(f"{h['intervals']:>9} {h['cost']:>12.6g} {change:>8} {err:>9} {h['split']:>5} "
+              f"{h['time']:>7.2f}  {h['status']}")
+        prev = h["cost"]
+    print(f"  refinement: {done.stopped}")
 
 
 def value_list(name: str):
@@ -192,7 +196,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     get_gait(args.gait)
     out = _check_out_dir(Path(args.out))
     series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
-                               (("clearance", args.clearance),))
+                               (("clearance", args.clearance),), args.refine)
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step)
@@ -238,7 +242,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = _check_out_dir(Path(args.out))
     series = [Series(knee, ("torque",), args.gait, (args.speed,), args.step,
                      base.replace(**{args.param: v}).as_dict(), args.intervals, str(out), args.param, v,
-                     (("clearance", args.clearance),))
+                     (("clearance", args.clearance),), args.refine)
               for v in args.values for knee in (args.knee or ["CK", "RK"])]
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
@@ -357,7 +361,8 @@ def add_clearance_option(s: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
+    from gaits.refine import MAX_ROUNDS, MODES
+    from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, MAX_INTERVALS
 
     parser = _Parser(prog="biped", description=__doc__, epilog=exitcodes.TABLE,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -377,10 +382,13 @@ def build_parser() -> argparse.ArgumentParser:
                             "over 0.67 s so that the mean interval stays at most 16.7 ms)")
     s.add_argument("--method", choices=sorted(TRANSCRIPTIONS), default=DEFAULT_METHOD)
     s.add_argument("--cost", choices=COSTS, default="torque")
-    s.add_argument("--refine", action="store_true",
-                   help="double the mesh (warm-started) until the cost changes by < 0.5 %%; keep the finest")
+    s.add_argument("--refine", choices=MODES, nargs="?", const="uniform", default="auto",
+                   help="auto (default): when the optimum fails its verification, split the mesh "
+                        f"intervals that fail it, warm-started, up to {MAX_ROUNDS} times and "
+                        f"{MAX_INTERVALS} intervals; uniform (also a bare --refine): double the mesh "
+                        "until the cost changes by < --refine-tol; none: solve once")
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
-                   help="relative cost change that stops --refine (default 0.005)")
+                   help="relative cost change that stops --refine uniform (default 0.005)")
     add_clearance_option(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
@@ -395,6 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
         s.add_argument("--params", metavar="FILE.toml")
         add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
+        s.add_argument("--refine", choices=MODES, default="auto",
+                       help="mesh refinement of a row whose optimum fails its verification, as in "
+                            "biped solve (default auto; uniform or none)")
         s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
         s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
         s.add_argument("--out", default=default_out)

@@ -23,7 +23,7 @@ import numpy as np
 from biped.io import write_outputs
 from gaits.definitions import get_gait, with_constraints
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
-from gaits.verify import verify_solution
+from gaits.refine import Verified, verify_and_refine
 from models import JOINTS, BipedModel, RobotParams
 from models._io import atomic_write_text
 
@@ -50,6 +50,7 @@ class Series:
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
     constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
+    refine: str = "auto"  # mesh refinement of a row that fails its verification (gaits.refine)
 
     def label(self, criterion: str) -> str:
         tag = f"_{self.param}{self.value:g}" if self.param else ""
@@ -65,17 +66,15 @@ def mechanical_work(sol: GaitSolution) -> float:
     return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)))
 
 
-def _verification(sol: GaitSolution) -> tuple[dict, dict]:
+def _verification(done: Verified) -> tuple[dict, dict]:
     """`biped verify`'s verdict and main figures for a row (empty for a failed solve), and
-    for the trajectory's JSON (as `biped solve` writes it)."""
-    if not sol.success:
-        return dict(verified="", local_error="", closed_loop_error=""), {"verified": False}
-    rep = verify_solution(sol)
-    nan = float("nan")  # when the integrator gave up
-    row = dict(verified=rep.passed, local_error=rep.figures.get("local_error", nan),
-               closed_loop_error=rep.figures.get("closed_loop_error", nan))
-    return row, {"verified": rep.passed,
-                 "verification": dict(rep.figures, passed=rep.passed, failures=rep.failures)}
+    for the trajectory's JSON (as `biped solve` writes it, with the mesh history)."""
+    if not done.solution.success:
+        return dict(verified="", local_error="", closed_loop_error=""), done.json()
+    figures, nan = done.report.figures, float("nan")  # nan: the integrator gave up
+    row = dict(verified=done.verified, local_error=figures.get("local_error", nan),
+               closed_loop_error=figures.get("closed_loop_error", nan))
+    return row, done.json()
 
 
 def _row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_name: str, verification: dict) -> dict:
@@ -158,7 +157,9 @@ def run_series(s: Series, done: Callable[[], None] | None = None) -> list[dict]:
     for criterion in s.criteria:
         for v, (start, sol) in zip(s.speeds, continuation(solver_for, s.speeds, s.step, criterion, done)):
             name = f"{s.label(criterion)}_{s.gait}_v{v:g}"
-            row_verification, json_verification = _verification(sol)
+            checked = verify_and_refine(solver_for(v), sol, s.refine)  # the mesh refined if need be
+            sol = checked.solution
+            row_verification, json_verification = _verification(checked)
             paths = write_outputs(sol, out, name, extra={"criterion": criterion, "start_kind": start,
                                                          **json_verification})
             rows.append(_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out)), row_verification))
@@ -262,8 +263,8 @@ def write_summary(rows: list[dict], path: Path) -> None:
 
 def comparison_series(gait: str, speeds: list[float], step: float, params: RobotParams,
                       intervals: int | None, out: Path,
-                      constraints: tuple[tuple[str, object], ...] = ()) -> list[Series]:
+                      constraints: tuple[tuple[str, object], ...] = (), refine: str = "auto") -> list[Series]:
     """CK under the torque criterion; RK under the motor- and the joint-torque criteria."""
     common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
-                  intervals=intervals, out=str(out), constraints=constraints)
+                  intervals=intervals, out=str(out), constraints=constraints, refine=refine)
     return [Series("CK", ("torque",), **common), Series("RK", ("torque", "joint-torque"), **common)]

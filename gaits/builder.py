@@ -119,6 +119,14 @@ def _chart(name: str, coords: tuple[int, ...], configuration, prm: ca.SX) -> Cha
     return Chart(name, coords, y, v, a, X, dX, ddX, fn)
 
 
+def graded_mesh(spec: PhaseSpec, intervals: int) -> tuple[float, ...]:
+    """Relative interval widths of a phase: its last quarter at ``end_grading``, its first
+    quarter at ``start_grading`` (when that is not 1 and the phase has room), the rest 1."""
+    fine = max(1, intervals // 4)
+    first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
+    return (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) + (spec.end_grading,) * fine
+
+
 class GaitBuilder:
     """Symbolic pieces shared by all phases of a gait for one biped model.
 
@@ -275,8 +283,14 @@ class GaitBuilder:
         return Constraint("swing_clearance", fn, 0.0, timed=True)
 
     # -------------------------------------------------------------- phases
-    def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
-        """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
+    def phase(self, spec: PhaseSpec, intervals: int,
+              widths: tuple[float, ...] | None = None) -> tuple[Phase, ca.Function]:
+        """The ocp Phase of ``spec`` and its per-joint cost-terms Function.
+
+        The mesh is graded by the spec's ``start_grading`` and ``end_grading``, unless
+        ``widths`` gives the ``intervals`` relative widths explicitly (any positive scale,
+        as a refined mesh does).
+        """
         m, c, p = self.model, self.gait.constraints, self.model.params
         ch = self.chart(spec)
         X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
@@ -325,10 +339,7 @@ class GaitBuilder:
                            np.r_[np.full(NU, tau), np.full(2 * NU, np.inf)])
         elif c.torque_bound is not None:
             bounds["u"] = (-tau, tau)
-        fine = max(1, intervals // 4)
-        first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
-        mesh = (spec.start_grading,) * first + (1.0,) * (intervals - fine - first) \
-            + (spec.end_grading,) * fine
+        mesh = graded_mesh(spec, intervals) if widths is None else tuple(float(w) for w in widths)
         phase = Phase(spec.name, ch.ny, self.nu, nL + nR, dyn, cost, intervals, duration, tuple(cons),
                       bounds, mesh)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])

@@ -38,6 +38,9 @@ class GaitSolution:
     result: Result
     builder: GaitBuilder
     attempts: list[dict] = field(default_factory=list)
+    #: what the multi-start did beyond its plan: ``same_optimum`` (starts skipped) and
+    #: ``artefact`` (a coarse optimum that its refinement moved by more than ARTEFACT_TOL)
+    events: list[dict] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -60,13 +63,39 @@ def default_intervals(speed: float, step: float) -> int:
     return int(min(MAX_INTERVALS, max(DEFAULT_INTERVALS, n)))
 
 
-def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPhaseProblem:
-    """The multi-phase NLP of the builder's gait on a mesh of ``intervals`` in all."""
+#: A mesh: intervals per step (split between the phases by their shares and graded as the
+#: gait says), or per phase the relative widths of its intervals (as refinement makes them).
+Mesh = int | tuple[tuple[float, ...], ...]
+
+
+def mesh_key(mesh: Mesh) -> Mesh:
+    """A hashable, scale-free form of ``mesh``: each phase's widths summing to 1, rounded to
+    12 digits, so that the same mesh given twice finds the same solver."""
+    if isinstance(mesh, (int, np.integer)):
+        return int(mesh)
+    return tuple(tuple(round(w / sum(ph), 12) for w in ph) for ph in mesh)
+
+
+def mesh_size(mesh: Mesh) -> int:
+    """Intervals of a mesh, over all its phases."""
+    return int(mesh) if isinstance(mesh, (int, np.integer)) else sum(len(ph) for ph in mesh)
+
+
+def result_mesh(res: Result) -> tuple[tuple[float, ...], ...]:
+    """Per phase, the relative widths of the intervals a result was solved on."""
+    return tuple(tuple(np.diff(ph.s[ph.is_node]).tolist()) for ph in res.phases)
+
+
+def build_problem(builder: GaitBuilder, mesh: Mesh, method: str) -> MultiPhaseProblem:
+    """The multi-phase NLP of the builder's gait on ``mesh`` (:data:`Mesh`)."""
     gait = builder.gait
     phases, terms = [], []
-    for spec in gait.phases:
-        n = max(2, int(round(spec.share * intervals))) if len(gait.phases) > 1 else intervals
-        ph, term = builder.phase(spec, n)
+    for i, spec in enumerate(gait.phases):
+        if isinstance(mesh, (int, np.integer)):
+            n = max(2, int(round(spec.share * mesh))) if len(gait.phases) > 1 else int(mesh)
+            ph, term = builder.phase(spec, n)
+        else:
+            ph, term = builder.phase(spec, len(mesh[i]), mesh[i])
         phases.append(ph)
         terms.append(term)
     names = [p.name for p in gait.phases]
@@ -77,9 +106,31 @@ def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPha
                              n_params=N_PARAMS, cyclic=True, cost_terms=terms)
 
 
+#: A coarse optimum whose refinement on the requested mesh costs more than this much
+#: (relative, |C_fine − C_coarse| / C_fine) away from it was an artefact of the coarse mesh:
+#: the next coarse candidate is refined too, and the cheapest refined optimum is kept.
+#: (Seen: 727.6 on the coarse mesh refined to 1654, +127 %; a resolved optimum moves by
+#: the 1-3 % of the mesh study.)
+ARTEFACT_TOL = 0.05
+#: Two coarse starts whose costs agree to this relative tolerance reached the same optimum;
+#: the remaining kinematic starts are then skipped (they would only find it again).
+SAME_OPTIMUM_TOL = 1e-6
+
+
 def _attempt(label: str, mesh: int, res: Result) -> dict:
     return dict(start=label, intervals=mesh, status=res.status, success=res.success,
                 cost=res.cost, iterations=res.iterations, solve_time=res.solve_time)
+
+
+def same_optimum(a: float, b: float, rel: float = SAME_OPTIMUM_TOL) -> bool:
+    """Are two optimal costs the same optimum (relative difference at most ``rel``)?"""
+    return abs(a - b) <= rel * max(abs(a), abs(b))
+
+
+def is_artefact(coarse: float, fine: float, rel: float = ARTEFACT_TOL) -> bool:
+    """Did a coarse optimum of cost ``coarse`` refine to a cost ``fine`` more than ``rel``
+    (relative to ``fine``) away: an artefact of the coarse mesh?"""
+    return abs(fine - coarse) > rel * abs(fine)
 
 
 class GaitSolver:
@@ -87,7 +138,10 @@ class GaitSolver:
 
     Strategy (continuation + multi-start): the periodic problem has several local optima
     some 10 % apart, so without a warm start every kinematic start is solved on a coarse
-    mesh, and the best optimum is interpolated onto the requested mesh and solved again.
+    mesh (stopping once two starts reach the same optimum, :data:`SAME_OPTIMUM_TOL`), and
+    the best optimum is interpolated onto the requested mesh and solved again; when its
+    cost moves by more than :data:`ARTEFACT_TOL` it was an artefact of the coarse mesh, and
+    the next candidate is refined as well.  ``GaitSolution.events`` says which rule acted.
 
     Parameters
     ----------
@@ -108,13 +162,26 @@ class GaitSolver:
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost)
-        self._cache: dict[int, tuple[MultiPhaseProblem, ca.Function]] = {}
+        self._cache: dict[Mesh, tuple[MultiPhaseProblem, ca.Function]] = {}
 
-    def problem(self, intervals: int) -> tuple[MultiPhaseProblem, ca.Function]:
-        if intervals not in self._cache:
-            pr = build_problem(self.builder, intervals, self.method)
-            self._cache[intervals] = (pr, pr.solver(self.ipopt))
-        return self._cache[intervals]
+    def problem(self, mesh: Mesh) -> tuple[MultiPhaseProblem, ca.Function]:
+        """The NLP and its Ipopt solver on ``mesh``, built once per distinct mesh."""
+        key = mesh_key(mesh)
+        if key not in self._cache:
+            pr = build_problem(self.builder, key, self.method)
+            self._cache[key] = (pr, pr.solver(self.ipopt))
+        return self._cache[key]
+
+    def solve_on(self, mesh: Mesh, speed: float, step: float, guess: Guess,
+                 cost: str | None = None) -> GaitSolution:
+        """One solve on ``mesh`` from ``guess`` (interpolated onto it), e.g. a refined mesh
+        warm-started from the previous optimum."""
+        task = StepTask(speed, step, cost or self.cost, mesh_size(mesh))
+        problem, solver = self.problem(mesh)
+        res = problem.solve(self.builder.fit_controls(guess, task), self.builder.nlp_parameters(task),
+                            solver=solver)
+        return GaitSolution(self.model, self.gait, task, self.method, res, self.builder,
+                            [_attempt(guess.label, task.intervals, res)])
 
     def solve(self, speed: float, step: float, warm_start: Guess | None = None,
               cost: str | None = None) -> GaitSolution:
@@ -125,32 +192,52 @@ class GaitSolver:
         """
         cost = cost or self.cost
         task = StepTask(speed, step, cost, self.intervals)
-        b, attempts = self.builder, []
-        p = b.nlp_parameters(task)
-        fine, fine_solver = self.problem(self.intervals)
         if warm_start is not None:
-            res = fine.solve(b.fit_controls(warm_start, task), p, solver=fine_solver)
-            attempts.append(_attempt(warm_start.label, self.intervals, res))
-            return GaitSolution(self.model, self.gait, task, self.method, res, b, attempts)
-        candidates: list[Result] = []
-        if self.coarse < self.intervals:
-            problem, solver = self.problem(self.coarse)
-            for shape in self.starts:
-                res = problem.solve(kinematic_guess(b, task, shape), p, solver=solver)
-                attempts.append(_attempt(shape.label, self.coarse, res))
-                if res.success:
-                    candidates.append(res)
-            candidates.sort(key=lambda r: r.cost)
+            return self.solve_on(self.intervals, speed, step, warm_start, cost)
+        attempts, events = [], []
+        candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
+        best = self._refine_candidates(task, candidates, attempts, events)
+        return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events)
+
+    def _coarse_candidates(self, task: StepTask, attempts: list, events: list) -> list[Result]:
+        """The optimal coarse solves of the kinematic starts, cheapest first; the starts stop
+        once two reach the same optimum."""
+        problem, solver = self.problem(self.coarse)
+        p, candidates = self.builder.nlp_parameters(task), []
+        for k, shape in enumerate(self.starts):
+            res = problem.solve(kinematic_guess(self.builder, task, shape), p, solver=solver)
+            attempts.append(_attempt(shape.label, self.coarse, res))
+            twin = next((c for c in candidates if res.success and same_optimum(c.cost, res.cost)), None)
+            if res.success:
+                candidates.append(res)
+            if twin is not None and k + 1 < len(self.starts):
+                events.append(dict(kind="same_optimum", starts=[twin.label, res.label], cost=res.cost,
+                                   skipped=[s.label for s in self.starts[k + 1:]]))
+                break
+        return sorted(candidates, key=lambda r: r.cost)
+
+    def _refine_candidates(self, task: StepTask, candidates: list[Result], attempts: list,
+                           events: list) -> Result:
+        """The cheapest optimum on the requested mesh: the best coarse candidate refined, and
+        the next ones too while each refinement shows its start to be a mesh artefact;
+        without candidates, every kinematic start solved on the requested mesh."""
+        b, p = self.builder, self.builder.nlp_parameters(task)
+        fine, fine_solver = self.problem(self.intervals)
         guesses = [c.as_guess() for c in candidates] or [kinematic_guess(b, task, s) for s in self.starts]
-        best = None
-        for guess in guesses:
+        best = res = None
+        for k, guess in enumerate(guesses):
             res = fine.solve(guess, p, solver=fine_solver)
             attempts.append(_attempt(guess.label, self.intervals, res))
             if res.success and (best is None or res.cost < best.cost):
                 best = res
-            if best is not None and candidates:
-                break  # refined the best coarse optimum
-        return GaitSolution(self.model, self.gait, task, self.method, best or res, b, attempts)
+            if not candidates or best is None:
+                continue
+            coarse = candidates[k].cost
+            if not (res.success and is_artefact(coarse, res.cost)):
+                break  # refined a coarse optimum that the fine mesh confirms
+            events.append(dict(kind="artefact", start=guess.label, coarse_cost=coarse, fine_cost=res.cost,
+                               next=guesses[k + 1].label if k + 1 < len(guesses) else None))
+        return best or res
 
 
 def refine(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,

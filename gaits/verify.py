@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from gaits.definitions import Gait
-from gaits.margins import impact_checks, row_margins
+from gaits.margins import _swing_fraction, geometric_margins, impact_checks, row_margins, swing_windows
 from gaits.solve import GaitSolution, trajectory
 from models import BipedModel
 from ocp.transcription import make_transcription
@@ -81,9 +81,19 @@ class Trajectory:
 
 @dataclass
 class Report:
+    """The verdict of :func:`verify`: figures, failures, and where on the mesh it fails.
+
+    ``local_errors`` holds per phase (in the rows' order) the local re-simulation error of
+    each mesh interval [rad or m], and ``between_margins`` the least geometric margin on
+    the interpolant inside each interval [m or rad]; mesh refinement splits the intervals
+    where either misses its threshold.
+    """
+
     figures: dict = field(default_factory=dict)
     passed: bool = True
     failures: list = field(default_factory=list)
+    local_errors: list = field(default_factory=list)
+    between_margins: list = field(default_factory=list)
 
     def check(self, name: str, value: float, limit: float, below: bool = True) -> None:
         self.figures[name] = float(value)
@@ -173,22 +183,24 @@ def _footholds(model: BipedModel, step: float) -> dict[tuple[str, str], np.ndarr
 
 
 def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, rows: np.ndarray,
-                     coordinate_map: tuple, figures: dict) -> list[tuple]:
+                     coordinate_map: tuple, figures: dict) -> tuple[list[tuple], np.ndarray]:
     """Local and open-loop re-simulation of each interval of a phase, and the dynamics
     residual between its points; returns the configurations between the points
-    (X, contacts, t) on the transcription's interpolant."""
+    (X, contacts, t) on the transcription's interpolant, two per interval, and the local
+    error of each interval [rad or m]."""
     ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
     contacts = _contacts(tr, rows[0])
     sim, fwd = ver.interval_simulator(contacts, taus), ver.accelerations(contacts)
     coords, state_map = list(coordinate_map[0]), coordinate_map[1]
     contact = {"L": str(tr.contact_L[rows[0]]), "R": str(tr.contact_R[rows[0]])}
-    nodes, between = rows[::ni + 1], []
+    nodes, between, errors = rows[::ni + 1], [], []
     x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
     for a, b in zip(nodes[:-1], nodes[1:]):
         h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
         pu = np.r_[U.ravel(order="F"), h]
         xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
-        figures["local_error"] = max(figures["local_error"], np.abs(xf[:9] - tr.X[b]).max())
+        errors.append(np.abs(xf[:9] - tr.X[b]).max())
+        figures["local_error"] = max(figures["local_error"], errors[-1])
         if np.all(np.isfinite(x_open)):
             try:
                 x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
@@ -206,7 +218,15 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
             residual = np.abs(np.array(model.D(Xs)) @ (ddX_interp - ddX_model)).max()
             figures["midpoint_residual"] = max(figures["midpoint_residual"], residual)
             between.append((Xs, contact, tr.t[a] + s * h))
-    return between
+    return between, np.array(errors)
+
+
+def _between_by_interval(model: BipedModel, gait: Gait, tr: Trajectory, between: list) -> np.ndarray:
+    """The least geometric margin [m or rad] of each interval's two points between rows."""
+    windows = {side: swing_windows(tr, side) for side in ("L", "R")}
+    worst = [min(geometric_margins(model, gait.constraints, X, contact, _swing_fraction(windows, t)).values(),
+                 default=np.inf) for X, contact, t in between]
+    return np.array(worst).reshape(-1, 2).min(axis=1)
 
 
 def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
@@ -239,8 +259,11 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     drift, worst_cl, between, x_end = 0.0, 0.0, [], None
     phase_rows = _phases(tr)
     for rows in phase_rows:
-        between += _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
-                                    figures)
+        inside, errors = _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
+                                          figures)
+        between += inside
+        rep.local_errors.append(errors)
+        rep.between_margins.append(_between_by_interval(model, gait, tr, inside))
         drift = max(drift, _contact_drift(model, tr, rows, step))
         if closed_loop:  # phases chained: each starts where the simulated previous one ended
             fwd = ver.accelerations(_contacts(tr, rows[0]))

@@ -123,11 +123,12 @@ def test_solve_writes_csv_and_json_and_passes_verification(default_solve):
 @pytest.fixture(scope="module")
 def ck8(tmp_path_factory):
     """CK, ss, 0.75 m/s on 8 intervals: an optimum that fails the verification."""
-    return solve_cli(tmp_path_factory.mktemp("ck8"), "g", "--intervals", "8")
+    return solve_cli(tmp_path_factory.mktemp("ck8"), "g", "--intervals", "8", "--refine", "none")
 
 
 def test_an_unverified_optimum_exits_3_and_says_so(capsys, tmp_path):
-    code, out, err = run(capsys, "solve", "--intervals", "8", "--out", str(tmp_path), "--name", "g")
+    code, out, err = run(capsys, "solve", "--intervals", "8", "--refine", "none", "--out", str(tmp_path),
+                         "--name", "g")
     assert code == exitcodes.UNVERIFIED
     data = json.loads((tmp_path / "g.json").read_text())
     assert data["success"] is True and data["verified"] is False  # Ipopt's verdict kept apart
@@ -139,15 +140,15 @@ def test_an_unverified_optimum_exits_3_and_says_so(capsys, tmp_path):
 
 def test_thresholds_the_gait_cannot_meet_exit_3(capsys, tmp_path, monkeypatch, default_solve):
     """The default gait passes at the default thresholds (above); at a local-error threshold
-    below its own figure the same solve exits 3."""
+    below its own figure the same solve exits 3 (unrefined: refinement would split the mesh to meet it)."""
     monkeypatch.setitem(THRESHOLDS, "local_error", default_solve[1]["verification"]["local_error"] / 10)
-    code, out, err = run(capsys, "solve", "--out", str(tmp_path), "--name", "g")
+    code, out, err = run(capsys, "solve", "--refine", "none", "--out", str(tmp_path), "--name", "g")
     assert code == exitcodes.UNVERIFIED and "local_error" in err
     assert json.loads((tmp_path / "g.json").read_text())["verified"] is False
 
 
 def test_nodes_is_a_deprecated_alias_of_intervals(capsys, tmp_path, ck8):
-    code, out, err = run(capsys, "solve", "--nodes", "8", "--out", str(tmp_path), "--name", "g")
+    code, out, err = run(capsys, "solve", "--nodes", "8", "--refine", "none", "--out", str(tmp_path), "--name", "g")
     assert code == exitcodes.UNVERIFIED  # as ck8: 8 intervals fail the verification
     notes = [line for line in err.splitlines() if "--nodes" in line]
     assert len(notes) == 1 and "deprecated" in notes[0] and "--intervals" in notes[0]
@@ -227,7 +228,7 @@ def test_summary_with_a_params_file(capsys, tmp_path):
 def test_a_params_file_changes_the_model_solved(tmp_path, ck8):
     path = tmp_path / "p.toml"
     path.write_text("m3 = 60.0\n")  # a heavier trunk
-    code, data, _ = solve_cli(tmp_path, "heavy", "--params", str(path), "--intervals", "8")
+    code, data, _ = solve_cli(tmp_path, "heavy", "--params", str(path), "--intervals", "8", "--refine", "none")
     assert code == exitcodes.solution_code(data["success"], data["verified"]) and data["success"]
     assert data["params"]["m3"] == 60.0
     assert {k: v for k, v in data["params"].items() if k != "m3"} == \
@@ -241,8 +242,8 @@ def phase_bounds(monkeypatch):
     from gaits.builder import GaitBuilder
     seen, original = [], GaitBuilder.phase
 
-    def spy(self, spec, intervals):
-        phase, terms = original(self, spec, intervals)
+    def spy(self, spec, *mesh):
+        phase, terms = original(self, spec, *mesh)
         seen.append(dict(phase.bounds))
         return phase, terms
     monkeypatch.setattr(GaitBuilder, "phase", spy)
@@ -250,12 +251,14 @@ def phase_bounds(monkeypatch):
 
 
 def test_torque_bound_none_removes_the_bound(tmp_path, phase_bounds):
-    code, free, rows_free = solve_cli(tmp_path, "free", "--torque-bound", "none", "--intervals", "8")
+    code, free, rows_free = solve_cli(tmp_path, "free", "--torque-bound", "none", "--intervals", "8",
+                                      "--refine", "none")
     assert free["success"] and phase_bounds and all("u" not in b for b in phase_bounds)
     peak = np.abs(torques(rows_free)).max()
     bound = round(0.8 * peak, 6)  # a bound that the unbounded optimum violates
     phase_bounds.clear()
-    code, tight, rows_tight = solve_cli(tmp_path, "tight", "--torque-bound", str(bound), "--intervals", "8")
+    code, tight, rows_tight = solve_cli(tmp_path, "tight", "--torque-bound", str(bound), "--intervals", "8",
+                                        "--refine", "none")
     assert tight["success"] and phase_bounds and all(b["u"] == (-bound, bound) for b in phase_bounds)
     assert np.abs(torques(rows_tight)).max() == pytest.approx(bound, rel=1e-6)  # active
     assert peak > bound and tight["cost"] > free["cost"]
@@ -265,7 +268,8 @@ def test_rk_joint_torque_cost_is_recomputed_from_the_csv(tmp_path):
     """The JSON cost of the joint-torque criterion equals (1/d)∫Σ wi·Γi² dt computed here from
     the CSV rows, with w_knee = (dφ/dθ)² measured on the RK model's B (= (r1/(r1+r2))²),
     and the RK model is the one solved: its stance ankle stays at (0, hp) in every row."""
-    code, data, rows = solve_cli(tmp_path, "rk", "--knee", "RK", "--cost", "joint-torque", "--intervals", "8")
+    code, data, rows = solve_cli(tmp_path, "rk", "--knee", "RK", "--cost", "joint-torque", "--intervals", "8",
+                                 "--refine", "none")
     assert data["success"] and data["knee"] == "RK" and data["cost_criterion"] == "joint-torque"
     assert code == exitcodes.solution_code(True, data["verified"])
     rk = BipedModel("RK")
@@ -292,7 +296,8 @@ def test_rk_joint_torque_cost_is_recomputed_from_the_csv(tmp_path):
 def test_trapezoidal_end_to_end(capsys, tmp_path):
     """Rows only at the nodes, the cost is the trapezoidal quadrature of the CSV's torques, and
     the verification (which trapezoidal states fail at this mesh) gives the exit code."""
-    code, data, rows = solve_cli(tmp_path, "tr", "--method", "trapezoidal", "--intervals", "10")
+    code, data, rows = solve_cli(tmp_path, "tr", "--method", "trapezoidal", "--intervals", "10",
+                                 "--refine", "none")
     assert data["success"] and data["method"] == "trapezoidal"
     assert len(rows["t"]) == 10 + 1
     G = torques(rows)
@@ -308,7 +313,7 @@ def test_energy_cost_is_the_absolute_work_of_the_csv(tmp_path):
     """The JSON cost of the energy criterion equals Σ∫(|Γi·φ̇i| + ρ·Γi²)dt/(M·g·d) from the CSV
     rows, with φ̇ = Bᵀ·Ẋ from the model (takes 2-5 s: 3 starts of a 3x wider NLP)."""
     from gaits.builder import ENERGY_REGULARIZATION as rho
-    code, data, rows = solve_cli(tmp_path, "en", "--cost", "energy", "--intervals", "8")
+    code, data, rows = solve_cli(tmp_path, "en", "--cost", "energy", "--intervals", "8", "--refine", "none")
     assert data["success"] and data["cost_criterion"] == "energy"
     assert code == exitcodes.solution_code(True, data["verified"])
     m = BipedModel("CK")
@@ -324,7 +329,7 @@ def test_energy_cost_is_the_absolute_work_of_the_csv(tmp_path):
 @pytest.mark.slow
 def test_ds_ss_from_the_command_line(tmp_path):
     """Double support then single support (takes 3-12 s: the straight start needs 600+ iterations)."""
-    code, data, rows = solve_cli(tmp_path, "ds", "--gait", "ds-ss", "--intervals", "10")
+    code, data, rows = solve_cli(tmp_path, "ds", "--gait", "ds-ss", "--intervals", "10", "--refine", "none")
     assert data["success"] and data["gait"] == "ds-ss"
     assert code == exitcodes.solution_code(True, data["verified"])
     assert [p["name"] for p in data["phases"]] == ["ds", "ss"]

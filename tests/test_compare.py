@@ -50,7 +50,7 @@ def compared(tmp_path_factory) -> dict:
         mp.setattr(biped.compare, "run_all", spy_run_all)
         mp.setattr(biped.plots, "chronophotography", spy_chrono)
         got["code"] = main(["compare", "--speeds", ",".join(map(str, SPEEDS)), "--intervals", str(NODES),
-                            "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
+                            "--refine", "none", "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
     got["stdout"], got["stderr"] = stdout.getvalue(), stderr.getvalue()
     return got
 
@@ -269,7 +269,7 @@ def test_bad_sweep_input_exits_2(capsys, tmp_path, argv, needle):
 
 def test_sweep_writes_rows_and_figure(tmp_path, capsys):
     code = main(["sweep", "--param", "m3", "--values", "40,50", "--knee", "CK", "--intervals", str(NODES),
-                 "--workers", "1", "--out", str(tmp_path)])
+                 "--refine", "none", "--workers", "1", "--out", str(tmp_path)])
     assert code == exitcodes.UNVERIFIED  # 8 intervals: optima that fail the verification
     err = capsys.readouterr().err
     assert "NOT VERIFIED CK torque v=0.75 m3=40" in err and "NOT VERIFIED CK torque v=0.75 m3=50" in err

@@ -17,7 +17,8 @@ from biped.cli import main
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_killed_solve_keeps_previous_files(tmp_path, capsys, sig):
     # 8 intervals reach an optimum that fails the verification (exit 3); only the files matter here
-    assert main(["solve", "--intervals", "8", "--out", str(tmp_path), "--name", "g"]) == exitcodes.UNVERIFIED
+    assert main(["solve", "--intervals", "8", "--refine", "none", "--out", str(tmp_path),
+                 "--name", "g"]) == exitcodes.UNVERIFIED
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     proc = subprocess.Popen([sys.executable, "-m", "biped", "solve", "--intervals", "150", "--refine",
                              "--out", str(tmp_path), "--name", "g"],
@@ -88,10 +89,11 @@ def _kill_mid_write(folder: Path, sig: int) -> tuple[dict, dict, list]:
     process with ``sig`` while it writes g.csv; (files before, files after, names seen
     while the write was blocked)."""
     # 8 intervals fail the verification (exit 3); only the files matter here
-    assert main(["solve", "--intervals", "8", "--out", str(folder), "--name", "g"]) == exitcodes.UNVERIFIED
+    assert main(["solve", "--intervals", "8", "--refine", "none", "--out", str(folder),
+                 "--name", "g"]) == exitcodes.UNVERIFIED
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     proc = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, "solve", "--intervals", "8", "--speed", "0.8",
-                             "--out", str(folder), "--name", "g"],
+                             "--refine", "none", "--out", str(folder), "--name", "g"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         for line in proc.stdout:  # blocks until the writer is midway, or the process ends

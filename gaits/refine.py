@@ -1,0 +1,176 @@
+"""Every solve verified: mesh refinement driven by the verification's own estimates.
+
+``auto`` (the default of ``biped solve`` and of every ``compare`` and ``sweep`` row) acts
+only when a solve reaches an optimum that fails its verification.  The verification gives,
+per mesh interval, the local re-simulation error [rad or m] and the least geometric margin
+between the collocation points [m or rad] (:class:`gaits.verify.Report`); the intervals
+that miss the thresholds of :data:`gaits.verify.THRESHOLDS`, and only those, are split
+(the h-part of the refinement of GPOPS-II and ICLOCS2), the new mesh is warm-started from
+the previous optimum (interpolated onto it) and solved, and the result verified again.
+
+Limits: at most :data:`MAX_ROUNDS` refinements, and no mesh of more than
+:data:`~gaits.solve.MAX_INTERVALS` intervals; refinement stops earlier when a refined
+solve does not reach an optimum (the previous optimum is kept) or when the failures are
+not of the mesh (nothing to split: a contact, impact or closed-loop figure alone).
+
+``uniform`` is the older doubling of the whole mesh until the cost changes by less than a
+relative tolerance (:func:`gaits.solve.refine`); ``none`` solves once.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaits.solve import MAX_INTERVALS, GaitSolution, GaitSolver, mesh_size, refine, result_mesh
+from gaits.verify import THRESHOLDS, Report, verify_solution
+from ocp.problem import Guess
+
+MODES = ("auto", "uniform", "none")
+MAX_ROUNDS = 4
+#: The local error of an interval of width h shrinks as h**ORDER (Hermite–Simpson: a
+#: fourth-order method, local error O(h⁵); trapezoidal O(h³)); an interval is split into
+#: the fewest pieces that bring its error below the threshold by that estimate, at least
+#: 2 and at most MAX_PIECES.
+ORDER = {"hermite-simpson": 5, "trapezoidal": 3}
+MAX_PIECES = 4
+
+
+@dataclass
+class Verified:
+    """A solve after its verification (and refinement): the solution kept, its report,
+    one history entry per mesh solved, and why refinement stopped."""
+
+    solution: GaitSolution
+    report: Report | None
+    history: list[dict] = field(default_factory=list)
+    stopped: str = ""
+
+    @property
+    def verified(self) -> bool:
+        return self.report is not None and self.report.passed
+
+    def json(self) -> dict:
+        """The JSON fields of ``biped solve``: ``verified``, ``verification``, ``refinement``."""
+        out: dict = {"verified": self.verified}
+        if self.report is not None:
+            r = self.report
+            out["verification"] = dict(r.figures, passed=r.passed, failures=r.failures)
+        out["refinement"] = {"history": self.history, "stopped": self.stopped}
+        return out
+
+
+def pieces(report: Report, method: str, thresholds: dict | None = None) -> list[np.ndarray]:
+    """Per phase, into how many pieces to split each interval (1: kept as it is).
+
+    An interval is split when its local error exceeds ``local_error`` (into
+    ⌈(error/threshold)^(1/ORDER)⌉ pieces, 2 to MAX_PIECES) or its least margin between the
+    collocation points is below ``between_margin`` (into 2).
+    """
+    lim = dict(THRESHOLDS, **(thresholds or {}))
+    order, out = ORDER.get(method, 3), []
+    for err, margin in zip(report.local_errors, report.between_margins):
+        ratio = np.maximum(np.asarray(err, float) / lim["local_error"], 1.0)
+        k = np.clip(np.ceil(ratio ** (1.0 / order) - 1e-12), 2, MAX_PIECES).astype(int)
+        split = (np.asarray(err) > lim["local_error"]) | (np.asarray(margin) < lim["between_margin"])
+        out.append(np.where(split, k, 1))
+    return out
+
+
+def split_mesh(mesh: tuple[tuple[float, ...], ...], counts: list[np.ndarray]) -> tuple[tuple[float, ...], ...]:
+    """``mesh`` (per phase, relative widths) with interval j of each phase cut into
+    ``counts[phase][j]`` equal pieces."""
+    if len(counts) != len(mesh) or any(len(c) != len(ph) for c, ph in zip(counts, mesh)):
+        raise ValueError("split_mesh: one count per interval of every phase")
+    return tuple(tuple(w / k for w, k in zip(ph, c) for _ in range(int(k))) for ph, c in zip(mesh, counts))
+
+
+def _entry(round_: int, sol: GaitSolution, rep: Report | None, seconds: float, split: int = 0) -> dict:
+    r = sol.result
+    errors = np.concatenate(rep.local_errors) if rep is not None and rep.local_errors else np.zeros(0)
+    return dict(round=round_, intervals=sol.task.intervals, intervals_per_phase=list(r.intervals),
+                cost=r.cost, status=r.status, success=r.success,
+                local_error=float(errors.max()) if errors.size else None,
+                verified=None if rep is None else rep.passed, split=split, time=seconds)
+
+
+def refine_auto(solver: GaitSolver, first: GaitSolution, report: Report, seconds: float = 0.0,
+                max_rounds: int = MAX_ROUNDS, max_intervals: int = MAX_INTERVALS) -> Verified:
+    """Split the intervals where ``first`` fails its verification ``report``, re-solve
+    warm-started, verify; repeat until it passes or a limit is hit (module docstring)."""
+    sol, rep = first, report
+    out = Verified(sol, rep, [_entry(0, sol, rep, seconds)])
+    for k in range(1, max_rounds + 1):
+        if rep.passed:
+            out.stopped = "verified"
+            return out
+        counts = pieces(rep, solver.method)
+        split = int(sum((c > 1).sum() for c in counts))
+        if split == 0 or len(counts) != len(sol.result.phases):
+            out.stopped = "nothing to split: the failures are not of the mesh"
+            return out
+        mesh = split_mesh(result_mesh(sol.result), counts)
+        if mesh_size(mesh) > max_intervals:
+            out.stopped = f"interval limit: the next mesh would have {mesh_size(mesh)} > {max_intervals}"
+            return out
+        out.history[-1]["split"] = split
+        t0 = time.perf_counter()
+        new = solver.solve_on(mesh, sol.task.speed, sol.task.step, _guess(sol, k), sol.task.cost)
+        new_rep = verify_solution(new) if new.success else None
+        out.history.append(_entry(k, new, new_rep, time.perf_counter() - t0))
+        if not new.success:
+            out.stopped = f"the solve on {new.task.intervals} intervals failed ({new.result.status})"
+            return out
+        new.attempts = sol.attempts + new.attempts
+        new.events = sol.events
+        sol, rep = new, new_rep
+        out.solution, out.report = sol, rep
+    out.stopped = "verified" if rep.passed else f"round limit ({max_rounds} refinements)"
+    return out
+
+
+def _guess(sol: GaitSolution, round_: int) -> Guess:
+    g = sol.result.as_guess()
+    g.label = f"refined {round_}"
+    return g
+
+
+def refine_uniform(solver: GaitSolver, first: GaitSolution, rel_tol: float, seconds: float = 0.0) -> Verified:
+    """Double the mesh until the cost changes by less than ``rel_tol``; verify the finest."""
+    t0 = time.perf_counter()
+    sols = refine(solver, first, rel_tol)
+    finest = sols[-1]
+    rep = verify_solution(finest) if finest.success else None
+    history = [_entry(k, s, rep if s is finest else None, seconds if k == 0 else 0.0)
+               for k, s in enumerate(sols)]
+    history[-1]["time"] += time.perf_counter() - t0
+    return Verified(finest, rep, history, f"uniform: cost changed by < {rel_tol:g}" if finest.success
+                    else f"uniform: the solve on {finest.task.intervals} intervals failed")
+
+
+def verify_and_refine(solver: GaitSolver, sol: GaitSolution, mode: str = "auto", refine_tol: float = 0.005,
+                      seconds: float = 0.0) -> Verified:
+    """Verify a solution and refine its mesh by ``mode`` (:data:`MODES`); a failed solve is
+    returned unverified.  ``seconds``: the time the first solve took, for the history."""
+    if mode not in MODES:
+        raise ValueError(f"refine: must be one of {', '.join(MODES)}, got {mode!r}")
+    if not sol.success:
+        return Verified(sol, None, [_entry(0, sol, None, seconds)], "the solve failed")
+    if mode == "uniform":
+        return refine_uniform(solver, sol, refine_tol, seconds)
+    t0 = time.perf_counter()
+    rep = verify_solution(sol)
+    seconds += time.perf_counter() - t0
+    if mode == "none":
+        return Verified(sol, rep, [_entry(0, sol, rep, seconds)], "off (--refine none)")
+    return refine_auto(solver, sol, rep, seconds)
+
+
+def solve_verified(solver: GaitSolver, speed: float, step: float, warm_start: Guess | None = None,
+                   cost: str | None = None, mode: str = "auto", refine_tol: float = 0.005) -> Verified:
+    """:meth:`GaitSolver.solve`, then :func:`verify_and_refine`."""
+    t0 = time.perf_counter()
+    sol = solver.solve(speed, step, warm_start, cost)
+    return verify_and_refine(solver, sol, mode, refine_tol, time.perf_counter() - t0)
+

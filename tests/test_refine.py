@@ -1,0 +1,153 @@
+"""Error-driven mesh refinement and the multi-start's rules (gaits/refine.py, gaits/solve.py)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from biped import exitcodes
+from biped.cli import main
+from gaits.definitions import get_gait
+from gaits.refine import MAX_PIECES, pieces, refine_auto, split_mesh, verify_and_refine
+from gaits.solve import GaitSolver, result_mesh
+from gaits.verify import THRESHOLDS, Report, verify_solution
+from ocp.problem import Result
+
+
+def test_pieces_marks_only_the_intervals_that_fail():
+    tol, between = THRESHOLDS["local_error"], THRESHOLDS["between_margin"]
+    rep = Report(local_errors=[np.array([0.5, 1.05, 0.99, 1e3]) * tol, np.array([0.1]) * tol],
+                 between_margins=[np.array([0.0, 0.0, 2 * between, 0.0]), np.array([1.0])])
+    got = pieces(rep, "hermite-simpson")
+    # 1.05x: 2 pieces; 1e3x: (1e3)^(1/5) = 3.98 -> 4; a between-point margin below its threshold: 2
+    assert [c.tolist() for c in got] == [[1, 2, 2, 4], [1]]
+    assert pieces(Report(local_errors=[np.array([1e9 * tol])], between_margins=[np.array([0.0])]),
+                  "trapezoidal")[0].tolist() == [MAX_PIECES]
+
+
+def test_split_mesh_keeps_the_other_intervals():
+    mesh = ((0.5, 1.0, 1.0, 0.5), (1.0, 2.0))
+    new = split_mesh(mesh, [np.array([1, 2, 1, 3]), np.array([1, 1])])
+    assert new == ((0.5, 0.5, 0.5, 1.0, 0.5 / 3, 0.5 / 3, 0.5 / 3), (1.0, 2.0))
+    with pytest.raises(ValueError):
+        split_mesh(mesh, [np.array([1, 2])])
+
+
+@pytest.fixture(scope="module")
+def coarse(models):
+    """CK, ss, 0.75 m/s on 16 intervals: an optimum that fails its verification
+    (measured: local error 6.3e-4 > 1e-4 in 4 of the 16 intervals)."""
+    solver = GaitSolver(models["CK"], get_gait("ss"), intervals=16)
+    sol = solver.solve(0.75, 0.5)
+    assert sol.success
+    rep = verify_solution(sol)
+    assert not rep.passed and any(f.startswith("local_error") for f in rep.failures)
+    return solver, sol, rep
+
+
+def test_refinement_splits_only_the_failing_intervals(coarse):
+    solver, sol, rep = coarse
+    counts = pieces(rep, solver.method)
+    failing = rep.local_errors[0] > THRESHOLDS["local_error"]
+    assert 0 < failing.sum() < len(failing) and np.array_equal(counts[0] > 1, failing)
+    one = refine_auto(solver, sol, rep, max_rounds=1)
+    assert len(one.history) == 2 and one.history[0]["split"] == failing.sum()
+    old, new = result_mesh(sol.result)[0], result_mesh(one.solution.result)[0]
+    assert len(new) == sum(counts[0])
+    assert new == pytest.approx(split_mesh(result_mesh(sol.result), counts)[0], abs=1e-12)
+    k = 0
+    for w, c in zip(old, counts[0]):  # every kept interval keeps its width; the split ones are halved
+        assert new[k:k + c] == pytest.approx([w / c] * c, abs=1e-12)
+        k += c
+
+
+def test_refinement_turns_a_failing_mesh_into_a_passing_one(coarse):
+    solver, sol, _ = coarse
+    done = verify_and_refine(solver, sol)
+    assert done.verified and done.report.passed and done.stopped == "verified"
+    first, last = done.history[0], done.history[-1]
+    assert first["verified"] is False and first["intervals"] == 16 and first["local_error"] > 1e-4
+    assert last["verified"] is True and 16 < last["intervals"] < 32  # far fewer than a doubling
+    assert last["cost"] == pytest.approx(first["cost"], rel=0.02)
+    assert done.solution.task.intervals == last["intervals"]
+    record = done.json()["refinement"]
+    assert [h["intervals"] for h in record["history"]] == [h["intervals"] for h in done.history]
+    assert all({"cost", "local_error", "time", "split", "status"} <= set(h) for h in record["history"])
+
+
+def test_refinement_stops_at_its_limit(coarse):
+    solver, sol, rep = coarse
+    done = refine_auto(solver, sol, rep, max_intervals=17)
+    assert not done.verified and done.solution is sol and done.stopped.startswith("interval limit")
+
+
+def test_solve_refines_by_default_and_records_the_mesh_history(tmp_path, capsys):
+    code = main(["solve", "--intervals", "16", "--out", str(tmp_path), "--name", "g"])
+    out = capsys.readouterr().out
+    data = json.loads((tmp_path / "g.json").read_text())
+    assert code == exitcodes.OK and data["verified"] is True
+    hist = data["refinement"]["history"]
+    assert hist[0]["intervals"] == 16 and hist[0]["verified"] is False and hist[-1]["verified"] is True
+    assert data["nodes"] == hist[-1]["intervals"] == sum(p["intervals"] for p in data["phases"])
+    assert "refinement: verified" in out
+    assert main(["solve", "--refine", "sometimes"]) == exitcodes.BAD_INPUT
+    assert "--refine" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- the multi-start's rules
+def _fake(cost: float, label: str) -> Result:
+    return Result(phases=[], lambdas=[], cost=cost, cost_terms=None, status="Solve_Succeeded", success=True,
+                  iterations=1, solve_time=0.0, max_violation=0.0, transcription="hermite-simpson",
+                  intervals=[10], label=label)
+
+
+class _Scripted:
+    """A stand-in NLP whose solve returns the next scripted cost, with the guess's label."""
+
+    def __init__(self, costs: list[float], log: list) -> None:
+        self.costs, self.log = costs, log
+
+    def solve(self, guess, p, solver=None) -> Result:
+        self.log.append(guess.label)
+        return _fake(self.costs.pop(0), guess.label)
+
+
+def _scripted_solver(models, monkeypatch, coarse_costs, fine_costs):
+    import gaits.solve as S
+    solver = S.GaitSolver(models["CK"], get_gait("ss"), intervals=40)
+    log = []
+    nlps = {solver.coarse: _Scripted(list(coarse_costs), log), 40: _Scripted(list(fine_costs), log)}
+    monkeypatch.setattr(solver, "problem", lambda mesh: (nlps[mesh], None))
+    monkeypatch.setattr(S, "kinematic_guess", lambda b, task, shape: S.Guess([], [], shape.label))
+    monkeypatch.setattr(Result, "as_guess", lambda self: S.Guess([], [], f"coarse {self.label}"))
+    return solver, log
+
+
+def test_two_starts_at_the_same_optimum_stop_the_multistart(models, monkeypatch):
+    from gaits.guess import STARTS
+    solver, log = _scripted_solver(models, monkeypatch, [595.46, 595.46 * (1 + 5e-7), 500.0], [596.0])
+    sol = solver.solve(0.75, 0.5)
+    assert log == [STARTS[0].label, STARTS[1].label, f"coarse {STARTS[0].label}"]  # the third start skipped
+    assert [e["kind"] for e in sol.events] == ["same_optimum"]
+    assert sol.events[0]["skipped"] == [s.label for s in STARTS[2:]]
+    solver, log = _scripted_solver(models, monkeypatch, [595.46, 595.46 * (1 + 2e-6), 500.0], [501.0])
+    solver.solve(0.75, 0.5)
+    assert len(log) == 4 and log[2] == STARTS[2].label  # 2e-6 apart: not the same optimum
+
+
+def test_a_coarse_artefact_makes_the_next_candidate_refined(models, monkeypatch):
+    """The cheapest coarse optimum, 727.6, refines to 1654 (+127 %): an artefact; the next,
+    1564, refines to 1570 (+0.4 %), which is kept.  (The case seen on a 1.54 m, 51 kg robot.)"""
+    from gaits.guess import STARTS
+    solver, log = _scripted_solver(models, monkeypatch, [1564.0, 1600.0, 727.6], [1654.0, 1570.0])
+    sol = solver.solve(0.75, 0.5)
+    assert log[3:] == [f"coarse {STARTS[2].label}", f"coarse {STARTS[0].label}"]
+    assert sol.result.cost == 1570.0
+    (event,) = sol.events
+    assert event["kind"] == "artefact" and event["coarse_cost"] == 727.6 and event["fine_cost"] == 1654.0
+    assert event["next"] == f"coarse {STARTS[0].label}"
+    # a refinement within 5 % confirms its start: nothing else is refined
+    solver, log = _scripted_solver(models, monkeypatch, [1564.0, 1600.0, 727.6], [740.0, 1570.0])
+    sol = solver.solve(0.75, 0.5)
+    assert len(log) == 4 and sol.result.cost == 740.0 and sol.events == []
