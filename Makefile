@@ -5,12 +5,14 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean
+.PHONY: run test test-fast bench clean constraints
 
-$(STAMP): pyproject.toml
+# Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
+# ranges for library users).
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test,mujoco]'
+	$(PY) -m pip install -q -c constraints.txt -e '.[test,mujoco]'
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -24,6 +26,11 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_solve.py
+
+# after a deliberate upgrade in .venv and a passing `make test`: pin what was tested
+constraints: $(STAMP)
+	{ sed -n '/^#/p' constraints.txt; $(PY) -m pip freeze --exclude-editable; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info

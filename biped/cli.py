@@ -470,6 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import biped
+    biped.COMMAND = ["biped", *(sys.argv[1:] if argv is None else argv)]
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)

@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
+import re
+import sys
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -61,9 +65,52 @@ def summary(sol: GaitSolution, extra: dict | None = None) -> dict:
         "max_constraint_violation": r.max_violation,
         "winning_start": won["start"] if won else None,
         "attempts": sol.attempts,
+        "multistart_events": sol.events,
+        "gait_definition": gait_definition(sol.gait),
+        "provenance": provenance(),
     }
     out.update(extra or {})
     return out
+
+
+def gait_definition(gait: Gait) -> dict:
+    """The gait's phases and transitions, field by field (its constraints are recorded
+    apart, as ``constraints``)."""
+    return {"name": gait.name, "description": gait.description,
+            "phases": [dataclasses.asdict(p) for p in gait.phases],
+            "transitions": [dataclasses.asdict(t) for t in gait.transitions]}
+
+
+def provenance() -> dict:
+    """What produced a result: the command line, and the versions of the package, Python,
+    CasADi and the Ipopt CasADi was built with ('unknown' where they cannot be read)."""
+    import platform
+
+    import biped
+    command = biped.COMMAND or ["biped", *sys.argv[1:]]
+    return {"command": list(command), **_versions(), "python": platform.python_version()}
+
+
+@lru_cache(maxsize=1)
+def _versions() -> dict:
+    import importlib.metadata
+
+    import casadi
+    try:
+        package = importlib.metadata.version("biped-gaits")
+    except importlib.metadata.PackageNotFoundError:
+        package = "unknown (not installed)"
+    return {"package": package, "casadi": casadi.__version__, "ipopt": ipopt_version()}
+
+
+def ipopt_version() -> str:
+    """The Ipopt version CasADi's build names (CasadiMeta.feature_list), else 'unknown'."""
+    import casadi
+    try:
+        found = re.search(r"BUILD_IPOPT_VERSION=([\w.+-]+)", casadi.CasadiMeta.feature_list())
+    except AttributeError:
+        found = None
+    return found.group(1) if found else "unknown"
 
 
 def write_outputs(sol: GaitSolution, out_dir: Path, name: str, extra: dict | None = None) -> dict[str, Path]:

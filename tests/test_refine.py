@@ -91,6 +91,12 @@ def test_solve_refines_by_default_and_records_the_mesh_history(tmp_path, capsys)
     assert hist[0]["intervals"] == 16 and hist[0]["verified"] is False and hist[-1]["verified"] is True
     assert data["nodes"] == hist[-1]["intervals"] == sum(p["intervals"] for p in data["phases"])
     assert "refinement: verified" in out
+    import casadi
+    prov = data["provenance"]  # what produced it
+    assert prov["command"] == ["biped", "solve", "--intervals", "16", "--out", str(tmp_path), "--name", "g"]
+    assert prov["casadi"] == casadi.__version__ and prov["package"] and prov["ipopt"]
+    assert [p["name"] for p in data["gait_definition"]["phases"]] == ["ss"]
+    assert data["gait_definition"]["transitions"][-1]["kind"] == "impact" and "constraints" in data
     assert main(["solve", "--refine", "sometimes"]) == exitcodes.BAD_INPUT
     assert "--refine" in capsys.readouterr().err
 
