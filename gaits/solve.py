@@ -6,8 +6,10 @@ the best optimal one is interpolated onto the requested mesh and solved again.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -16,6 +18,7 @@ from gaits.builder import N_PARAMS, GaitBuilder, StepTask, force_sizes
 from gaits.definitions import Gait
 from gaits.guess import STARTS, GuessShape, kinematic_guess
 from models import BipedModel
+from ocp.assembly import use_disk_cache
 from ocp.problem import Guess, MultiPhaseProblem, Result
 from ocp.transcription import make_transcription
 
@@ -25,6 +28,29 @@ DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks
 REFERENCE_INTERVAL = 0.5 / 0.75 / DEFAULT_INTERVALS
 MIN_INTERVALS = 4
 MAX_INTERVALS = 400
+
+
+#: Environment variable naming the folder of the cache of built derivatives ('none': no disk
+#: cache); by default $XDG_CACHE_HOME/biped-gaits, else ~/.cache/biped-gaits.
+CACHE_ENV = "BIPED_CACHE_DIR"
+
+
+def cache_directory() -> Path | None:
+    """Where built derivatives persist between processes (:data:`CACHE_ENV`), None if off."""
+    given = os.environ.get(CACHE_ENV)
+    if given is not None:
+        return None if given.strip().lower() in ("", "none", "off") else Path(given)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "biped-gaits"
+
+
+@cache
+def _package_version() -> str:
+    import importlib.metadata
+    try:
+        return importlib.metadata.version("biped-gaits")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
 
 
 @dataclass
@@ -162,6 +188,7 @@ class GaitSolver:
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost)
+        use_disk_cache(cache_directory(), salt=f"biped-gaits {_package_version()}")
         self._cache: dict[Mesh, tuple[MultiPhaseProblem, ca.Function]] = {}
 
     def problem(self, mesh: Mesh) -> tuple[MultiPhaseProblem, ca.Function]:

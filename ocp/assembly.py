@@ -17,8 +17,12 @@ with z_bi = x[index_b[:, i]] = P_bi·x.  Ipopt receives these as its ``grad_f``,
 """
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -79,6 +83,27 @@ class BlockDerivatives:
 
 
 _CACHE: dict[str, BlockDerivatives] = {}
+#: Format of the disk cache's entries (bump it to retire them all).
+CACHE_FORMAT = 1
+_MAGIC = "ocp-block-derivatives"
+_DISK: dict = {"dir": None, "salt": ""}
+#: The code that builds the derivatives is part of every entry's key.
+_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+def use_disk_cache(directory: str | Path | None, salt: str = "") -> None:
+    """Persist the block derivatives between processes under ``directory`` (None: only in
+    this process).  ``salt`` (e.g. the caller's package version) enters every key.
+
+    An entry is the CasADi serialization of the derivatives, keyed by the SHA-256 of the
+    serialized block function (which holds every constant of its expressions: model
+    parameters, constraint values, weights), the cache format, this module's source, the
+    CasADi version and ``salt``; it is written to a temporary file and renamed (atomic:
+    concurrent writers leave one whole entry), and an entry that is corrupted, truncated or
+    of another key is rebuilt and rewritten, never used.
+    """
+    _DISK["dir"] = None if directory is None else Path(directory)
+    _DISK["salt"] = salt
 
 
 def block_derivatives(fn: ca.Function) -> BlockDerivatives:
@@ -86,24 +111,85 @@ def block_derivatives(fn: ca.Function) -> BlockDerivatives:
 
     The coarse and the fine mesh of a phase share their block functions (the mesh enters
     only through the data w), so the cache, keyed by the serialized function, builds them
-    once per process.  ``ca.cse`` before and after differentiating removes the repeated
-    subexpressions (measured on the biped's Hermite–Simpson interval: 33 k → 18 k
-    instructions in the CK Hessian, 61 k → 30 k in the RK one).
+    once per process, and with :func:`use_disk_cache` once per machine.  ``ca.cse`` before
+    and after differentiating removes the repeated subexpressions (measured on the biped's
+    Hermite–Simpson interval: 33 k → 18 k instructions in the CK Hessian, 61 k → 30 k in
+    the RK one).
     """
     key = fn.serialize()
     if key not in _CACHE:
-        name = fn.name()
-        z, w, p = (ca.SX.sym(s, fn.size1_in(k)) for k, s in enumerate("zwp"))
-        lam, sigma = ca.SX.sym("lam", fn.size1_out(0)), ca.SX.sym("sigma")
-        g, f = ca.cse(fn(z, w, p))
-        J = ca.jacobian(g, z)
-        H = ca.hessian(sigma * f + ca.dot(lam, g), z)[0]
-        _CACHE[key] = BlockDerivatives(
-            ca.Function(name, [z, w, p], [g, f]),
-            ca.Function(f"{name}_grad", [z, w, p], [ca.densify(ca.gradient(f, z))]),
-            ca.Function(f"{name}_jac", [z, w, p], [ca.cse(_nonzeros(J))]), J.sparsity(),
-            ca.Function(f"{name}_hess", [z, w, p, sigma, lam], [ca.cse(_nonzeros(H))]), H.sparsity())
+        digest = _digest(key)
+        d = _load(digest) if digest else None
+        if d is None:
+            d = _build(fn)
+            if digest:
+                _store(digest, d)
+        _CACHE[key] = d
     return _CACHE[key]
+
+
+def _build(fn: ca.Function) -> BlockDerivatives:
+    name = fn.name()
+    z, w, p = (ca.SX.sym(s, fn.size1_in(k)) for k, s in enumerate("zwp"))
+    lam, sigma = ca.SX.sym("lam", fn.size1_out(0)), ca.SX.sym("sigma")
+    g, f = ca.cse(fn(z, w, p))
+    J = ca.jacobian(g, z)
+    H = ca.hessian(sigma * f + ca.dot(lam, g), z)[0]
+    return BlockDerivatives(
+        ca.Function(name, [z, w, p], [g, f]),
+        ca.Function(f"{name}_grad", [z, w, p], [ca.densify(ca.gradient(f, z))]),
+        ca.Function(f"{name}_jac", [z, w, p], [ca.cse(_nonzeros(J))]), J.sparsity(),
+        ca.Function(f"{name}_hess", [z, w, p, sigma, lam], [ca.cse(_nonzeros(H))]), H.sparsity())
+
+
+def _digest(key: str) -> str | None:
+    """The entry's name for a serialized block function, or None without a disk cache."""
+    if _DISK["dir"] is None:
+        return None
+    head = f"{CACHE_FORMAT}\n{_SOURCE}\n{ca.__version__}\n{_DISK['salt']}\n"
+    return hashlib.sha256(head.encode() + key.encode()).hexdigest()
+
+
+def _load(digest: str) -> BlockDerivatives | None:
+    """The entry ``digest``, or None when it is absent, unreadable, corrupted or another's."""
+    try:
+        text = (_DISK["dir"] / f"{digest}.casadi").read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+    header, _, payload = text.partition("\n")
+    if header.split() != [_MAGIC, str(CACHE_FORMAT), digest, hashlib.sha256(payload.encode()).hexdigest()]:
+        return None
+    try:
+        ds = ca.StringDeserializer(payload)
+        fn, grad, jac, jsp, hess, hsp = (ds.unpack() for _ in range(6))
+    except Exception:  # noqa: BLE001 -- a damaged entry is rebuilt, whatever CasADi raises
+        return None
+    kinds = (ca.Function, ca.Function, ca.Function, ca.Sparsity, ca.Function, ca.Sparsity)
+    if not all(isinstance(o, k) for o, k in zip((fn, grad, jac, jsp, hess, hsp), kinds)):
+        return None
+    return BlockDerivatives(fn, grad, jac, jsp, hess, hsp)
+
+
+def _store(digest: str, d: BlockDerivatives) -> None:
+    """Write the entry atomically (temporary file, then rename); a failure is not an error."""
+    ss = ca.StringSerializer()
+    for obj in (d.fn, d.grad, d.jac, d.jac_sparsity, d.hess, d.hess_sparsity):
+        ss.pack(obj)
+    payload = ss.encode()
+    header = f"{_MAGIC} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}"
+    folder = _DISK["dir"]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{digest[:16]}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(header + "\n" + payload)
+            os.replace(tmp, folder / f"{digest}.casadi")
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass  # a read-only or full cache only costs the rebuild next time
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:

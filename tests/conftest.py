@@ -3,11 +3,16 @@ from __future__ import annotations
 
 import importlib
 import os
+import tempfile
 
 import numpy as np
 import pytest
 
 from models import BipedModel, RobotParams
+
+# the cache of built derivatives (gaits.solve.CACHE_ENV) in a folder of this session, for the
+# processes the tests start too: never the user's ~/.cache
+os.environ["BIPED_CACHE_DIR"] = tempfile.mkdtemp(prefix="biped-test-cache-")
 
 
 @pytest.fixture(scope="session")
