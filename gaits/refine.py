@@ -6,7 +6,9 @@ per mesh interval, the local re-simulation error [rad or m] and the least geomet
 between the collocation points [m or rad] (:class:`gaits.verify.Report`); the intervals
 that miss the thresholds of :data:`gaits.verify.THRESHOLDS`, and only those, are split
 (the h-part of the refinement of GPOPS-II and ICLOCS2), the new mesh is warm-started from
-the previous optimum (interpolated onto it) and solved, and the result verified again.
+the previous optimum (interpolated onto it) and solved, with a small barrier parameter
+(:data:`gaits.solve.NEAR_START`; again with Ipopt's defaults if that fails), and the
+result verified again.
 
 Limits: at most :data:`MAX_ROUNDS` refinements, and no mesh of more than
 :data:`~gaits.solve.MAX_INTERVALS` intervals; refinement stops earlier when a refined
@@ -23,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gaits.solve import MAX_INTERVALS, GaitSolution, GaitSolver, mesh_size, refine, result_mesh
+from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolution, GaitSolver, mesh_size, refine, result_mesh
 from gaits.verify import THRESHOLDS, Report, verify_solution
 from ocp.problem import Guess
 
@@ -116,7 +118,9 @@ def refine_auto(solver: GaitSolver, first: GaitSolution, report: Report, seconds
             return out
         out.history[-1]["split"] = split
         t0 = time.perf_counter()
-        new = solver.solve_on(mesh, sol.task.speed, sol.task.step, _guess(sol, k), sol.task.cost)
+        new = solver.solve_on(mesh, sol.task.speed, sol.task.step, _guess(sol, k), sol.task.cost, NEAR_START)
+        if not new.success:  # as a cold start, with Ipopt's usual barrier
+            new = solver.solve_on(mesh, sol.task.speed, sol.task.step, _guess(sol, k), sol.task.cost)
         new_rep = verify_solution(new) if new.success else None
         out.history.append(_entry(k, new, new_rep, time.perf_counter() - t0))
         if not new.success:

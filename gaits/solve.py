@@ -143,6 +143,14 @@ ARTEFACT_TOL = 0.05
 SAME_OPTIMUM_TOL = 1e-6
 
 
+#: Ipopt options for a start that is already an optimum up to the mesh (a refined mesh
+#: warm-started from the previous one): a small barrier parameter, and the start not pushed
+#: away from its active bounds.  Measured (CK ds-ss, 1.57 m, 99.8 kg, 41 → 43 intervals):
+#: 17 iterations instead of 643, to the same optimum (7213.6977).
+NEAR_START = {"ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-8,
+              "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
+
+
 def _attempt(label: str, mesh: int, res: Result) -> dict:
     return dict(start=label, intervals=mesh, status=res.status, success=res.success,
                 cost=res.cost, iterations=res.iterations, solve_time=res.solve_time)
@@ -189,22 +197,27 @@ class GaitSolver:
         self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost)
         use_disk_cache(cache_directory(), salt=f"biped-gaits {_package_version()}")
-        self._cache: dict[Mesh, tuple[MultiPhaseProblem, ca.Function]] = {}
+        self._problems: dict[Mesh, MultiPhaseProblem] = {}
+        self._solvers: dict[tuple, ca.Function] = {}
 
-    def problem(self, mesh: Mesh) -> tuple[MultiPhaseProblem, ca.Function]:
-        """The NLP and its Ipopt solver on ``mesh``, built once per distinct mesh."""
+    def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
+        """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
+        own), each built once per distinct mesh and options."""
         key = mesh_key(mesh)
-        if key not in self._cache:
-            pr = build_problem(self.builder, key, self.method)
-            self._cache[key] = (pr, pr.solver(self.ipopt))
-        return self._cache[key]
+        if key not in self._problems:
+            self._problems[key] = build_problem(self.builder, key, self.method)
+        options = dict(self.ipopt or {}, **(ipopt or {}))
+        skey = (key, tuple(sorted(options.items())))
+        if skey not in self._solvers:
+            self._solvers[skey] = self._problems[key].solver(options)
+        return self._problems[key], self._solvers[skey]
 
     def solve_on(self, mesh: Mesh, speed: float, step: float, guess: Guess,
-                 cost: str | None = None) -> GaitSolution:
+                 cost: str | None = None, ipopt: dict | None = None) -> GaitSolution:
         """One solve on ``mesh`` from ``guess`` (interpolated onto it), e.g. a refined mesh
-        warm-started from the previous optimum."""
+        warm-started from the previous optimum, with ``ipopt`` options (e.g. :data:`NEAR_START`)."""
         task = StepTask(speed, step, cost or self.cost, mesh_size(mesh))
-        problem, solver = self.problem(mesh)
+        problem, solver = self.problem(mesh, ipopt)
         res = problem.solve(self.builder.fit_controls(guess, task), self.builder.nlp_parameters(task),
                             solver=solver)
         return GaitSolution(self.model, self.gait, task, self.method, res, self.builder,
@@ -235,7 +248,7 @@ class GaitSolver:
             res = problem.solve(kinematic_guess(self.builder, task, shape), p, solver=solver)
             attempts.append(_attempt(shape.label, self.coarse, res))
             twin = next((c for c in candidates if res.success and same_optimum(c.cost, res.cost)), None)
-            if res.success:
+            if res.success and twin is None:  # a twin adds nothing to refine
                 candidates.append(res)
             if twin is not None and k + 1 < len(self.starts):
                 events.append(dict(kind="same_optimum", starts=[twin.label, res.label], cost=res.cost,
