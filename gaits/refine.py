@@ -145,6 +145,7 @@ def refine_uniform(solver: GaitSolver, first: GaitSolution, rel_tol: float, seco
     t0 = time.perf_counter()
     sols = refine(solver, first, rel_tol)
     finest = sols[-1]
+    finest.events = first.events
     rep = verify_solution(finest) if finest.success else None
     history = [_entry(k, s, rep if s is finest else None, seconds if k == 0 else 0.0)
                for k, s in enumerate(sols)]
