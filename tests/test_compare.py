@@ -141,7 +141,7 @@ def test_rk_costs_are_their_criteria_of_the_written_torques(compared):
 @pytest.mark.slow  # 3 s
 def test_results_do_not_depend_on_workers(compared, tmp_path, capsys):
     rows1 = compared["rows"]
-    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path)
+    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path, refine="none")
     rows2 = run_all(series, workers=2)
     assert stable(rows1) == stable(rows2)
     assert re.search(r"solves: 100%\|[^|]*\| 6/6", capsys.readouterr().err)  # ticks from the processes
@@ -151,7 +151,7 @@ def test_results_do_not_depend_on_workers(compared, tmp_path, capsys):
 def test_dask_local_cluster_gives_the_same_rows(compared, tmp_path):
     distributed = require("distributed")
     rows1 = compared["rows"]
-    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path)
+    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path, refine="none")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         rows = run_all(series, dask=cluster.scheduler_address, progress=False)

@@ -157,3 +157,13 @@ def test_a_coarse_artefact_makes_the_next_candidate_refined(models, monkeypatch)
     solver, log = _scripted_solver(models, monkeypatch, [1564.0, 1600.0, 727.6], [740.0, 1570.0])
     sol = solver.solve(0.75, 0.5)
     assert len(log) == 4 and sol.result.cost == 740.0 and sol.events == []
+
+
+def test_compare_rows_are_refined_by_the_same_function(tmp_path):
+    from biped.compare import Series, run_series
+    from models import RobotParams
+    s = Series("CK", ("torque",), "ss", (0.75,), 0.5, RobotParams.default().as_dict(), 16, str(tmp_path))
+    (row,) = run_series(s)
+    assert row["success"] and row["verified"] is True and row["intervals"] > 16
+    data = json.loads((tmp_path / row["csv"].replace(".csv", ".json")).read_text())
+    assert data["refinement"]["history"][0]["intervals"] == 16 and data["nodes"] == row["intervals"]
