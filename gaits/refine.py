@@ -20,6 +20,7 @@ relative tolerance (:func:`gaits.solve.refine`); ``none`` solves once.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -169,7 +170,25 @@ def verify_and_refine(solver: GaitSolver, sol: GaitSolution, mode: str = "auto",
     seconds += time.perf_counter() - t0
     if mode == "none":
         return Verified(sol, rep, [_entry(0, sol, rep, seconds)], "off (--refine none)")
-    return refine_auto(solver, sol, rep, seconds)
+    done = refine_auto(solver, sol, rep, seconds)
+    return done if done.verified else _alternative(solver, sol, done)
+
+
+def _alternative(solver: GaitSolver, sol: GaitSolution, done: Verified) -> Verified:
+    """The cheapest of the solution's alternatives (other refined optima, see the artefact
+    rule of :class:`GaitSolver`) that verifies, with refinement, if any; else ``done``."""
+    for alt in sol.alternatives:
+        t0 = time.perf_counter()
+        other = dataclasses.replace(sol, result=alt, alternatives=[], events=list(sol.events))
+        rep = verify_solution(other)
+        found = refine_auto(solver, other, rep, time.perf_counter() - t0)
+        if found.verified:
+            found.solution.events = sol.events + [dict(
+                kind="verified_alternative", rejected_cost=sol.result.cost, kept_cost=alt.cost,
+                reason=f"the cheapest optimum failed its verification ({done.stopped})")]
+            found.history = done.history + found.history
+            return found
+    return done
 
 
 def solve_verified(solver: GaitSolver, speed: float, step: float, warm_start: Guess | None = None,

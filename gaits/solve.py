@@ -64,9 +64,14 @@ class GaitSolution:
     result: Result
     builder: GaitBuilder
     attempts: list[dict] = field(default_factory=list)
-    #: what the multi-start did beyond its plan: ``same_optimum`` (starts skipped) and
+    #: what the multi-start did beyond its plan: ``same_optimum`` (starts skipped),
     #: ``artefact`` (a coarse optimum that its refinement moved by more than ARTEFACT_TOL)
+    #: and ``verified_alternative`` (gaits.refine: the cheapest optimum failed its
+    #: verification, a costlier refined one passed and was kept)
     events: list[dict] = field(default_factory=list)
+    #: the other optima refined on the requested mesh (cheapest first), when the artefact
+    #: rule refined more than one candidate: fallbacks if this one cannot be verified
+    alternatives: list[Result] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -236,8 +241,11 @@ class GaitSolver:
             return self.solve_on(self.intervals, speed, step, warm_start, cost)
         attempts, events = [], []
         candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
-        best = self._refine_candidates(task, candidates, attempts, events)
-        return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events)
+        refined = self._refine_candidates(task, candidates, attempts, events)
+        best = min((r for r in refined if r.success), key=lambda r: r.cost, default=refined[-1])
+        others = sorted((r for r in refined if r.success and r is not best), key=lambda r: r.cost)
+        return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
+                            others)
 
     def _coarse_candidates(self, task: StepTask, attempts: list, events: list) -> list[Result]:
         """The optimal coarse solves of the kinematic starts, cheapest first; the starts stop
@@ -257,27 +265,26 @@ class GaitSolver:
         return sorted(candidates, key=lambda r: r.cost)
 
     def _refine_candidates(self, task: StepTask, candidates: list[Result], attempts: list,
-                           events: list) -> Result:
-        """The cheapest optimum on the requested mesh: the best coarse candidate refined, and
-        the next ones too while each refinement shows its start to be a mesh artefact;
-        without candidates, every kinematic start solved on the requested mesh."""
+                           events: list) -> list[Result]:
+        """The solves on the requested mesh: the best coarse candidate refined, and the next
+        ones too while each refinement shows its start to be a mesh artefact; without
+        candidates, every kinematic start solved on the requested mesh."""
         b, p = self.builder, self.builder.nlp_parameters(task)
         fine, fine_solver = self.problem(self.intervals)
         guesses = [c.as_guess() for c in candidates] or [kinematic_guess(b, task, s) for s in self.starts]
-        best = res = None
+        refined = []
         for k, guess in enumerate(guesses):
             res = fine.solve(guess, p, solver=fine_solver)
             attempts.append(_attempt(guess.label, self.intervals, res))
-            if res.success and (best is None or res.cost < best.cost):
-                best = res
-            if not candidates or best is None:
+            refined.append(res)
+            if not candidates or not any(r.success for r in refined):
                 continue
             coarse = candidates[k].cost
             if not (res.success and is_artefact(coarse, res.cost)):
                 break  # refined a coarse optimum that the fine mesh confirms
             events.append(dict(kind="artefact", start=guess.label, coarse_cost=coarse, fine_cost=res.cost,
                                next=guesses[k + 1].label if k + 1 < len(guesses) else None))
-        return best or res
+        return refined
 
 
 def refine(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,

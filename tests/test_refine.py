@@ -167,3 +167,23 @@ def test_compare_rows_are_refined_by_the_same_function(tmp_path):
     assert row["success"] and row["verified"] is True and row["intervals"] > 16
     data = json.loads((tmp_path / row["csv"].replace(".csv", ".json")).read_text())
     assert data["refinement"]["history"][0]["intervals"] == 16 and data["nodes"] == row["intervals"]
+
+
+def test_a_costlier_verified_optimum_beats_a_cheaper_unverified_one(coarse, monkeypatch):
+    """When the artefact rule left two refined optima and the cheaper one cannot be verified
+    (even refined), the costlier one that passes is kept, and the JSON's events say so."""
+    import dataclasses
+
+    import gaits.refine as R
+    solver, sol, rep = coarse
+    cheap = dataclasses.replace(sol.result, cost=sol.result.cost - 100.0)
+    two = dataclasses.replace(sol, result=cheap, alternatives=[sol.result], events=[])
+    monkeypatch.setattr(R, "verify_solution", lambda s: Report(passed=s.result is not cheap,
+                                                               local_errors=[], between_margins=[]))
+    done = R.verify_and_refine(solver, two)
+    assert done.verified and done.solution.result is sol.result
+    (event,) = done.solution.events
+    assert event["kind"] == "verified_alternative" and event["rejected_cost"] == cheap.cost
+    assert [h["verified"] for h in done.history] == [False, True]
+    alone = dataclasses.replace(two, alternatives=[])
+    assert not R.verify_and_refine(solver, alone).verified  # nothing else to fall back on
