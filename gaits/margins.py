@@ -126,7 +126,7 @@ def swing_windows(tr: Trajectory, side: str) -> list[tuple[float, float]]:
     return out
 
 
-def _swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
+def swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
     out = {}
     for side, spans in windows.items():
         for t0, t1 in spans:
@@ -143,7 +143,7 @@ def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
     windows = {side: swing_windows(tr, side) for side in SIDES}
     for k in range(len(tr.t)):
         contact = {"L": str(tr.contact_L[k]), "R": str(tr.contact_R[k])}
-        sigma = _swing_fraction(windows, tr.t[k])
+        sigma = swing_fraction(windows, tr.t[k])
         _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma))
         for side, F in (("L", tr.FL[k]), ("R", tr.FR[k])):
             if contact[side] != "none":
@@ -151,7 +151,7 @@ def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
         if c.torque_bound is not None:
             _merge(out, {"torque": c.torque_bound - np.abs(tr.G[k]).max()})
     for X, contact, t in between:
-        _merge(out, geometric_margins(model, c, X, contact, _swing_fraction(windows, t)), "between_")
+        _merge(out, geometric_margins(model, c, X, contact, swing_fraction(windows, t)), "between_")
     return out
 
 

@@ -50,7 +50,7 @@ def compared(tmp_path_factory) -> dict:
         mp.setattr(biped.compare, "run_all", spy_run_all)
         mp.setattr(biped.plots, "chronophotography", spy_chrono)
         got["code"] = main(["compare", "--speeds", ",".join(map(str, SPEEDS)), "--intervals", str(NODES),
-                            "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
+                            "--refine", "none", "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
     got["stdout"], got["stderr"] = stdout.getvalue(), stderr.getvalue()
     return got
 
@@ -141,7 +141,7 @@ def test_rk_costs_are_their_criteria_of_the_written_torques(compared):
 @pytest.mark.slow  # 3 s
 def test_results_do_not_depend_on_workers(compared, tmp_path, capsys):
     rows1 = compared["rows"]
-    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path)
+    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path, refine="none")
     rows2 = run_all(series, workers=2)
     assert stable(rows1) == stable(rows2)
     assert re.search(r"solves: 100%\|[^|]*\| 6/6", capsys.readouterr().err)  # ticks from the processes
@@ -151,7 +151,7 @@ def test_results_do_not_depend_on_workers(compared, tmp_path, capsys):
 def test_dask_local_cluster_gives_the_same_rows(compared, tmp_path):
     distributed = require("distributed")
     rows1 = compared["rows"]
-    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path)
+    series = comparison_series("ss", SPEEDS, 0.5, RobotParams.default(), NODES, tmp_path, refine="none")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         rows = run_all(series, dask=cluster.scheduler_address, progress=False)
@@ -270,7 +270,7 @@ def test_bad_sweep_input_exits_2(capsys, tmp_path, argv, needle):
 
 def test_sweep_writes_rows_and_figure(tmp_path, capsys):
     code = main(["sweep", "--param", "m3", "--values", "40,50", "--knee", "CK", "--intervals", str(NODES),
-                 "--workers", "1", "--out", str(tmp_path)])
+                 "--refine", "none", "--workers", "1", "--out", str(tmp_path)])
     assert code == exitcodes.UNVERIFIED  # 8 intervals: optima that fail the verification
     err = capsys.readouterr().err
     assert "NOT VERIFIED CK torque v=0.75 m3=40" in err and "NOT VERIFIED CK torque v=0.75 m3=50" in err
