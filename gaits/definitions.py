@@ -185,6 +185,9 @@ class Gait:
     phases: tuple[PhaseSpec, ...]
     transitions: tuple[TransitionSpec, ...]
     constraints: Constraints = field(default_factory=Constraints)
+    #: a built-in gait whose optimum seeds this one (homotopy) instead of the kinematic
+    #: starts: its rows are cut into this gait's phases (:func:`gaits.guess.guess_from_rows`)
+    seed: str | None = None
 
     def __post_init__(self) -> None:
         if len(self.transitions) != len(self.phases):
@@ -233,7 +236,7 @@ class Gait:
         return {"name": self.name, "description": self.description,
                 "phases": [dataclasses.asdict(p) for p in self.phases],
                 "transitions": [dataclasses.asdict(t) for t in self.transitions],
-                "constraints": self.constraints.as_dict()}
+                "constraints": self.constraints.as_dict(), "seed": self.seed}
 
     def swing_phases(self, index: int, side: str = "R") -> tuple[int, ...]:
         """Indices of the phases of the swing of foot ``side`` that phase ``index`` is in:
@@ -291,6 +294,7 @@ HEEL_TOE = Gait(
             PhaseSpec("toe", "toe", "none", share=0.2, duration=(0.01, 0.25), end_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact"), TransitionSpec("continuous"),
                  TransitionSpec("impact")),
+    seed="ss",
 )
 
 GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS, HEEL_TOE)}

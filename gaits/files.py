@@ -17,6 +17,8 @@ Schema (every length a fraction of the step time, every key checked by name)::
     kind = "continuous"                    # continuous | impact
     [constraints]                          # optional: any field of gaits.definitions.Constraints
     clearance = 0.015
+    seed = "ss"                            # optional, before the tables: a built-in gait whose
+                                           # optimum seeds this one instead of the kinematic starts
 
 The left foot is the stance foot of the first phase, its footprint at the origin; the step
 length d is the distance between consecutive footprints.  What touches down and what
@@ -35,7 +37,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-TOP = {"name", "description", "phases", "transitions", "constraints"}
+TOP = {"name", "description", "phases", "transitions", "constraints", "seed"}
 
 
 def _fields(cls) -> set[str]:
@@ -89,7 +91,10 @@ def gait_from_dict(data: dict, source: str = "gait") -> Gait:
     transitions = tuple(TransitionSpec(**_table(f"transitions[{k}]", t, TransitionSpec))
                         for k, t in enumerate(data["transitions"]))
     constraints = Constraints.from_dict(_table("constraints", data.get("constraints", {}), Constraints))
-    return Gait(str(data["name"]), str(data.get("description", "")), phases, transitions, constraints)
+    seed = data.get("seed")
+    if seed is not None and seed not in GAITS:
+        raise GaitError(f"{source}: seed: must be one of {', '.join(GAITS)}, got {seed!r}")
+    return Gait(str(data["name"]), str(data.get("description", "")), phases, transitions, constraints, seed)
 
 
 def load_gait(path: str | Path) -> Gait:

@@ -83,6 +83,17 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
     return Guess(phases, lambdas, label=shape.label)
 
 
+def seed_durations(gait) -> list[float]:
+    """Phase durations as fractions of the step for a seed: each at the same relative place
+    w within its bounds, lo + w·(hi − lo), with w such that they add up to 1 (fixed phases
+    at their share)."""
+    lo = np.array([p.duration[0] if p.duration else p.time_share for p in gait.phases])
+    hi = np.array([p.duration[1] if p.duration else p.time_share for p in gait.phases])
+    w = np.clip((1 - lo.sum()) / max(hi.sum() - lo.sum(), 1e-12), 0, 1)
+    d = lo + w * (hi - lo)
+    return list(d / d.sum())
+
+
 def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], label: str,
                     n: int = 41) -> Guess:
     """A start for the builder's gait from another gait's rows of the same step (a homotopy

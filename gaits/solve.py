@@ -16,7 +16,7 @@ import numpy as np
 
 from gaits.builder import N_PARAMS, GaitBuilder, StepTask, force_sizes
 from gaits.definitions import Gait
-from gaits.guess import STARTS, GuessShape, kinematic_guess
+from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from models import BipedModel
 from ocp.assembly import use_disk_cache
 from ocp.problem import Guess, MultiPhaseProblem, Result
@@ -240,12 +240,34 @@ class GaitSolver:
         if warm_start is not None:
             return self.solve_on(self.intervals, speed, step, warm_start, cost)
         attempts, events = [], []
-        candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
-        refined = self._refine_candidates(task, candidates, attempts, events)
+        if self.gait.seed is not None:  # homotopy from another gait's optimum
+            refined = [self._seeded(task, attempts, events)]
+        else:
+            candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
+            refined = self._refine_candidates(task, candidates, attempts, events)
         best = min((r for r in refined if r.success), key=lambda r: r.cost, default=refined[-1])
         others = sorted((r for r in refined if r.success and r is not best), key=lambda r: r.cost)
         return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
                             others)
+
+    def _seeded(self, task: StepTask, attempts: list, events: list) -> Result:
+        """The gait solved from the optimum of its seed gait (same model, task and mesh), cut
+        into this gait's phases at :func:`seed_durations` (measured: heel-toe from the ss
+        optimum converges where its kinematic starts stall for thousands of iterations)."""
+        from gaits.definitions import GAITS
+        seed = GaitSolver(self.model, GAITS[self.gait.seed], self.cost, self.method, self.intervals,
+                          ipopt=self.ipopt).solve(task.speed, task.step, cost=task.cost)
+        attempts += [dict(a, start=f"seed {self.gait.seed}: {a['start']}") for a in seed.attempts]
+        if not seed.success:
+            events.append(dict(kind="seed_failed", seed=self.gait.seed, status=seed.result.status))
+        durations = [f * task.period for f in seed_durations(self.gait)]
+        guess = guess_from_rows(self.builder, trajectory(seed), durations, f"from {self.gait.seed}")
+        fine, fine_solver = self.problem(self.intervals)
+        res = fine.solve(self.builder.fit_controls(guess, task), self.builder.nlp_parameters(task),
+                         solver=fine_solver)
+        attempts.append(_attempt(guess.label, self.intervals, res))
+        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed.result.cost, cost=res.cost))
+        return res
 
     def _coarse_candidates(self, task: StepTask, attempts: list, events: list) -> list[Result]:
         """The optimal coarse solves of the kinematic starts, cheapest first; the starts stop

@@ -171,3 +171,20 @@ def test_verify_cli_bad_csv_and_an_integrator_that_gives_up(default_solve, tmp_p
     assert main(["verify", str(folder / "g.csv")]) == exitcodes.UNVERIFIED
     err = capsys.readouterr().err
     assert err.strip() == "biped: verification failed: the integrator gave up (cvodes: too much work)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+def test_every_built_in_gait_verifies_at_its_defaults(tmp_path, gait, knee):
+    """`biped solve --gait G --knee K` at its defaults (0.75 m/s, 0.5 m, the default mesh and
+    its error-driven refinement) exits 0 and its JSON records a verification that passed at
+    the default thresholds, every figure within its threshold."""
+    code = main(["solve", "--gait", gait, "--knee", knee, "--out", str(tmp_path), "--name", "g"])
+    v = json.loads((tmp_path / "g.json").read_text())["verification"]
+    assert code == exitcodes.OK and v["passed"] and v["failures"] == []
+    for k, limit in THRESHOLDS.items():
+        if not k.endswith("margin"):
+            assert v[k] <= limit, k
+    for k in (k for k in v if k.startswith("margin_")):
+        assert v[k] >= THRESHOLDS["between_margin" if k.startswith("margin_between_") else "margin"], k
