@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints
+.PHONY: run test test-fast bench clean constraints gaits replay
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -17,6 +17,21 @@ $(STAMP): pyproject.toml constraints.txt
 
 run: $(STAMP)
 	$(VENV)/bin/biped compare
+
+# the other gaits' comparisons (results/compare_ds-ss, results/compare_heel-toe)
+gaits: $(STAMP)
+	$(VENV)/bin/biped compare --gait ds-ss --speeds 0.5,0.75,1.0,1.2 --out results/compare_ds-ss
+	$(VENV)/bin/biped compare --gait heel-toe --speeds 0.5,0.75,1.0,1.2 --out results/compare_heel-toe
+
+# the default gaits walked in MuJoCo (results/replay)
+replay: $(STAMP)
+	for knee in CK RK; do for gait in ss ds-ss; do \
+	  stem=$$(echo $$knee | tr A-Z a-z)_$$gait; \
+	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --out results/replay --name $$stem; \
+	  for law in pd computed-torque; do \
+	    $(VENV)/bin/biped replay results/replay/$$stem.csv --control $$law --out results/replay \
+	      --name $${stem}_$$law > results/replay/$${stem}_$$law.txt || true; \
+	  done; done; done
 
 test: $(STAMP)
 	$(PY) -m pytest -q
