@@ -9,7 +9,7 @@ import pytest
 
 from biped import exitcodes
 from biped.cli import main
-from gaits.definitions import get_gait
+from gaits.definitions import GAITS, get_gait
 from gaits.guess import STARTS
 from gaits.solve import GaitSolver, trajectory
 from gaits.verify import THRESHOLDS, Trajectory, verify_solution
@@ -175,7 +175,7 @@ def test_verify_cli_bad_csv_and_an_integrator_that_gives_up(default_solve, tmp_p
 
 @pytest.mark.slow
 @pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", sorted(GAITS))
 def test_every_built_in_gait_verifies_at_its_defaults(tmp_path, gait, knee):
     """`biped solve --gait G --knee K` at its defaults (0.75 m/s, 0.5 m, the default mesh and
     its error-driven refinement) exits 0 and its JSON records a verification that passed at
