@@ -25,6 +25,7 @@ import numpy as np
 from gaits.charts import Chart, make_chart
 from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec, TransitionSpec
+from gaits.design import BoundModel, Design
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
@@ -57,12 +58,15 @@ ENERGY_REGULARIZATION = 1e-3  # [1/(N·m)·s], weight of Σ Γi² that makes the
 
 @dataclass(frozen=True)
 class StepTask:
-    """What is asked of one step: speed v [m/s], step length d [m], cost, mesh."""
+    """What is asked of one step: speed v [m/s], step length d [m] (the start of a free
+    step), cost, mesh, and the values of the robot fields that are NLP parameters,
+    ((field, value), …) (the design's base values where not given)."""
 
     speed: float
     step: float
     cost: str = "torque"
     intervals: int = 40
+    robot: tuple[tuple[str, float], ...] = ()
 
     @property
     def period(self) -> float:
@@ -75,18 +79,22 @@ class GaitBuilder:
     Speed v, step length d and the cost's joint weights w are not constants of the
     expressions but the NLP parameters p = (v, d, w1 … w6), so that one solver serves a
     whole speed sweep and both torque criteria.
+
+    A model whose chosen fields are SX symbols (:meth:`Design.symbolic_params`) needs the
+    :class:`~gaits.design.Design` that says how each enters: NLP parameters follow w in p,
+    free fields are the static vector ``robot``, a free step the static vector ``step``
+    (then p[1] is unused and T = d/v takes it).  Every Function of the phases and
+    transitions takes (…, p, θ…) with θ those static vectors (:attr:`static_names`).
     """
 
-    def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque") -> None:
-        if model.parameter_symbols.numel():
-            raise GaitError("params: symbolic parameters are not supported by the gait builder yet")
-        self.model, self.gait, self.cost, p = model, gait, cost, model.params
+    def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
+                 design: Design | None = None) -> None:
+        self.model, self.gait, self.cost = model, gait, cost
         if cost not in COSTS:
             raise GaitError(f"cost: must be one of {', '.join(COSTS)}, got {cost!r}")
-        self.prm = ca.SX.sym("p", N_PARAMS)
-        self.speed, self.step, self.weights = self.prm[0], self.prm[1], self.prm[2:8]
-        self.period = ca.Function("period", [self.prm], [self.step / self.speed])
-        self.weight = float(p.total_mass) * p.g
+        self.design = design = design or Design(model.params)
+        self._symbols(design)
+        self.weight = float(design.base.total_mass) * float(design.base.g)
         self._charts: dict[ContactSet, Chart] = {}
         self.P = np.array(relabel_matrix())
         # controls: the motor torques Γ, and for the energy criterion the positive and
@@ -95,30 +103,72 @@ class GaitBuilder:
         self.u = ca.SX.sym("u", self.nu)
         self.torque = self.u[:NU]
 
+    def _symbols(self, design: Design) -> None:
+        """p, the static symbols θ, the step d and the period T = d/v of the design."""
+        m = self.model
+        names = m.params.symbol_names()
+        if sorted(names) != sorted(design.free_names + design.parameters):
+            raise GaitError(f"params: the model's symbols {names} are not the design's free fields "
+                            f"{list(design.free_names)} and parameters {list(design.parameters)}")
+        syms = dict(zip(names, ca.vertsplit(m.parameter_symbols))) if names else {}
+        self.m = BoundModel(m)
+        base = ca.SX.sym("p", N_PARAMS)
+        self.prm = ca.vertcat(base, *[syms[n] for n in design.parameters])
+        self.n_params = N_PARAMS + len(design.parameters)
+        self.speed, self.step, self.weights = base[0], base[1], base[2:8]
+        self.theta, names = [], []
+        if design.free:
+            self.theta.append(ca.vertcat(*[syms[n] for n in design.free_names]))
+            names.append("robot")
+        if design.step is not None:
+            self.step = ca.SX.sym("d")
+            self.theta.append(self.step)
+            names.append("step")
+        self.static_names = tuple(names)
+        self.static_variables = design.static_variables()
+        self.period_static = ("step",) if design.step is not None else ()
+        self.period = ca.Function("period", [self.prm] + ([self.step] if self.period_static else []),
+                                  [self.step / self.speed])
+
+    def numeric_inputs(self, task: StepTask) -> list[np.ndarray]:
+        """[p, θ…] of ``task`` with θ at the design's guess (θ_step = task.step): the
+        inputs after (y, v, a) of a chart's state map, for numeric evaluation."""
+        theta = [v.vector(v.guess) for v in self.static_variables]
+        if self.design.step is not None:
+            theta[-1] = np.array([task.step])
+        return [self.nlp_parameters(task)] + theta
+
+    def symbol_values(self, task: StepTask) -> np.ndarray:
+        """The model's parameter symbols at the design's guess and the task's NLP
+        parameters, in :attr:`BipedModel.parameter_symbols` order (empty when numeric)."""
+        given = dict(task.robot)
+        return np.array([given.get(n, float(getattr(self.design.base, n)))
+                         for n in self.model.params.symbol_names()])
+
     # -------------------------------------------------------------- pieces
     def chart(self, spec: PhaseSpec) -> Chart:
         """The chart of a phase's contact set (built once per contact set)."""
         cs = spec.contacts
         if cs not in self._charts:
-            self._charts[cs] = make_chart(self.model, cs, self.prm, self.step)
+            self._charts[cs] = make_chart(self.m, cs, [self.prm, *self.theta], self.step)
         return self._charts[cs]
 
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
         """Per phase name: (indices in X of its coordinates y, (y, ẏ, ÿ) → (X, Ẋ, Ẍ)) at step
         length ``step`` [m] (the configuration does not depend on the speed)."""
-        p = np.concatenate([[1.0, step], np.ones(NU)])
+        inputs = self.numeric_inputs(StepTask(1.0, step))
         out = {}
         for spec in self.gait.phases:
             ch = self.chart(spec)
             fn = ca.Function(f"state_map_{spec.name}", [ch.y, ch.v, ch.a],
-                             ch.state_map(ch.y, ch.v, ch.a, p), ["y", "v", "a"], ["X", "dX", "ddX"])
+                             ch.state_map(ch.y, ch.v, ch.a, *inputs), ["y", "v", "a"], ["X", "dX", "ddX"])
             out[spec.name] = (ch.coords, fn)
         return out
 
     def fit_controls(self, guess: Guess, task: StepTask) -> Guess:
         """The guess with controls of this NLP's width: torques only (cut), or torques and
         the power split of the energy criterion, P± = max(±Γi·φ̇i, 0) (computed)."""
-        p, phases = self.nlp_parameters(task), []
+        inputs, pv, phases = self.numeric_inputs(task), self.symbol_values(task), []
         for spec, pg in zip(self.gait.phases, guess.phases):
             u = pg.values["u"]
             if u.shape[1] != self.nu:
@@ -126,16 +176,22 @@ class GaitBuilder:
                 if self.nu > NU:
                     state_map, power = self.chart(spec).state_map, np.empty_like(G)
                     for k in range(len(pg.s)):
-                        X, dX, _ = state_map(pg.values["y"][k], pg.values["v"][k], pg.values["a"][k], p)
-                        power[k] = G[k] * np.array(self.model.B(X).T @ dX).ravel()
+                        X, dX, _ = state_map(pg.values["y"][k], pg.values["v"][k], pg.values["a"][k], *inputs)
+                        B = self.model.B(X, pv) if pv.size else self.model.B(X)
+                        power[k] = G[k] * np.array(B.T @ dX).ravel()
                     G = np.hstack([G, np.maximum(power, 0), np.maximum(-power, 0)])
                 pg = PhaseGuess(pg.s, dict(pg.values, u=G), pg.duration)
             phases.append(pg)
         return Guess(phases, guess.lambdas, guess.label, static=guess.static)
 
     def nlp_parameters(self, task: StepTask) -> np.ndarray:
-        """p = (v, d, w1 … w6) of a task."""
-        return np.concatenate([[task.speed, task.step], self.cost_weights(task.cost)])
+        """p = (v, d, w1 … w6, the NLP-parameter fields' values) of a task."""
+        given = dict(task.robot)
+        unknown = [n for n in given if n not in self.design.parameters]
+        if unknown:
+            raise GaitError(f"params: {unknown[0]} is not an NLP parameter of this builder")
+        values = [given.get(n, float(getattr(self.design.base, n))) for n in self.design.parameters]
+        return np.concatenate([[task.speed, task.step], self.cost_weights(task.cost), values])
 
     def _wrench_constraints(self, name: str, F: ca.SX, args: list) -> list[Constraint]:
         """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M);
@@ -164,10 +220,21 @@ class GaitBuilder:
         if family(cost) != family(self.cost):
             raise GaitError(f"cost: {cost!r} needs another NLP than {self.cost!r}")
         w = np.ones(NU)
-        if cost == "joint-torque" and self.model.knee == "RK":
+        if self._knee_ratio() is not None:  # the ratio is in the expressions
+            if cost != self.cost:
+                raise GaitError(f"cost: with symbolic radii the NLP serves {self.cost!r} only")
+        elif cost == "joint-torque" and self.model.knee == "RK":
             p = self.model.params
             w[[1, 4]] = (p.r1 / (p.r1 + p.r2)) ** 2
         return w
+
+    def _knee_ratio(self) -> ca.SX | None:
+        """(r1/(r1+r2))², the RK knee's joint-over-motor torque ratio squared, as an SX
+        expression when a radius is symbolic (None otherwise)."""
+        p = self.model.params
+        if self.model.knee != "RK" or not any(isinstance(r, ca.SX) for r in (p.r1, p.r2)):
+            return None
+        return (p.r1 / (p.r1 + p.r2)) ** 2
 
     def running_cost(self, chart: Chart) -> tuple[ca.SX, ca.SX]:
         """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
@@ -181,6 +248,9 @@ class GaitBuilder:
                  joint does not move
         """
         d, u, w = self.step, self.torque, self.weights
+        ratio = self._knee_ratio()
+        if ratio is not None and self.cost == "joint-torque":
+            w = ca.vertcat(w[0], w[1] * ratio, w[2], w[3], w[4] * ratio, w[5])
         if family(self.cost) == "quadratic":
             terms = w * u**2 / d
         else:
@@ -192,8 +262,8 @@ class GaitBuilder:
         """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
         velocities [m/s]."""
         Xs = ca.SX.sym("Xs", 9)
-        rows = [ca.jacobian(self.model.point(n)(Xs)[1], Xs) for n in points]
-        return ca.Function("vertical_rates", [Xs], [ca.vertcat(*rows)])
+        rows = [ca.jacobian(self.m.point(n)(Xs)[1], Xs) for n in points]
+        return ca.Function("vertical_rates", [Xs, self.prm, *self.theta], [ca.vertcat(*rows)])
 
     def _swing_clearance(self, spec: PhaseSpec, side: str, args: list, heights: ca.SX) -> Constraint:
         """heights − h_min(σ) ≥ 0 (:meth:`Constraints.required_clearance`), a timed
@@ -205,7 +275,7 @@ class GaitBuilder:
         before = sum((tau[j] for j in swing if j < k), ca.SX(0))
         sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
         need = self.gait.constraints.required_clearance(sigma)
-        fn = ca.Function(f"swing_clearance_{side}", args + [s, tau], [heights - need])
+        fn = ca.Function(f"swing_clearance_{side}", args[:6] + [s, tau] + args[6:], [heights - need])
         return Constraint(f"swing_clearance_{side}", fn, 0.0, timed=True)
 
     # -------------------------------------------------------------- phases
@@ -213,7 +283,7 @@ class GaitBuilder:
         """Σ Acᵀ·F of the feet on the ground, and their constraints: wrenches admissible,
         the points of each foot off the ground above it (clearance for a swinging foot),
         and a closed double support within reach."""
-        m, c, p, cs = self.model, self.gait.constraints, self.model.params, spec.contacts
+        m, c, p, cs = self.m, self.gait.constraints, self.model.params, spec.contacts
         generalized, cons, k = ca.SX.zeros(9), [], 0
         for side, size in zip(SIDES, cs.force_sizes):
             mode, F = cs.mode(side), f[k:k + size]
@@ -245,6 +315,14 @@ class GaitBuilder:
                                    -c.joint_range, c.joint_range))
         return cons
 
+    def _design_rules(self, spec: PhaseSpec, args: list) -> list[Constraint]:
+        """The design's geometric rules and total mass (:meth:`Design.rules`), at the
+        first phase's start node only (they hold over the whole step)."""
+        if spec is not self.gait.phases[0]:
+            return []
+        return [Constraint(name, ca.Function(f"design_{k}", args, [expr]), lo, hi, where="start")
+                for k, (name, expr, lo, hi) in enumerate(self.design.rules(self.model.params))]
+
     def _mesh(self, spec: PhaseSpec, intervals: int) -> tuple[float, ...]:
         fine = max(1, intervals // 4)
         first = fine if spec.start_grading != 1 and intervals >= 2 * fine + 1 else 0
@@ -253,14 +331,14 @@ class GaitBuilder:
 
     def phase(self, spec: PhaseSpec, intervals: int) -> tuple[Phase, ca.Function]:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function."""
-        m, c = self.model, self.gait.constraints
+        m, c = self.m, self.gait.constraints
         ch = self.chart(spec)
         X, dX, ddX, u = ch.X, ch.dX, ch.ddX, self.torque
         f = ca.SX.sym("f", sum(spec.contacts.force_sizes))
-        args = [ch.y, ch.v, ch.a, self.u, f, self.prm]
+        args = [ch.y, ch.v, ch.a, self.u, f, self.prm, *self.theta]
         generalized, cons = self._contact_constraints(spec, X, f, args)
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - generalized
-        cons += self._joint_constraints(X, args)
+        cons += self._joint_constraints(X, args) + self._design_rules(spec, args)
         L, terms = self.running_cost(ch)
         dyn = ca.Function(f"dyn_{spec.name}", args, [res])
         cost = ca.Function(f"L_{spec.name}", args, [L])
@@ -275,7 +353,7 @@ class GaitBuilder:
         elif c.torque_bound is not None:
             bounds["u"] = (-tau, tau)
         phase = Phase(spec.name, ch.ny, self.nu, f.numel(), dyn, cost, intervals, duration, tuple(cons),
-                      bounds, self._mesh(spec, intervals))
+                      bounds, self._mesh(spec, intervals), self.static_names)
         return phase, ca.Function(f"terms_{spec.name}", args, [terms])
 
     # --------------------------------------------------------- transitions
@@ -292,13 +370,14 @@ class GaitBuilder:
         if imp is not None:
             return self._impact(name, imp, ca_, cb)
         if ca_ is cb:
-            return Transition.continuous(name, cb.ny, N_PARAMS)
+            return Transition.continuous(name, cb.ny, self.n_params)
         ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
-        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
+        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm, *self.theta)
         idx = list(cb.coords)
         res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
-        return Transition(name, ca.Function(name, [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm], [res]))
+        args = [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm, *self.theta]
+        return Transition(name, ca.Function(name, args, [res]), static=self.static_names)
 
     def _touchdown(self, imp: Impact, Xm: ca.SX) -> ca.SX:
         """What becomes fixed at the impact, at X⁻: a new contact at its anchor (the right
@@ -306,7 +385,7 @@ class GaitBuilder:
         heel or toe stance that comes down flat."""
         if not imp.new_contact:
             return Xm[FOOT[imp.side]]
-        m, p = self.model, self.model.params
+        m, p = self.m, self.model.params
         x0 = self.step if imp.closing else 0.0
         target = ca.vertcat(*anchor(p, imp.side, imp.mode, x0))
         res = m.contact_point(imp.side, imp.mode)(Xm) - target
@@ -318,16 +397,16 @@ class GaitBuilder:
         hold at Ẋ⁺ by construction of the next chart, so they are not imposed.  Λ is
         admissible for each contact, the landing points arrive from above and the points
         that leave move up."""
-        m, c = self.model, self.gait.constraints
+        m, c = self.m, self.gait.constraints
         ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
-        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm)
-        _, dXp, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm)
+        Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm, *self.theta)
+        _, dXp, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm, *self.theta)
         relabel = self.P if imp.closing else np.eye(9)
         dXp, Xp = relabel @ dXp, relabel @ Xm  # post-impact velocity in the pre-impact labels
         after = imp.after
         lam = ca.SX.sym("lam", sum(after.force_sizes))
-        args = [ym, vm, yp, vp, lam, self.prm]
+        args = [ym, vm, yp, vp, lam, self.prm, *self.theta]
         momentum, cons, k = m.D(Xm) @ (dXp - dXm), [], 0
         for side, size in zip(SIDES, after.force_sizes):
             if size:
@@ -336,10 +415,11 @@ class GaitBuilder:
             k += size
         if imp.leaving and c.liftoff_up:
             rates = self._vertical_rates(tuple(f"{n}_{other(imp.side)}" for n in imp.leaving))
-            cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm) @ dXp]), 0.0))
+            cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm, self.prm, *self.theta) @ dXp]), 0.0))
         if c.landing_down:
             rates = self._vertical_rates(tuple(f"{n}_{imp.side}" for n in imp.landing))
-            cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm) @ dXm]),
+            cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm, self.prm, *self.theta) @ dXm]),
                                    -np.inf, 0.0))
         eqs = [self._touchdown(imp, Xm), yp - Xp[list(cb.coords)], momentum]
-        return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons))
+        return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
+                          self.static_names)

@@ -37,8 +37,9 @@ class Chart:
     coords : indices in X = [q0 … q6, xH, zH] of the coordinates y (so ẏ and ÿ are the
         same components of Ẋ and Ẍ)
     y, v, a : the SX symbols of y, ẏ, ÿ
-    X, dX, ddX : X(y), Ẋ and Ẍ as SX expressions of (y, v, a) and the NLP parameters p
-    state_map : Function (y, v, a, p) → (X, dX, ddX)
+    X, dX, ddX : X(y), Ẋ and Ẍ as SX expressions of (y, v, a), the NLP parameters p and
+        the static vectors θ… (a design's free fields, a free step; none by default)
+    state_map : Function (y, v, a, p, θ…) → (X, dX, ddX)
     """
 
     contacts: ContactSet
@@ -85,9 +86,11 @@ def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX
     return ca.vertcat(*q, ankles["L"] - leg_offset(p, model.knee, q[2], q[1]))
 
 
-def make_chart(model: BipedModel, contacts: ContactSet, prm: ca.SX, step: ca.SX) -> Chart:
-    """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``step`` is the step
-    length as an expression of the NLP parameters ``prm``."""
+def make_chart(model: BipedModel, contacts: ContactSet, inputs: list, step: ca.SX) -> Chart:
+    """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``inputs`` are the
+    symbols [p, θ…] after (y, v, a) of the state map, ``step`` the step length as an
+    expression of them.  ``model`` has numeric parameters, or is a
+    :class:`gaits.design.BoundModel` whose symbols are among ``inputs``."""
     n = len(contacts.coordinates)
     y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
     X = configuration(model, contacts, step, y)
@@ -95,6 +98,6 @@ def make_chart(model: BipedModel, contacts: ContactSet, prm: ca.SX, step: ca.SX)
     dX = J @ v
     ddX = J @ a + ca.jtimes(dX, y, v)
     name = f"L{contacts.L}_R{contacts.R}"
-    fn = ca.Function(f"state_map_{name}", [y, v, a, prm], [X, dX, ddX], ["y", "v", "a", "p"],
-                     ["X", "dX", "ddX"])
+    names = ["y", "v", "a", "p"] + [f"theta{k}" for k in range(len(inputs) - 1)]
+    fn = ca.Function(f"state_map_{name}", [y, v, a, *inputs], [X, dX, ddX], names, ["X", "dX", "ddX"])
     return Chart(contacts, contacts.coordinates, y, v, a, X, dX, ddX, fn)

@@ -39,7 +39,7 @@ def leg_ik(hip: np.ndarray, ankle: np.ndarray, l_thigh: float, l_shin: float) ->
 
 def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: int = 41) -> Guess:
     """A guess for every phase of the builder's gait, sampled at ``n`` points per phase."""
-    p, gait = builder.model.params, builder.gait
+    p, gait = builder.design.base, builder.gait
     d, T = task.step, task.period
     leg = p.l1 + p.l2
     z_hip = p.hp + np.sqrt(max((shape.extension * leg) ** 2 - (d / 2) ** 2, (0.5 * leg) ** 2))

@@ -12,7 +12,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from gaits.builder import N_PARAMS, GaitBuilder, StepTask, force_sizes
+from gaits.builder import GaitBuilder, StepTask, force_sizes
 from gaits.definitions import Gait
 from gaits.guess import STARTS, GuessShape, kinematic_guess
 from models import BipedModel
@@ -74,7 +74,8 @@ def build_problem(builder: GaitBuilder, intervals: int, method: str) -> MultiPha
     transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % n]}", gait.phases[i],
                                       gait.phases[(i + 1) % n]) for i, t in enumerate(gait.transitions)]
     return MultiPhaseProblem(phases, transitions, make_transcription(method), period=builder.period,
-                             n_params=N_PARAMS, cyclic=True, cost_terms=terms)
+                             n_params=builder.n_params, cyclic=True, cost_terms=terms,
+                             static=builder.static_variables, period_static=builder.period_static)
 
 
 def _attempt(label: str, mesh: int, res: Result) -> dict:
@@ -103,11 +104,11 @@ class GaitSolver:
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
-                 ipopt: dict | None = None) -> None:
+                 ipopt: dict | None = None, design=None) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
-        self.builder = GaitBuilder(model, gait, cost)
+        self.builder = GaitBuilder(model, gait, cost, design)  # design: gaits.design.Design
         self._cache: dict[int, tuple[MultiPhaseProblem, ca.Function]] = {}
 
     def problem(self, intervals: int) -> tuple[MultiPhaseProblem, ca.Function]:

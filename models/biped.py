@@ -175,7 +175,7 @@ class BipedModel:
     def contact_point(self, side: str, mode: str) -> ca.Function:
         """X → contact point (2×1) [m] of foot ``side`` in ``mode``; the ankle for 'flat'."""
         pt = self._contact_coordinates(side, mode)[:2]
-        return self._function(f"contact_point_{side}_{mode}", [self._X], ["X"], [pt], ["p"])
+        return self._function(f"contact_point_{side}_{mode}", [self._X], ["X"], [pt], ["point"])
 
     def contact_jacobian(self, side: str, mode: str) -> ca.Function:
         """X → Ac: 3×9 ∂(ankle x, ankle z, foot angle)/∂X for 'flat', 2×9 ∂(point)/∂X otherwise.
