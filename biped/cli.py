@@ -112,21 +112,27 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    from biped.design_cli import design_from_args, design_model
     from biped.io import InputFileError, guess_from_csv, write_outputs
+    from gaits.design import concretize, design_report
     from gaits.solve import GaitSolver, default_intervals, refine
 
     t_start = time.perf_counter()
     params = _load_params(args.params)
     model = BipedModel(args.knee, params)
+    design = design_from_args(args, params)  # None without --free or --step free
+    step = design.step_guess if design and design.step else args.step
     gait = with_constraints(resolve_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
     out = _check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
     except InputFileError as exc:
         raise UsageError(f"--warm-start: {exc}") from None
-    intervals = args.intervals or default_intervals(args.speed, args.step)
-    solver = GaitSolver(model, gait, args.cost, args.method, intervals)
-    sol = solver.solve(args.speed, args.step, warm_start=warm)
+    intervals = args.intervals or default_intervals(args.speed, design.mesh_step(step) if design else step)
+    solver = GaitSolver(design_model(args.knee, params, design), gait, args.cost, args.method, intervals,
+                        design=design)
+    sol = solver.solve(args.speed, step, warm_start=warm)
+    sol = concretize(sol, design) if design else sol  # the numeric optimal robot and step
     if args.refine and sol.success:
         sols = refine(solver, sol, args.refine_tol)
         print(f"{'intervals':>9} {'cost':>12} {'change':>8} {'solve s':>8}  status")
@@ -137,6 +143,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         sol = sols[-1]
     name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
     extra = {"verified": False}  # a failed solve is not verified
+    if design:
+        extra["design"] = design_report(design, sol)
     if sol.success:
         from gaits.verify import verify_solution
         rep = verify_solution(sol)
@@ -145,7 +153,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     extra["wall_time"] = time.perf_counter() - t_start
     paths = write_outputs(sol, out, name, extra=extra)
     r = sol.result
-    print(f"{args.knee} {gait.name} v={args.speed:g} m/s d={args.step:g} m  {args.method} N={sol.task.intervals}")
+    print(f"{args.knee} {gait.name} v={args.speed:g} m/s d={sol.task.step:g} m  {args.method} N={sol.task.intervals}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
           f"  solve {r.solve_time:.2f} s  max violation {r.max_violation:.2e}")
     if "verification" in extra:
@@ -386,6 +394,7 @@ def add_clearance_option(s: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from biped.design_cli import add_design_options, step_or_free
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD
 
     parser = _Parser(prog="biped", description=__doc__, epilog=exitcodes.TABLE,
@@ -404,7 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gait", default="ss", metavar="NAME|FILE.toml",
                    help=f"a built-in gait ({', '.join(GAITS)}; `biped gaits` lists them) or a gait file")
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75, help="mean speed [m/s]")
-    s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
+    s.add_argument("--step", type=step_or_free, default=0.5, metavar="M|free",
+                   help="step length [m], or 'free' to optimize it (see --step-bounds)")
+    add_design_options(s)
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
     add_intervals_option(s, f"mesh intervals per step (default {DEFAULT_INTERVALS}, more for step times "
                             "over 0.67 s so that the mean interval stays at most 16.7 ms)")

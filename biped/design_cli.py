@@ -1,0 +1,111 @@
+"""``biped solve --free FIELDS [--bounds …] [--step free --step-bounds LB:UB]``: the robot's
+design fields and the step length optimized with the gait (:mod:`gaits.design`).
+
+Bad input raises :class:`biped.cli.UsageError`-like errors through ``usage``, one line
+naming the option.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+from gaits.design import DEFAULT_BOUNDS_HELP, DESIGN_FIELDS, RADII, Design
+from models import BipedModel, ParameterError, RobotParams
+
+DEFAULT_STEP_BOUNDS = (0.2, 1.0)  # [m]
+FREE_HELP = ("robot fields optimized with the gait, comma-separated: r1, r2, the lengths l1 l2, the COM "
+             "positions s1 s2 s3 sx sz, the foot hp lp Lp, masses m0…m3 and inertias I0…I3 (the "
+             f"total mass held); not g or l3.  {DEFAULT_BOUNDS_HELP}; r1 < l1, r2 < l2, s1 < l1, "
+             "s2 < l2 and lp < Lp are kept")
+
+
+def step_or_free(text: str) -> float | str:
+    """``--step``: a length [m] > 0, or 'free' (a decision variable)."""
+    if text.strip().lower() == "free":
+        return "free"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--step: expected a number or 'free', got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"--step: expected a finite number > 0 or 'free', got {text!r}")
+    return value
+
+
+def add_design_options(s: argparse.ArgumentParser) -> None:
+    """--free, --bounds and --step-bounds of ``biped solve``."""
+    s.add_argument("--free", metavar="F1,F2", help=FREE_HELP)
+    s.add_argument("--bounds", metavar="F=LB:UB,…", help="bounds of the --free fields [SI] (default: "
+                   "from the geometry, above), e.g. r1=0.01:0.15,r2=0.01:0.10")
+    s.add_argument("--step-bounds", metavar="LB:UB", help="bounds of the step length with --step free [m] "
+                   f"(default {DEFAULT_STEP_BOUNDS[0]:g}:{DEFAULT_STEP_BOUNDS[1]:g}; the solve starts at "
+                   "their middle, and the mesh follows the default rule at the upper bound)")
+
+
+def _range(option: str, text: str) -> tuple[float, float]:
+    try:
+        lb, ub = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise ParameterError(f"{option}: expected LB:UB, got {text!r}") from None
+    if not (math.isfinite(lb) and math.isfinite(ub) and 0 < lb < ub):
+        raise ParameterError(f"{option}: expected finite 0 < LB < UB, got {text!r}")
+    return lb, ub
+
+
+def parse_free(text: str, knee: str) -> tuple[str, ...]:
+    """The --free field names: known design fields, each once; radii only with RK."""
+    names = tuple(n.strip() for n in text.split(","))
+    for name in names:
+        if not name:
+            raise ParameterError(f"--free: empty field name in {text!r}")
+        if name not in DESIGN_FIELDS:
+            why = ("fixed (g is physics, l3 is for drawing only)" if name in RobotParams.field_names()
+                   else "unknown field")
+            raise ParameterError(f"--free: {name}: {why}; allowed: {', '.join(DESIGN_FIELDS)}")
+        if name in RADII and knee != "RK":
+            raise ParameterError(f"--free: {name} is a rolling-knee radius, --knee {knee} has none")
+    if len(set(names)) != len(names):
+        raise ParameterError(f"--free: a field is named twice in {text!r}")
+    return names
+
+
+def parse_bounds(text: str, free: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    """--bounds 'F=LB:UB,…' of free fields."""
+    out = {}
+    for item in text.split(","):
+        name, sep, rng = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ParameterError(f"--bounds: expected F=LB:UB, got {item!r}")
+        if name not in free:
+            raise ParameterError(f"--bounds: {name} is not among the --free fields ({', '.join(free) or 'none'})")
+        if name in out:
+            raise ParameterError(f"--bounds: {name} is bounded twice")
+        out[name] = _range(f"--bounds: {name}", rng.strip())
+    return out
+
+
+def design_from_args(args: argparse.Namespace, params: RobotParams) -> Design | None:
+    """The Design of ``biped solve``'s --free/--bounds/--step free/--step-bounds, or None
+    without them; ParameterError (exit 2) naming the option on bad input."""
+    free_step = args.step == "free"
+    if args.step_bounds is not None and not free_step:
+        raise ParameterError("--step-bounds: needs --step free")
+    if args.bounds is not None and not args.free:
+        raise ParameterError("--bounds: needs --free")
+    if not args.free and not free_step:
+        return None
+    if args.refine:
+        raise ParameterError("--refine: not supported with --free or --step free yet")
+    free = parse_free(args.free, args.knee) if args.free else ()
+    bounds = parse_bounds(args.bounds, free) if args.bounds else {}
+    step = _range("--step-bounds", args.step_bounds) if args.step_bounds else DEFAULT_STEP_BOUNDS
+    try:
+        return Design.make(params, free, bounds, step=step if free_step else None)
+    except ParameterError as exc:
+        raise ParameterError(f"--bounds: {exc}") from None
+
+
+def design_model(knee: str, params: RobotParams, design: Design | None) -> BipedModel:
+    """The model to solve: numeric, or with the design's fields as symbols."""
+    return BipedModel(knee, design.symbolic_params() if design and design.symbolic else params)
