@@ -138,7 +138,7 @@ class Design:
         names, free, out = set(self.free_names + self.parameters), set(self.free_names), []
         for a, b in ORDERED:  # one free side and a fixed other: its bounds keep the order
             if {a, b} <= names and {a, b} & free:
-                out.append((f"{a}<{b}", getattr(params, a) - getattr(params, b), -np.inf, -GAP))
+                out.append((f"{a}_below_{b}", getattr(params, a) - getattr(params, b), -np.inf, -GAP))
         if names & set(MASSES):
             out.append(("total_mass", params.total_mass - float(self.base.total_mass), 0.0, 0.0))
         return out
