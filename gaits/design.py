@@ -160,10 +160,14 @@ def _check_box(name: str, lb: float, ub: float, base: RobotParams, box: dict) ->
 
 def optimal_params(design: Design, static: dict, values: dict | None = None) -> RobotParams:
     """The numeric robot at the solve's θ_robot (``static["robot"]``) and the NLP
-    parameters' ``values`` {field: value} (default: the base's)."""
+    parameters' ``values`` {field: value} (default: the base's).  θ is clipped to its
+    bounds: Ipopt relaxes them by 1e-8 (relative), and a design on a bound should read
+    as the bound."""
     changes = dict(values or {})
     if design.free:
-        changes.update(zip(design.free_names, map(float, np.asarray(static["robot"]).ravel())))
+        theta = np.asarray(static["robot"], float).ravel()
+        lb, ub = (np.array([b[k] for _, b in design.free]) for k in (0, 1))
+        changes.update(zip(design.free_names, map(float, np.clip(theta, lb, ub))))
     return design.base.replace(**changes)
 
 
@@ -191,7 +195,8 @@ def concretize(sol, design: Design, values: dict | None = None):
     model = BipedModel(sol.model.knee, params)
     task = sol.task
     if design.step is not None:
-        task = dataclasses.replace(task, step=float(np.asarray(static["step"]).ravel()[0]))
+        d = float(np.clip(np.asarray(static["step"]).ravel()[0], *design.step))
+        task = dataclasses.replace(task, step=d)
     builder = GaitBuilder(model, sol.gait, sol.builder.cost)
     return dataclasses.replace(sol, model=model, task=task, builder=builder)
 
