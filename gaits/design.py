@@ -186,14 +186,15 @@ def active_bounds(design: Design, params: RobotParams, step: float | None = None
 
 def concretize(sol, design: Design, values: dict | None = None):
     """The solution on the numeric optimal robot: a numeric model and builder, the task at
-    the optimal step; the Result itself is unchanged (its charts' coordinates are the
+    the optimal step, the NLP parameters at ``values`` (default: the task's); the Result
+    itself is unchanged (its charts' coordinates are the
     same for every robot)."""
     from gaits.builder import GaitBuilder
 
     static = sol.result.static
-    params = optimal_params(design, static, values)
+    params = optimal_params(design, static, dict(sol.task.robot) if values is None else values)
     model = BipedModel(sol.model.knee, params)
-    task = sol.task
+    task = dataclasses.replace(sol.task, robot=())  # numeric now
     if design.step is not None:
         d = float(np.clip(np.asarray(static["step"]).ravel()[0], *design.step))
         task = dataclasses.replace(task, step=d)

@@ -118,14 +118,15 @@ class GaitSolver:
         return self._cache[intervals]
 
     def solve(self, speed: float, step: float, warm_start: Guess | None = None,
-              cost: str | None = None) -> GaitSolution:
+              cost: str | None = None, robot: tuple = ()) -> GaitSolution:
         """Minimum-cost periodic gait at mean speed ``speed`` [m/s] and step ``step`` [m].
 
         ``cost`` may name another criterion of the same family (torque, joint-torque),
-        solved with the same NLP and other joint weights.
+        solved with the same NLP and other joint weights; ``robot`` gives the values of
+        the design's NLP-parameter fields, ((field, value), …).
         """
         cost = cost or self.cost
-        task = StepTask(speed, step, cost, self.intervals)
+        task = StepTask(speed, step, cost, self.intervals, tuple(robot))
         b, attempts = self.builder, []
         p = b.nlp_parameters(task)
         fine, fine_solver = self.problem(self.intervals)
