@@ -37,8 +37,8 @@ def main() -> None:
     a = ap.parse_args()
     base, gait = RobotParams.default(), get_gait("ss")
     design = Design.make(base, parameters=(a.param,))
-    solver = (lambda: GaitSolver(BipedModel(a.knee, design.symbolic_params()), gait,
-                                               intervals=a.intervals, design=design))()
+    solver = GaitSolver(BipedModel(a.knee, design.symbolic_params()), gait, intervals=a.intervals,
+                        design=design)
     rows, prev = [], None
     for v in a.values:
         model = BipedModel(a.knee, base.replace(**{a.param: v}))
