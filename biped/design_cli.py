@@ -15,7 +15,7 @@ from models import BipedModel, ParameterError, RobotParams
 DEFAULT_STEP_BOUNDS = (0.2, 1.0)  # [m]
 FREE_HELP = ("robot fields optimized with the gait, comma-separated: r1, r2, the lengths l1 l2, the COM "
              "positions s1 s2 s3 sx sz, the foot hp lp Lp, masses m0…m3 and inertias I0…I3 (the "
-             f"total mass held); not g or l3.  {DEFAULT_BOUNDS_HELP}; r1 < l1, r2 < l2, s1 < l1, "
+             f"total mass held); not g or l3; {DEFAULT_BOUNDS_HELP}; r1 < l1, r2 < l2, s1 < l1, "
              "s2 < l2 and lp < Lp are kept")
 
 
