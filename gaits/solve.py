@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from gaits.builder import N_PARAMS, GaitBuilder, StepTask, force_sizes
+from gaits.builder import GaitBuilder, StepTask, force_sizes
 from gaits.definitions import Gait
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from models import BipedModel
@@ -134,7 +134,8 @@ def build_problem(builder: GaitBuilder, mesh: Mesh, method: str) -> MultiPhasePr
     transitions = [builder.transition(t, f"{names[i]}_to_{names[(i + 1) % n]}", gait.phases[i],
                                       gait.phases[(i + 1) % n]) for i, t in enumerate(gait.transitions)]
     return MultiPhaseProblem(phases, transitions, make_transcription(method), period=builder.period,
-                             n_params=N_PARAMS, cyclic=True, cost_terms=terms)
+                             n_params=builder.n_params, cyclic=True, cost_terms=terms,
+                             static=builder.static_variables, period_static=builder.period_static)
 
 
 #: A coarse optimum whose refinement on the requested mesh costs more than this much
@@ -196,11 +197,11 @@ class GaitSolver:
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
-                 ipopt: dict | None = None) -> None:
+                 ipopt: dict | None = None, design=None) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
-        self.builder = GaitBuilder(model, gait, cost)
+        self.builder = GaitBuilder(model, gait, cost, design)  # design: gaits.design.Design
         use_disk_cache(cache_directory(), salt=f"biped-gaits {_package_version()}")
         self._problems: dict[Mesh, MultiPhaseProblem] = {}
         self._solvers: dict[tuple, ca.Function] = {}
@@ -218,10 +219,10 @@ class GaitSolver:
         return self._problems[key], self._solvers[skey]
 
     def solve_on(self, mesh: Mesh, speed: float, step: float, guess: Guess,
-                 cost: str | None = None, ipopt: dict | None = None) -> GaitSolution:
+                 cost: str | None = None, ipopt: dict | None = None, robot: tuple = ()) -> GaitSolution:
         """One solve on ``mesh`` from ``guess`` (interpolated onto it), e.g. a refined mesh
         warm-started from the previous optimum, with ``ipopt`` options (e.g. :data:`NEAR_START`)."""
-        task = StepTask(speed, step, cost or self.cost, mesh_size(mesh))
+        task = StepTask(speed, step, cost or self.cost, mesh_size(mesh), tuple(robot))
         problem, solver = self.problem(mesh, ipopt)
         res = problem.solve(self.builder.fit_controls(guess, task), self.builder.nlp_parameters(task),
                             solver=solver)
@@ -229,16 +230,17 @@ class GaitSolver:
                             [_attempt(guess.label, task.intervals, res)])
 
     def solve(self, speed: float, step: float, warm_start: Guess | None = None,
-              cost: str | None = None) -> GaitSolution:
+              cost: str | None = None, robot: tuple = ()) -> GaitSolution:
         """Minimum-cost periodic gait at mean speed ``speed`` [m/s] and step ``step`` [m].
 
         ``cost`` may name another criterion of the same family (torque, joint-torque),
-        solved with the same NLP and other joint weights.
+        solved with the same NLP and other joint weights; ``robot`` gives the values of
+        the design's NLP-parameter fields, ((field, value), …).
         """
         cost = cost or self.cost
-        task = StepTask(speed, step, cost, self.intervals)
+        task = StepTask(speed, step, cost, self.intervals, tuple(robot))
         if warm_start is not None:
-            return self.solve_on(self.intervals, speed, step, warm_start, cost)
+            return self.solve_on(self.intervals, speed, step, warm_start, cost, robot=tuple(robot))
         attempts, events = [], []
         if self.gait.seed is not None:  # homotopy from another gait's optimum
             refined = [self._seeded(task, attempts, events)]
