@@ -1,8 +1,6 @@
 """Trajectory CSV and summary JSON of a gait, written atomically; CSV warm starts."""
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 
@@ -10,34 +8,17 @@ import numpy as np
 
 from gaits.builder import coordinates, force_sizes
 from gaits.definitions import Gait
-from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts, trajectory
+from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts
+from gaits.trajectory import (COLUMNS, DDX, DX, FORCES, TORQUES, InputFileError, Trajectory,  # noqa: F401
+                              read_columns)
 from models import COORDINATES, JOINTS, BipedModel
 from models._io import atomic_write_text
 from ocp.problem import Guess, PhaseGuess
 
-DX = [f"d{c}" for c in COORDINATES]
-DDX = [f"dd{c}" for c in COORDINATES]
-TORQUES = [f"G{i}" for i in range(1, 7)]
-FORCES = ["FLx", "FLz", "FLm", "FRx", "FRz", "FRm"]
-COLUMNS = ["t", "phase", "contact_L", "contact_R", *COORDINATES, *DX, *DDX, *TORQUES, *FORCES]
-
-
-class InputFileError(ValueError):
-    """A trajectory file (a warm start, or the CSV to verify) is unusable; the message names
-    the file and the problem."""
-
 
 def csv_text(sol: GaitSolution) -> str:
     """The trajectory as CSV text: one row per collocation point, in time order."""
-    tr = trajectory(sol)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMNS)
-    for k in range(len(tr["t"])):
-        nums = np.concatenate([tr["X"][k], tr["dX"][k], tr["ddX"][k], tr["G"][k], tr["FL"][k], tr["FR"][k]])
-        w.writerow([repr(float(tr["t"][k])), tr["phase"][k], tr["contact_L"][k], tr["contact_R"][k],
-                    *(repr(float(x)) for x in nums)])
-    return buf.getvalue()
+    return Trajectory.from_solution(sol).csv_text()
 
 
 def summary(sol: GaitSolution, extra: dict | None = None) -> dict:
@@ -91,40 +72,8 @@ def _jsonable(x):
     raise TypeError(f"not JSON serializable: {type(x)}")
 
 
-def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a trajectory CSV, validated; raises :class:`InputFileError`."""
-    path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: trajectory file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot read trajectory file ({exc})") from None
-    if not rows:
-        raise InputFileError(f"{path}: trajectory file is empty")
-    header, body = rows[0], rows[1:]
-    missing = [c for c in COLUMNS if c not in header]
-    if missing:
-        raise InputFileError(f"{path}: missing columns {', '.join(missing[:5])}"
-                             + (" …" if len(missing) > 5 else ""))
-    if len(body) < 4:
-        raise InputFileError(f"{path}: needs at least 4 rows to interpolate, got {len(body)}")
-    idx = {c: header.index(c) for c in COLUMNS}
-    data: dict[str, np.ndarray] = {}
-    for c in COLUMNS:
-        col = [r[idx[c]] if idx[c] < len(r) else "" for r in body]
-        if c in ("phase", "contact_L", "contact_R"):
-            data[c] = np.array(col)
-            continue
-        try:
-            vals = np.array([float(v) for v in col])
-        except ValueError:
-            raise InputFileError(f"{path}: column {c} has a non-numeric value") from None
-        if not np.all(np.isfinite(vals)):
-            raise InputFileError(f"{path}: column {c} has NaN or infinite values")
-        data[c] = vals
-    return data
+#: Columns of a trajectory CSV by name (:func:`gaits.trajectory.read_columns`).
+read_trajectory = read_columns
 
 
 def guess_from_csv(path: str | Path, gait: Gait, model: BipedModel) -> Guess:

@@ -1,0 +1,25 @@
+"""Gait definitions, the solver and the verification of periodic walking gaits.
+
+The curated API (``from gaits import …``)::
+
+    from models import BipedModel, RobotParams
+    from gaits import GAITS, solve_gait
+    sol = solve_gait(BipedModel("RK", RobotParams.default()), GAITS["ss"], speed=0.9, step=0.5)
+    report = sol.verify()            # re-simulation and margins: report.passed, report.figures
+    sol.trajectory.to_csv("rk.csv")  # a Trajectory: the rows, with what produced them
+
+Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
+"""
+from gaits.definitions import (COSTS, GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec,
+                               get_gait, with_constraints)
+from gaits.files import gait_from_dict, load_gait, resolve_gait
+from gaits.solve import (DEFAULT_INTERVALS, DEFAULT_METHOD, GaitSolution, GaitSolver, StepTask,
+                         default_intervals, refine, solve_gait)
+from gaits.trajectory import InputFileError, Trajectory
+from gaits.verify import THRESHOLDS, Report, verify, verify_solution
+
+__all__ = ["COSTS", "GAITS", "Constraints", "Gait", "GaitError", "PhaseSpec", "TransitionSpec",
+           "get_gait", "with_constraints", "gait_from_dict", "load_gait", "resolve_gait",
+           "DEFAULT_INTERVALS", "DEFAULT_METHOD", "GaitSolution", "GaitSolver", "StepTask",
+           "default_intervals", "refine", "solve_gait", "InputFileError", "Trajectory",
+           "THRESHOLDS", "Report", "verify", "verify_solution"]

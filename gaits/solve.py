@@ -48,6 +48,19 @@ class GaitSolution:
         """See :func:`trajectory`."""
         return _trajectory(self)
 
+    @cached_property
+    def trajectory(self):
+        """The rows as a :class:`gaits.trajectory.Trajectory`, with the knee, parameters,
+        speed, step, method and gait (in memory: ``sol.trajectory.to_csv(path)`` writes it)."""
+        from gaits.trajectory import Trajectory
+        return Trajectory.from_solution(self)
+
+    def verify(self, **kw):
+        """:func:`gaits.verify.verify_solution` of this solution: a ``Report`` with
+        ``passed``, ``failures`` and ``figures``; keyword arguments go to ``verify``."""
+        from gaits.verify import verify_solution
+        return verify_solution(self, **kw)
+
 
 def default_intervals(speed: float, step: float) -> int:
     """Mesh of a solve when none is asked for: DEFAULT_INTERVALS, or more for a longer
@@ -168,10 +181,23 @@ def refine(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,
     return sols
 
 
-def solve_gait(model: BipedModel, gait: Gait, task: StepTask, method: str = DEFAULT_METHOD,
+def solve_gait(model: BipedModel, gait: Gait, task: StepTask | None = None, method: str = DEFAULT_METHOD,
                warm_start: Guess | None = None, starts: tuple[GuessShape, ...] = STARTS,
-               coarse: int | None = None, ipopt: dict | None = None) -> GaitSolution:
-    """One-off :class:`GaitSolver` solve of ``task``; failures are returned, not raised."""
+               coarse: int | None = None, ipopt: dict | None = None, *, speed: float | None = None,
+               step: float | None = None, cost: str = "torque", intervals: int | None = None) -> GaitSolution:
+    """One-off :class:`GaitSolver` solve; failures are returned, not raised.
+
+    Give either ``task`` or ``speed`` [m/s] and ``step`` [m] (with ``cost`` and ``intervals``,
+    by default :func:`default_intervals`, as ``biped solve``)::
+
+        sol = solve_gait(BipedModel("RK"), GAITS["ss"], speed=0.9, step=0.5)
+    """
+    if task is None:
+        if speed is None or step is None:
+            raise ValueError("solve_gait: give a StepTask or both speed= and step=")
+        task = StepTask(speed, step, cost, intervals or default_intervals(speed, step))
+    elif speed is not None or step is not None or intervals is not None:
+        raise ValueError("solve_gait: give a StepTask or speed=/step=/intervals=, not both")
     solver = GaitSolver(model, gait, task.cost, method, task.intervals, coarse, starts, ipopt)
     return solver.solve(task.speed, task.step, warm_start)
 

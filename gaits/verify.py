@@ -30,6 +30,7 @@ from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
 from gaits.margins import impact_checks, row_margins
 from gaits.solve import GaitSolution, trajectory
+from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
 from ocp.transcription import make_transcription
 
@@ -47,37 +48,6 @@ PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
 #: BDF/Newton on the default gaits, in 0.55 s instead of 1.4 s).
 NONSTIFF = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
-
-
-@dataclass
-class Trajectory:
-    """Rows of a gait at its collocation points (as in the CSV)."""
-
-    t: np.ndarray
-    phase: np.ndarray
-    contact_L: np.ndarray
-    contact_R: np.ndarray
-    X: np.ndarray
-    dX: np.ndarray
-    ddX: np.ndarray
-    G: np.ndarray
-    FL: np.ndarray
-    FR: np.ndarray
-
-    @classmethod
-    def from_solution(cls, tr: dict) -> "Trajectory":
-        """From :func:`gaits.solve.trajectory`'s rows."""
-        return cls(tr["t"], tr["phase"], tr["contact_L"], tr["contact_R"], tr["X"], tr["dX"], tr["ddX"], tr["G"],
-                   tr["FL"], tr["FR"])
-
-    @classmethod
-    def from_columns(cls, d: dict) -> "Trajectory":
-        from models import COORDINATES
-        col = lambda names: np.column_stack([d[n] for n in names])  # noqa: E731
-        return cls(d["t"], d["phase"], d["contact_L"], d["contact_R"], col(COORDINATES),
-                   col([f"d{c}" for c in COORDINATES]), col([f"dd{c}" for c in COORDINATES]),
-                   col([f"G{i}" for i in range(1, 7)]),
-                   col(["FLx", "FLz", "FLm"]), col(["FRx", "FRz", "FRm"]))
 
 
 @dataclass
