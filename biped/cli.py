@@ -492,14 +492,29 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75)
     sweep_options(s, "results/sweep")
     s.set_defaults(func=cmd_sweep)
+    from biped.cli_tools import add_parsers
+    add_parsers(sub, positive_float, step_count)  # plot, resample
     for command in sub.choices.values():  # the exit codes in every command's --help
         command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter
     return parser
 
 
+#: Commands that draw figures; the command line draws them with Agg (files, no display).
+DRAWING = {"compare", "sweep", "replay", "plot"}
+
+
+def select_backend() -> None:
+    """Agg for the command line's figures: the one place a backend is picked (the library
+    never calls ``matplotlib.use``)."""
+    import matplotlib
+    matplotlib.use("Agg")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
+        if args.command in DRAWING:
+            select_backend()
         return args.func(args)
     except (UsageError, ParameterError, GaitError, ConnectionError) as exc:
         print(f"biped: error: {exc}", file=sys.stderr)

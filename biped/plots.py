@@ -1,38 +1,34 @@
-"""Figures of the CK-vs-RK comparison (matplotlib, Agg backend, PNG and GIF)."""
+"""Figures of the CK-vs-RK comparison (PNG and GIF), drawn by the functions of one gait's
+figures (:mod:`biped.figures_gait`) with a series per knee and criterion.
+
+Importing this module picks no matplotlib backend (``biped.cli`` does, for the command line).
+"""
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
-
-from biped.io import read_trajectory  # noqa: E402
-from models import COORDINATES, JOINTS, BipedModel  # noqa: E402
+from biped.figures_gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_figure,  # noqa: F401
+                                ground_reaction_figure, joint_angles_figure, plot_gait, states_gif,
+                                torques_figure)
+from biped.figures_gait import save_figure as _save
+from biped.figures_gait import walking_gif as _walking_gif
+from biped.io import read_trajectory
+from gaits.trajectory import Trajectory
+from models import COORDINATES, BipedModel
 
 STYLE = {("CK", "torque"): dict(color="tab:blue", label="CK"),
          ("RK", "torque"): dict(color="tab:red", label="RK, motor torque"),
          ("RK", "joint-torque"): dict(color="tab:orange", ls="--", label="RK, joint torque")}
-JOINT_LABELS = ["ankle L (stance)", "knee L (stance)", "hip L (stance)", "hip R (swing)",
-                "knee R (swing)", "ankle R (swing)"]
 
 
 def read_summary(path: Path) -> list[dict]:
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
 
 
 def cost_vs_speed(rows: list[dict], path: Path) -> Path:
@@ -66,142 +62,46 @@ def cost_vs_speed(rows: list[dict], path: Path) -> Path:
     return _save(fig, path)
 
 
-def _load(out: Path, rows: list[dict], knee: str, criterion: str, speed: float) -> dict | None:
+def _load(out: Path, rows: list[dict], knee: str, criterion: str, speed: float) -> Trajectory | None:
+    """The solved trajectory of the row nearest ``speed`` [m/s] (with its JSON, if beside it)."""
     cands = [r for r in rows if r["knee"] == knee and r["criterion"] == criterion and r["success"] == "True"]
     if not cands:
         return None
     r = min(cands, key=lambda r: abs(float(r["speed"]) - speed))
-    return read_trajectory(out / r["csv"]) | {"speed": float(r["speed"])}
+    return dataclasses.replace(Trajectory.from_csv(out / r["csv"]), speed=float(r["speed"]))
 
 
-def _over_step(rows, out, speed, path, title, ylabel, series_fn, labels):
-    fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
-    for key in STYLE:
-        data = _load(out, rows, *key, speed)
-        if data is None:
-            continue
-        s = data["t"] / data["t"][-1]
-        for j, ax in enumerate(axes.flat):
-            ax.plot(s, series_fn(data, j), **STYLE[key])
-    for j, ax in enumerate(axes.flat):
-        ax.set_title(labels[j], fontsize=10)
-        ax.grid(alpha=0.3)
-        if j >= 3:
-            ax.set_xlabel("fraction of the step [-]")
-        if j % 3 == 0:
-            ax.set_ylabel(ylabel)
-    axes.flat[0].legend(fontsize=8)
-    fig.suptitle(f"{title} at v = {speed:g} m/s")
-    return _save(fig, path)
+def _series(out: Path, rows: list[dict], speed: float) -> list[tuple[Trajectory, dict]]:
+    return [(tr, style) for key, style in STYLE.items()
+            if (tr := _load(out, rows, *key, speed)) is not None]
 
 
 def torques(rows, out: Path, speed: float, path: Path) -> Path:
-    return _over_step(rows, out, speed, path, "Motor torques over one step", "Γ [N·m]",
-                      lambda d, j: d[f"G{j + 1}"], JOINT_LABELS)
+    """Motor torques over one step, every knee and criterion at ``speed`` [m/s]."""
+    return _save(torques_figure(_series(out, rows, speed), f"Motor torques over one step at v = {speed:g} m/s"),
+                 path)
 
 
 def joint_angles(rows, out: Path, speed: float, path: Path) -> Path:
-    pairs = [(1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5)]
-    return _over_step(rows, out, speed, path, "Joint angles θ over one step", "θ [rad]",
-                      lambda d, j: d[f"q{pairs[j][0]}"] - d[f"q{pairs[j][1]}"], JOINT_LABELS)
+    """Joint angles over one step, every knee and criterion at ``speed`` [m/s]."""
+    return _save(joint_angles_figure(_series(out, rows, speed), f"Joint angles θ over one step at v = {speed:g} m/s"),
+                 path)
 
 
 def ground_reaction(rows, out: Path, speed: float, path: Path, hp: float) -> Path:
-    """Stance-foot forces and the centre of pressure ξ = (M − hp·Fx)/Fz."""
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    for key in STYLE:
-        data = _load(out, rows, *key, speed)
-        if data is None:
-            continue
-        s = data["t"] / data["t"][-1]
-        st = STYLE[key]
-        a1.plot(s, data["FLz"], **st)
-        a1.plot(s, data["FLx"], color=st["color"], ls=":")
-        a2.plot(s, (data["FLm"] - hp * data["FLx"]) / data["FLz"], **st)
-    a1.set_title("stance foot force: Fz (solid), Fx (dotted)")
-    a1.set_ylabel("F [N]")
-    a2.set_title("centre of pressure ξ ahead of the ankle")
-    a2.set_ylabel("ξ [m]")
-    for a in (a1, a2):
-        a.set_xlabel("fraction of the step [-]")
-        a.grid(alpha=0.3)
-    a1.legend(fontsize=8)
-    fig.suptitle(f"Ground reaction at v = {speed:g} m/s")
-    return _save(fig, path)
+    """Foot forces and the centre of pressure ξ = (M − hp·Fx)/Fz at ``speed`` [m/s]."""
+    return _save(ground_reaction_figure(_series(out, rows, speed), hp, f"Ground reaction at v = {speed:g} m/s"),
+                 path)
 
 
-def _segments(model: BipedModel, X: np.ndarray) -> list[np.ndarray]:
-    pts = {n: np.array(v).ravel() for n, v in zip(model.points.name_out(), model.points(X))}
-    chains = [["trunk_top", "hip"], ["hip", "knee_L", "ankle_L", "heel_L", "toe_L", "ankle_L"],
-              ["hip", "knee_R", "ankle_R", "heel_R", "toe_R", "ankle_R"]]
-    return [np.array([pts[n] for n in c]) for c in chains]
+def chronophotography(model: BipedModel, data: Trajectory, path: Path, frames: int = 12) -> Path:
+    """:func:`biped.figures_gait.chronophotography_figure`, written to ``path``."""
+    return _save(chronophotography_figure(model, data, frames), path)
 
 
-def _states(data: dict) -> np.ndarray:
-    return np.column_stack([data[c] for c in COORDINATES])
-
-
-def chronophotography(model: BipedModel, data: dict, path: Path, frames: int = 12) -> Path:
-    """Stick figures of one step at evenly spaced instants, left leg blue, right leg red."""
-    X = _states(data)
-    fig, ax = plt.subplots(figsize=(9, 4))
-    for k in np.linspace(0, len(X) - 1, frames).astype(int):
-        alpha = 0.25 + 0.75 * k / (len(X) - 1)
-        for seg, color in zip(_segments(model, X[k]), ("k", "tab:blue", "tab:red")):
-            ax.plot(seg[:, 0], seg[:, 1], color=color, alpha=alpha, lw=1.5)
-    ax.axhline(0, color="0.4", lw=1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    ax.set_title(f"{model.knee}: one step at v = {data['speed']:g} m/s (later = darker)")
-    return _save(fig, path)
-
-
-def walking_gif(model: BipedModel, data: dict, step: float, path: Path, steps: int = 3) -> Path:
-    """Animated GIF of a few steps, built from one step by relabeling and shifting."""
-    X = _states(data)
-    P = np.array(model.relabel())
-    frames = []
-    stride = max(1, len(X) // 30)  # ~30 frames per step keep the GIF small and quick
-    for i in range(steps):
-        Xi = X if i % 2 == 0 else X @ P.T
-        Xi = Xi + np.r_[np.zeros(7), i * step, 0]
-        frames.extend(Xi[::stride])
-    return states_gif(model, frames, path, f"{model.knee} walking at {data['speed']:g} m/s",
-                      xlim=(-0.8, steps * step + 0.5), fps=15)
-
-
-def states_gif(model: BipedModel, states, path: Path, title: str,
-               xlim: tuple[float, float] | None = None, fps: int = 25) -> Path:
-    """Animated GIF of the stick figure at each state Xe of ``states`` (rows of 9), e.g. the
-    states of a MuJoCo replay; ``xlim`` [m] defaults to the hip's range ± 0.8 m."""
-    frames = np.asarray(states, dtype=float)
-    if xlim is None:
-        x = frames[:, COORDINATES.index("xH")]
-        xlim = (float(x.min()) - 0.8, float(x.max()) + 0.8)
-    fig, ax = plt.subplots(figsize=(min(16.0, 2.0 + 1.6 * (xlim[1] - xlim[0])), 3.5), dpi=80)
-    lines = [ax.plot([], [], color=c, lw=2, animated=True)[0] for c in ("k", "tab:blue", "tab:red")]
-    ax.axhline(0, color="0.4")
-    ax.set_xlim(*xlim)
-    ax.set_ylim(-0.05, 1.9)
-    ax.set_aspect("equal")
-    ax.set_title(title)
-
-    images = []
-    fig.canvas.draw()  # axes once; each frame then blits only the stick figure
-    background = fig.canvas.copy_from_bbox(fig.bbox)
-    for X_k in frames:
-        fig.canvas.restore_region(background)
-        for line, seg in zip(lines, _segments(model, X_k)):
-            line.set_data(seg[:, 0], seg[:, 1])
-            ax.draw_artist(line)
-        rgba = np.asarray(fig.canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3].copy()).convert("P", palette=Image.Palette.ADAPTIVE, colors=16))
-    plt.close(fig)
-    tmp = path.with_name(f".{path.name}.tmp.gif")
-    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
-    tmp.replace(path)
-    return path
+def walking_gif(model: BipedModel, data: Trajectory, step: float, path: Path, steps: int = 3) -> Path:
+    """:func:`biped.figures_gait.walking_gif`."""
+    return _walking_gif(model, data, step, path, steps)
 
 
 def _swing(model: BipedModel, data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -97,8 +97,9 @@ class Trajectory:
         path = Path(path)
         given = json_path is not None
         json_path = Path(json_path) if given else path.with_suffix(".json")
+        columns = read_columns(path)
         meta = read_meta(json_path) if given or json_path.exists() else {}
-        return cls.from_columns(read_columns(path), **meta)
+        return cls.from_columns(columns, **meta)
 
     # ----------------------------------------------------------------- access
     def __len__(self) -> int:
