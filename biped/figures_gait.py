@@ -106,7 +106,8 @@ def ground_reaction_figure(series: Series, hp: float, title: str = "Ground react
         ax.set_ylabel(y)
         ax.set_xlabel("fraction of the step [-]")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=8)
     fig.suptitle(title)
     return fig
 

@@ -16,10 +16,10 @@ from gaits.files import gait_from_dict, load_gait, resolve_gait
 from gaits.solve import (DEFAULT_INTERVALS, DEFAULT_METHOD, GaitSolution, GaitSolver, StepTask,
                          default_intervals, refine, solve_gait)
 from gaits.trajectory import InputFileError, Trajectory
-from gaits.verify import THRESHOLDS, Report, verify, verify_solution
+from gaits.verify import THRESHOLDS, Report, verify_solution  # not verify: it would hide gaits.verify
 
 __all__ = ["COSTS", "GAITS", "Constraints", "Gait", "GaitError", "PhaseSpec", "TransitionSpec",
            "get_gait", "with_constraints", "gait_from_dict", "load_gait", "resolve_gait",
            "DEFAULT_INTERVALS", "DEFAULT_METHOD", "GaitSolution", "GaitSolver", "StepTask",
            "default_intervals", "refine", "solve_gait", "InputFileError", "Trajectory",
-           "THRESHOLDS", "Report", "verify", "verify_solution"]
+           "THRESHOLDS", "Report", "verify_solution"]
