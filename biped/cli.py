@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import os
 import sys
 import time
 from pathlib import Path
 
 from biped import exitcodes
+from biped.cli_args import (add_clearance_option, add_intervals_option, optional_bound, positive_float,
+                            step_count, value_list, worker_count)
 from gaits.definitions import COSTS, GAITS, Constraints, GaitError, get_gait, with_constraints
 from gaits.files import gait_from_dict, resolve_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
@@ -26,55 +27,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2, no usage dump
         raise UsageError(message)
-
-
-def positive_float(name: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name}: expected a finite number > 0, got {text!r}")
-        return value
-    return parse
-
-
-def optional_positive(name: str):
-    """Parse a finite number > 0, or 'none' (the constraint switched off)."""
-    def parse(text: str) -> float | None:
-        return None if text.strip().lower() == "none" else positive_float(name)(text)
-    return parse
-
-
-optional_bound = optional_positive("--torque-bound")
-
-
-def interval_count(text: str) -> int:
-    """Mesh intervals per step (argparse names the option in its message)."""
-    from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if not MIN_INTERVALS <= n <= MAX_INTERVALS:
-        raise argparse.ArgumentTypeError(f"expected {MIN_INTERVALS}..{MAX_INTERVALS} intervals, got {n}")
-    return n
-
-
-class _DeprecatedNodes(argparse.Action):
-    """``--nodes``, the old name of ``--intervals`` (it always counted mesh intervals)."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        print(f"biped: {option_string} is deprecated, use --intervals (it counts mesh intervals)",
-              file=sys.stderr)
-        setattr(namespace, self.dest, values)
-
-
-def add_intervals_option(s: argparse.ArgumentParser, help: str) -> None:
-    s.add_argument("--intervals", type=interval_count, default=None, help=help)
-    s.add_argument("--nodes", dest="intervals", type=interval_count, action=_DeprecatedNodes,
-                   help=argparse.SUPPRESS)
 
 
 def _load_params(path: str | None) -> RobotParams:
@@ -180,38 +132,6 @@ def print_history(done) -> None:
               f"{h['time']:>7.2f}  {h['status']}")
         prev = h["cost"]
     print(f"  refinement: {done.stopped}")
-
-
-def value_list(name: str):
-    """Parse 'a,b,c' or 'start:stop:step' (stop included) into finite floats."""
-    def parse(text: str) -> list[float]:
-        try:
-            if ":" in text:
-                start, stop, step = (float(x) for x in text.split(":"))
-                if not step > 0 or stop < start:
-                    raise ValueError
-                n = int(round((stop - start) / step)) + 1
-                vals = [round(start + i * step, 10) for i in range(n)]
-            else:
-                vals = [float(x) for x in text.split(",") if x.strip()]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a,b,c or start:stop:step, got {text!r}") from None
-        if not vals or not all(math.isfinite(v) for v in vals):
-            raise argparse.ArgumentTypeError(f"{name}: expected finite values, got {text!r}")
-        if len(vals) > 200:
-            raise argparse.ArgumentTypeError(f"{name}: at most 200 values, got {len(vals)}")
-        return vals
-    return parse
-
-
-def worker_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers: expected an integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--workers: expected >= 1, got {n}")
-    return n
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -348,16 +268,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def step_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--steps: expected an integer, got {text!r}") from None
-    if not 1 <= n <= 1000:
-        raise argparse.ArgumentTypeError(f"--steps: expected 1..1000, got {n}")
-    return n
-
-
 def cmd_replay(args: argparse.Namespace) -> int:
     """Simulate a solved gait in MuJoCo (biped/replay.py); exit 0 only if every step completed."""
     try:
@@ -395,12 +305,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
                          f"{plan.knee} {plan.gait} in MuJoCo ({args.control})")
         print(f"  wrote {gif}")
     return exitcodes.OK if rep["completed"] else exitcodes.NOT_COMPLETED
-
-
-def add_clearance_option(s: argparse.ArgumentParser) -> None:
-    s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
-                   metavar="M|none", help="least height of the swing heel and toe over the middle of the "
-                   f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -520,9 +424,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--speed", type=positive_float("--speed"), default=0.75)
     sweep_options(s, "results/sweep")
     s.set_defaults(func=cmd_sweep)
+    from biped.cli_tools import add_parsers
+    add_parsers(sub, positive_float, step_count)  # plot, resample
     for command in sub.choices.values():  # the exit codes in every command's --help
         command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter
     return parser
+
+
+#: Commands that draw figures; the command line draws them with Agg (files, no display).
+DRAWING = {"compare", "sweep", "replay", "plot"}
+
+
+def select_backend() -> None:
+    """Agg for the command line's figures: the one place a backend is picked (the library
+    never calls ``matplotlib.use``)."""
+    import matplotlib
+    matplotlib.use("Agg")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -530,6 +447,8 @@ def main(argv: list[str] | None = None) -> int:
     biped.COMMAND = ["biped", *(sys.argv[1:] if argv is None else argv)]
     try:
         args = build_parser().parse_args(argv)
+        if args.command in DRAWING:
+            select_backend()
         return args.func(args)
     except (UsageError, ParameterError, GaitError, ConnectionError) as exc:
         print(f"biped: error: {exc}", file=sys.stderr)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaits.builder import GaitBuilder, StepTask, force_sizes
+from gaits.builder import GaitBuilder, StepTask
 from ocp.problem import Guess, PhaseGuess
 
 
