@@ -21,17 +21,30 @@ from ocp.transcription import make_transcription
 ROOT = Path(__file__).resolve().parents[1]
 
 
+class _Solved(dict):
+    """RK CSV and JSON of a built-in gait on a small mesh (rows, not verified gaits), each
+    solved when first asked for."""
+
+    def __init__(self, folder: Path) -> None:
+        super().__init__()
+        self.folder = folder
+
+    def __missing__(self, gait: str) -> Path:
+        solve_cli(self.folder, f"rk_{gait}", "--knee", "RK", "--gait", gait, "--intervals", "10",
+                  "--refine", "none")
+        self[gait] = self.folder / f"rk_{gait}.csv"
+        return self[gait]
+
+
 @pytest.fixture(scope="module")
 def solved(tmp_path_factory) -> dict[str, Path]:
-    """RK CSV and JSON of each built-in gait on a small mesh (rows, not verified gaits)."""
-    out = tmp_path_factory.mktemp("plot")
-    for gait in GAITS:
-        solve_cli(out, f"rk_{gait}", "--knee", "RK", "--gait", gait, "--intervals", "10")
-    return {g: out / f"rk_{g}.csv" for g in GAITS}
+    return _Solved(tmp_path_factory.mktemp("plot"))
 
 
-@pytest.mark.parametrize("gait", list(GAITS))
+@pytest.mark.parametrize("gait", [g if g == "ss" else pytest.param(g, marks=pytest.mark.slow) for g in GAITS])
 def test_plot_draws_every_figure_of_each_gait(solved, gait, tmp_path, capsys):
+    solved[gait]
+    capsys.readouterr()  # the solve's own output
     assert main(["plot", str(solved[gait]), "--out", str(tmp_path)]) == 0
     for fig in GAIT_FIGURES:
         path = tmp_path / f"rk_{gait}_{fig}.{'gif' if fig == 'walking' else 'png'}"
@@ -47,6 +60,7 @@ def test_plot_bad_input_exits_2(solved, tmp_path, capsys):
     assert "--rate" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # solves heel-toe
 def test_chronophotography_marks_contacts_circles_and_fits(solved):
     tr = Trajectory.from_csv(solved["heel-toe"])
     model = tr.model()
@@ -66,7 +80,7 @@ def test_chronophotography_marks_contacts_circles_and_fits(solved):
     assert not knee_circles(BipedModel("CK"), tr.X[0])
 
 
-@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
+@pytest.mark.parametrize("gait", ["ss", pytest.param("ds-ss", marks=pytest.mark.slow)])
 def test_resample_reproduces_the_collocation_points(solved, gait):
     """At the rows' own times: every node exactly; at a Hermite–Simpson midpoint the rates
     and torques exactly, the chart's coordinates at the interpolant's known offset from the
@@ -101,6 +115,7 @@ def test_resample_follows_the_interpolant_not_a_line(solved):
     assert np.abs(G[:, 1] - linear).max() > 1e-3
 
 
+@pytest.mark.slow  # solves ds-ss
 def test_resample_relabels_each_step(solved, tmp_path):
     tr = Trajectory.from_csv(solved["ds-ss"])
     T = tr.period
