@@ -18,10 +18,11 @@ $(STAMP): pyproject.toml constraints.txt
 run: $(STAMP)
 	$(VENV)/bin/biped compare
 
-# the other gaits' comparisons (results/compare_ds-ss, results/compare_heel-toe)
+# the three gaits compared at the same speeds (results/gaits/GAIT)
 gaits: $(STAMP)
-	$(VENV)/bin/biped compare --gait ds-ss --speeds 0.5,0.75,1.0,1.2 --out results/compare_ds-ss
-	$(VENV)/bin/biped compare --gait heel-toe --speeds 0.5,0.75,1.0,1.2 --out results/compare_heel-toe
+	for gait in ss ds-ss heel-toe; do \
+	  $(VENV)/bin/biped compare --gait $$gait --speeds 0.5,0.75,1.0,1.2 --figure-speed 0.75 \
+	    --out results/gaits/$$gait || exit $$?; done
 
 # the default gaits walked in MuJoCo (results/replay)
 replay: $(STAMP)

@@ -164,7 +164,7 @@ class GaitBuilder:
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
         """Per phase name: (indices in X of its coordinates y, (y, ẏ, ÿ) → (X, Ẋ, Ẍ)) at step
         length ``step`` [m] (the configuration does not depend on the speed)."""
-        inputs = self.numeric_inputs(StepTask(1.0, step))
+        inputs = self.numeric_inputs(StepTask(1.0, step, self.cost))
         out = {}
         for spec in self.gait.phases:
             ch = self.chart(spec)
