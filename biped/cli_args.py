@@ -9,14 +9,17 @@ import sys
 from gaits.definitions import Constraints
 
 
-def positive_float(name: str):
+def positive_float(name: str, also: str = ""):
+    """Parse a finite number > 0 for option ``name`` (``also`` names another accepted word,
+    for the message only)."""
     def parse(text: str) -> float:
+        alt = f" or {also!r}" if also else ""
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name}: expected a number{alt}, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name}: expected a finite number > 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name}: expected a finite number > 0{alt}, got {text!r}")
         return value
     return parse
 
@@ -80,24 +83,21 @@ def value_list(name: str):
     return parse
 
 
-def worker_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers: expected an integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--workers: expected >= 1, got {n}")
-    return n
+def bounded_int(name: str, lo: int, hi: int | None = None):
+    """Parse an integer in [lo, hi] (hi None: no upper bound) for option ``name``."""
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected an integer, got {text!r}") from None
+        if n < lo or (hi is not None and n > hi):
+            raise argparse.ArgumentTypeError(f"{name}: expected {f'{lo}..{hi}' if hi else f'>= {lo}'}, got {n}")
+        return n
+    return parse
 
 
-def step_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--steps: expected an integer, got {text!r}") from None
-    if not 1 <= n <= 1000:
-        raise argparse.ArgumentTypeError(f"--steps: expected 1..1000, got {n}")
-    return n
+worker_count = bounded_int("--workers", 1)
+step_count = bounded_int("--steps", 1, 1000)
 
 
 def add_clearance_option(s: argparse.ArgumentParser) -> None:

@@ -23,13 +23,8 @@ def step_or_free(text: str) -> float | str:
     """``--step``: a length [m] > 0, or 'free' (a decision variable)."""
     if text.strip().lower() == "free":
         return "free"
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--step: expected a number or 'free', got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"--step: expected a finite number > 0 or 'free', got {text!r}")
-    return value
+    from biped.cli_args import positive_float
+    return positive_float("--step", also="free")(text)
 
 
 def add_design_options(s: argparse.ArgumentParser) -> None:
