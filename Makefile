@@ -32,7 +32,10 @@ replay: $(STAMP)
 	  for law in pd computed-torque; do \
 	    $(VENV)/bin/biped replay results/replay/$$stem.csv --control $$law --out results/replay \
 	      --name $${stem}_$$law > results/replay/$${stem}_$$law.txt || true; \
-	  done; done; done
+	  done; \
+	  $(VENV)/bin/biped replay results/replay/$$stem.csv --velocity measured --out results/replay \
+	    --name $${stem}_pd-measured > results/replay/$${stem}_pd-measured.txt || true; \
+	done; done
 
 test: $(STAMP)
 	$(PY) -m pytest -q
