@@ -26,7 +26,7 @@ gaits: $(STAMP)
 
 # the default gaits walked in MuJoCo (results/replay)
 replay: $(STAMP)
-	for knee in CK RK; do for gait in ss ds-ss; do \
+	for knee in CK RK; do for gait in ss ds-ss heel-toe; do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$$gait; \
 	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --out results/replay --name $$stem; \
 	  for law in pd computed-torque; do \
