@@ -78,16 +78,21 @@ class GaitSolution:
         return self.result.success
 
     @cached_property
-    def rows(self) -> dict[str, np.ndarray]:
-        """See :func:`trajectory`."""
-        return _trajectory(self)
-
-    @cached_property
     def trajectory(self):
-        """The rows as a :class:`gaits.trajectory.Trajectory`, with the knee, parameters,
-        speed, step, method and gait (in memory: ``sol.trajectory.to_csv(path)`` writes it)."""
+        """The solution's one record of its rows: a :class:`gaits.trajectory.Trajectory`
+        (t, phase, contacts, X, Ẋ, Ẍ, Γ, F_L, F_R at every collocation point, in time order),
+        with the knee, parameters, speed, step, method and gait; computed once (the CSV,
+        the summary rows and the verification share it); ``sol.trajectory.to_csv(path)``
+        writes it."""
         from gaits.trajectory import Trajectory
-        return Trajectory.from_solution(self)
+        return Trajectory(*_rows(self), knee=self.model.knee, params=self.model.params,
+                          speed=self.task.speed, step=self.task.step, method=self.method,
+                          gait=self.gait, cost=self.task.cost)
+
+    @property
+    def rows(self):
+        """The same :attr:`trajectory` (its fields read by name as well: ``rows["X"]``)."""
+        return self.trajectory
 
     def verify(self, **kw):
         """:func:`gaits.verify.verify_solution` of this solution: a ``Report`` with
@@ -360,19 +365,17 @@ def solve_gait(model: BipedModel, gait: Gait, task: StepTask | None = None, meth
     return solver.solve(task.speed, task.step, warm_start)
 
 
-def trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
-    """Rows at every collocation point, in time order, with the full-model quantities.
-
-    Keys: t, phase, contact_L, contact_R, X (n,9), dX, ddX, G (n,6), FL (n,3), FR (n,3).
-    Computed once per solution (the CSV, the summary rows and the verification share it);
-    treat the arrays as read-only.
-    """
-    return sol.rows
+def trajectory(sol: GaitSolution):
+    """The solution's :attr:`GaitSolution.trajectory` (fields also read by name:
+    ``trajectory(sol)["X"]``); treat the arrays as read-only."""
+    return sol.trajectory
 
 
-def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
-    b, rows = sol.builder, {k: [] for k in ("t", "phase", "contact_L", "contact_R", "X", "dX",
-                                            "ddX", "G", "FL", "FR")}
+def _rows(sol: GaitSolution) -> tuple[np.ndarray, ...]:
+    """(t, phase, contact_L, contact_R, X, dX, ddX, G, FL, FR) at every collocation point,
+    X, Ẋ, Ẍ from each phase's chart; a heel or toe force has no moment column (zero)."""
+    b = sol.builder
+    rows = {k: [] for k in ("t", "phase", "contact_L", "contact_R", "X", "dX", "ddX", "G", "FL", "FR")}
     p = b.nlp_parameters(sol.task)
     for spec, ph in zip(sol.gait.phases, sol.result.phases):
         vals, state_map = ph.values, b.chart(spec).state_map
@@ -380,17 +383,12 @@ def _trajectory(sol: GaitSolution) -> dict[str, np.ndarray]:
         for k in range(len(ph.t)):
             X, dX, ddX = (np.array(v).ravel() for v in state_map(vals["y"][k], vals["v"][k], vals["a"][k], p))
             f = vals["f"][k]
-            rows["t"].append(ph.t[k])
-            rows["phase"].append(spec.name)
-            rows["contact_L"].append(spec.contact_L)
-            rows["contact_R"].append(spec.contact_R)
-            rows["X"].append(X)
-            rows["dX"].append(dX)
-            rows["ddX"].append(ddX)
-            rows["G"].append(vals["u"][k][:6])
-            rows["FL"].append(np.r_[f[:nL], np.zeros(3 - nL)])  # a heel or toe has no moment
-            rows["FR"].append(np.r_[f[nL:nL + nR], np.zeros(3 - nR)])
-    return {k: np.array(v) for k, v in rows.items()}
+            for key, value in (("t", ph.t[k]), ("phase", spec.name), ("contact_L", spec.contact_L),
+                               ("contact_R", spec.contact_R), ("X", X), ("dX", dX), ("ddX", ddX),
+                               ("G", vals["u"][k][:6]), ("FL", np.r_[f[:nL], np.zeros(3 - nL)]),
+                               ("FR", np.r_[f[nL:nL + nR], np.zeros(3 - nR)])):
+                rows[key].append(value)
+    return tuple(np.array(v) for v in rows.values())
 
 
 def impacts(sol: GaitSolution) -> list[dict]:

@@ -75,12 +75,11 @@ class Trajectory:
     def from_solution(cls, sol) -> "Trajectory":
         """From a :class:`gaits.solve.GaitSolution` (rows and what produced them), or from
         :func:`gaits.solve.trajectory`'s dict of rows alone."""
+        if isinstance(sol, cls):
+            return sol
         if isinstance(sol, dict):
             return cls(*(sol[f.name] for f in dataclasses.fields(cls)[:10]))
-        rows, task = sol.rows, sol.task
-        return cls(*(rows[f.name] for f in dataclasses.fields(cls)[:10]), knee=sol.model.knee,
-                   params=sol.model.params, speed=task.speed, step=task.step, method=sol.method,
-                   gait=sol.gait, cost=task.cost)
+        return sol.trajectory
 
     @classmethod
     def from_columns(cls, d: dict, **meta) -> "Trajectory":
