@@ -71,7 +71,7 @@ def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX
         return ca.vertcat(*q, 0, 0)
 
     def anchored(side: str) -> ca.SX:
-        return ca.vertcat(*anchor(p, side, contacts.mode(side), footprint(side, 1.0) * step))
+        return ca.vertcat(*anchor(p, side, contacts.mode(side), footprint(side, step)))
 
     if not contacts.double:
         (side,) = contacts.grounded

@@ -17,8 +17,6 @@ from dataclasses import dataclass
 
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
-#: Indices in X = [q0 … q6, xH, zH] of each leg's (thigh, shin, foot).
-LEGS = {"L": (2, 1, 0), "R": (3, 4, 5)}
 FOOT = {"L": 0, "R": 5}
 SHIN = {"L": 1, "R": 4}
 TRUNK = 6

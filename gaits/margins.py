@@ -32,22 +32,19 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from gaits.contacts import FOOT, anchor, other
+from gaits.contacts import FOOT, SIDES, ContactSet, anchor, other
 from gaits.definitions import Constraints, Gait
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap
 
 if TYPE_CHECKING:
-    from gaits.verify import Trajectory
-
-SIDES = ("L", "R")
+    from gaits.trajectory import Trajectory
 
 
-def _z_rate(model: BipedModel, name: str, X: np.ndarray, dX: np.ndarray) -> float:
-    """Vertical velocity [m/s] of the model's point ``name`` at (X, Ẋ), by its Jacobian."""
-    Xs = ca.SX.sym("X", 9)
-    J = ca.jacobian(model.point(name)(Xs)[1], Xs)
-    return float(ca.Function("Jz", [Xs], [J])(X) @ dX)
+def _z_rate(model: BipedModel, side: str, point: str, X: np.ndarray, dX: np.ndarray) -> float:
+    """Vertical velocity [m/s] of the heel or toe of foot ``side`` at (X, Ẋ): the z row of
+    its contact Jacobian times Ẋ."""
+    return float((np.array(model.contact_jacobian(side, point)(X)) @ dX)[1])
 
 
 def points(model: BipedModel, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -82,11 +79,10 @@ def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact:
     """Margins of the constraints on one configuration X with contacts {side: mode}; a foot
     in the air is at ``swing_fraction[side]`` of its swing."""
     out: dict[str, float] = {}
-    pts = points(model, X)
+    pts, cs = points(model, X), ContactSet(contact["L"], contact["R"])
     for side in SIDES:
         mode = contact[side]
-        off = {"none": ("heel", "toe"), "heel": ("toe",), "toe": ("heel",), "flat": ()}[mode]
-        heights = [pts[f"{n}_{side}"][1] for n in off]
+        heights = [pts[f"{n}_{side}"][1] for n in cs.off_ground(side)]
         if c.ground and heights:
             out["ground"] = min(heights)
         if mode == "none" and c.clearance is not None:
@@ -99,7 +95,7 @@ def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact:
         out["ankle_range"] = c.ankle_range - max(abs(theta[0]), abs(theta[5]))
     if c.joint_range is not None:
         out["joint_range"] = c.joint_range - np.abs(theta).max()
-    if contact["L"] == "flat" and contact["R"] == "flat":
+    if cs.double:  # a closed double support within reach, on any pair of contacts
         p = model.params
         w = np.array(knee_gap(p, ca.DM(pts["ankle_L"]), ca.DM(pts["ankle_R"]), X[1], X[4])).ravel()
         out["reach"] = (REACH * 2 * p.l2) ** 2 - float(w @ w)
@@ -135,10 +131,19 @@ def swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
     return out
 
 
+def point_margins(model: BipedModel, gait: Gait, tr: Trajectory,
+                  between: list[tuple[np.ndarray, dict[str, str], float]]) -> list[dict[str, float]]:
+    """The geometric margins at each configuration ``between`` the rows of ``tr`` ((X,
+    contacts, t) triples on the interpolant), a swinging foot placed in its swing by t."""
+    windows = {side: swing_windows(tr, side) for side in SIDES}
+    return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t))
+            for X, contact, t in between]
+
+
 def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
-                between: list[tuple[np.ndarray, dict[str, str], float]] = ()) -> dict[str, float]:
-    """Worst margin of each imposed path constraint over the rows of ``tr`` and, for the
-    geometric ones, the configurations ``between`` them ((X, contacts, t) triples)."""
+                between: list[dict[str, float]] = ()) -> dict[str, float]:
+    """Worst margin of each imposed path constraint over the rows of ``tr``, and of the
+    geometric ones over the points between them (:func:`point_margins`), as ``between_*``."""
     c, out = gait.constraints, {}
     windows = {side: swing_windows(tr, side) for side in SIDES}
     for k in range(len(tr.t)):
@@ -150,8 +155,8 @@ def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
                 _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F))
         if c.torque_bound is not None:
             _merge(out, {"torque": c.torque_bound - np.abs(tr.G[k]).max()})
-    for X, contact, t in between:
-        _merge(out, geometric_margins(model, c, X, contact, swing_fraction(windows, t)), "between_")
+    for margins in between:
+        _merge(out, margins, "between_")
     return out
 
 
@@ -189,9 +194,9 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
             _merge(margins, wrench_margins(model, c, other(imp.side), imp.other_mode, Xm, lam_other),
                    "impulse_")
         if imp.leaving and c.liftoff_up:
-            rates = [_z_rate(model, f"{n}_{other(imp.side)}", Xm, dXp) for n in imp.leaving]
+            rates = [_z_rate(model, other(imp.side), n, Xm, dXp) for n in imp.leaving]
             _merge(margins, {"liftoff": min(rates)})
         if c.landing_down:
-            _merge(margins, {"touchdown": min(-_z_rate(model, f"{n}_{imp.side}", Xm, dXm)
+            _merge(margins, {"touchdown": min(-_z_rate(model, imp.side, n, Xm, dXm)
                                                for n in imp.landing)})
     return margins, errors

@@ -274,20 +274,25 @@ class GaitSolver:
         """The gait solved from the optimum of its seed gait (same model, task and mesh), cut
         into this gait's phases at :func:`seed_durations` (measured: heel-toe from the ss
         optimum converges where its kinematic starts stall for thousands of iterations)."""
-        from gaits.definitions import GAITS
-        seed = GaitSolver(self.model, GAITS[self.gait.seed], self.cost, self.method, self.intervals,
-                          ipopt=self.ipopt).solve(task.speed, task.step, cost=task.cost)
+        seed = self._seed_solver.solve(task.speed, task.step, cost=task.cost)
         attempts += [dict(a, start=f"seed {self.gait.seed}: {a['start']}") for a in seed.attempts]
         if not seed.success:
             events.append(dict(kind="seed_failed", seed=self.gait.seed, status=seed.result.status))
         durations = [f * task.period for f in seed_durations(self.gait)]
         guess = guess_from_rows(self.builder, trajectory(seed), durations, f"from {self.gait.seed}")
-        fine, fine_solver = self.problem(self.intervals)
-        res = fine.solve(self.builder.fit_controls(guess, task), self.builder.nlp_parameters(task),
-                         solver=fine_solver)
-        attempts.append(_attempt(guess.label, self.intervals, res))
-        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed.result.cost, cost=res.cost))
-        return res
+        sol = self.solve_on(self.intervals, task.speed, task.step, guess, task.cost, robot=task.robot)
+        attempts += sol.attempts
+        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed.result.cost,
+                           cost=sol.result.cost))
+        return sol.result
+
+    @cached_property
+    def _seed_solver(self) -> "GaitSolver":
+        """The solver of the seed gait on the same model and mesh, built once (a speed sweep
+        of a seeded gait reuses its NLPs)."""
+        from gaits.definitions import GAITS
+        return GaitSolver(self.model, GAITS[self.gait.seed], self.cost, self.method, self.intervals,
+                          ipopt=self.ipopt)
 
     def _coarse_candidates(self, task: StepTask, attempts: list, events: list) -> list[Result]:
         """The optimal coarse solves of the kinematic starts, cheapest first; the starts stop

@@ -28,7 +28,7 @@ import numpy as np
 
 from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
-from gaits.margins import swing_fraction, geometric_margins, impact_checks, row_margins, swing_windows
+from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.solve import GaitSolution, trajectory
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
@@ -126,16 +126,6 @@ def _lagrange(taus, j, s):
     return out
 
 
-def _phases(tr: Trajectory) -> list[np.ndarray]:
-    """Row indices of each phase, in order."""
-    out, start = [], 0
-    for k in range(1, len(tr.t) + 1):
-        if k == len(tr.t) or tr.phase[k] != tr.phase[start]:
-            out.append(np.arange(start, k))
-            start = k
-    return out
-
-
 def _contacts(tr: Trajectory, k: int) -> tuple[tuple[str, str], ...]:
     """The contacts ((side, mode), …) that hold at row k."""
     modes = (("L", str(tr.contact_L[k])), ("R", str(tr.contact_R[k])))
@@ -181,12 +171,9 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
     return between, np.array(errors)
 
 
-def _between_by_interval(model: BipedModel, gait: Gait, tr: Trajectory, between: list) -> np.ndarray:
-    """The least geometric margin [m or rad] of each interval's two points between rows."""
-    windows = {side: swing_windows(tr, side) for side in ("L", "R")}
-    worst = [min(geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t)).values(),
-                 default=np.inf) for X, contact, t in between]
-    return np.array(worst).reshape(-1, 2).min(axis=1)
+def _worst_by_interval(margins: list[dict[str, float]]) -> np.ndarray:
+    """The least geometric margin [m or rad] of each interval, from its two points between rows."""
+    return np.array([min(m.values(), default=np.inf) for m in margins]).reshape(-1, 2).min(axis=1)
 
 
 def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
@@ -220,13 +207,14 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     scheme, ver, rep = make_transcription(method), Verifier(model), Report()
     figures = dict(local_error=0.0, open_loop_phase_drift=0.0, midpoint_residual=0.0)
     drift, worst_cl, between, x_end = 0.0, 0.0, [], None
-    phase_rows = _phases(tr)
+    phase_rows = tr.phase_rows()
     for i, rows in enumerate(phase_rows):
         inside, errors = _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
                                           figures)
-        between += inside
+        inside_margins = point_margins(model, gait, tr, inside)
+        between += inside_margins
         rep.local_errors.append(errors)
-        rep.between_margins.append(_between_by_interval(model, gait, tr, inside))
+        rep.between_margins.append(_worst_by_interval(inside_margins))
         drift = max(drift, _contact_drift(model, tr, rows, step))
         if closed_loop:  # phases chained: each starts where the simulated previous one ended
             fwd = ver.accelerations(_contacts(tr, rows[0]))
