@@ -28,13 +28,15 @@ gaits: $(STAMP)
 replay: $(STAMP)
 	for knee in CK RK; do for gait in ss ds-ss heel-toe; do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$$gait; \
-	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --out results/replay --name $$stem; \
+	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --out results/replay --name $$stem || exit $$?; \
 	  for law in pd computed-torque; do \
 	    $(VENV)/bin/biped replay results/replay/$$stem.csv --control $$law --out results/replay \
-	      --name $${stem}_$$law > results/replay/$${stem}_$$law.txt || true; \
+	      --name $${stem}_$$law > results/replay/$${stem}_$$law.txt; \
+	    rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	  done; \
 	  $(VENV)/bin/biped replay results/replay/$$stem.csv --velocity measured --out results/replay \
-	    --name $${stem}_pd-measured > results/replay/$${stem}_pd-measured.txt || true; \
+	    --name $${stem}_pd-measured > results/replay/$${stem}_pd-measured.txt; \
+	  rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
 
 test: $(STAMP)

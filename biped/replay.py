@@ -83,7 +83,9 @@ class Plan:
     params: RobotParams
     step: float  # d [m]
     speed: float  # [m/s]
-    rear_leaves: bool  # the rear foot leaves at the impact (ss) or stays flat (ds-ss)
+    #: the step's closing impact, as the solve JSON records it: the right foot's landing mode
+    #: and the rear foot's mode through it (None: it leaves), e.g. ("heel", "toe") for heel-toe
+    closing_impact: tuple[str, str | None]
     s: np.ndarray  # (n,) phase of each row
     columns: dict[str, np.ndarray]  # (n, k) blocks: X, dX, ddX, G, FL, FR
 
@@ -94,7 +96,8 @@ class Plan:
             meta = json.loads(Path(json_path).read_text())
             knee, step, speed = meta["knee"], float(meta["step"]), float(meta["speed"])
             params = RobotParams.from_dict(meta["params"])
-            rear_leaves = meta["impacts"][-1]["other"] == "leaves"
+            last = meta["impacts"][-1]
+            closing_impact = (last["landing"], None if last["other"] == "leaves" else last["other"])
         except FileNotFoundError:
             raise InputFileError(f"{json_path}: summary JSON not found (give it with --json)") from None
         except (json.JSONDecodeError, KeyError, IndexError, TypeError, ValueError) as exc:
@@ -109,7 +112,7 @@ class Plan:
         if np.any(np.diff(s) <= 0):
             raise InputFileError(f"{csv_path}: the hip does not move forward at every row; "
                                  "the replay indexes the plan by the hip's progress")
-        return cls(knee, meta.get("gait", "ss"), params, step, speed, rear_leaves, s, cols)
+        return cls(knee, meta.get("gait", "ss"), params, step, speed, closing_impact, s, cols)
 
     @property
     def hip_x0(self) -> float:
@@ -239,7 +242,7 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
     sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound)
     terms, walk = Terms(BipedModel(plan.knee, plan.params)), Walk()
     weight = float(plan.params.total_mass) * float(plan.params.g)
-    probe = ImpactProbe(terms, plan.columns, plan.rear_leaves, weight)
+    probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].min())
     every = max(1, int(round(RECORD_EVERY / sim.model.opt.timestep)))

@@ -16,34 +16,27 @@ contact is soft and takes time.  :class:`ImpactProbe` measures, per touchdown:
 """
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from biped.mj import SOLES, MjBiped
 from biped.replay_control import IMPACT_WINDOW, Terms
+from gaits.margins import vertical_rate
 from models import COORDINATES
 
 HIP = [COORDINATES.index("xH"), COORDINATES.index("zH")]
 
 
-def _vz(model, point: str, X: np.ndarray, dX: np.ndarray) -> float:
-    """ż of a model point [m/s]: ∂z/∂X·Ẋ."""
-    Xs = ca.SX.sym("X", 9)
-    J = np.array(ca.Function("J", [Xs], [ca.jacobian(model.point(point)(Xs)[1], Xs)])(X))
-    return float(J.ravel() @ dX)
-
-
 class ImpactProbe:
     """Measures the touchdowns of one replay (see the module's docstring)."""
 
-    def __init__(self, terms: Terms, plan_columns: dict[str, np.ndarray], rear_leaves: bool,
-                 weight: float) -> None:
+    def __init__(self, terms: Terms, plan_columns: dict[str, np.ndarray],
+                 closing_impact: tuple[str, str | None], weight: float) -> None:
         self.terms, self.weight = terms, weight
         model = terms.model
-        self.rigid = model.impact_map("R", "flat", None if rear_leaves else "flat")
-        X0, dX0 = plan_columns["X"][0], plan_columns["dX"][0]
+        self.rigid = model.impact_map("R", *closing_impact)  # the plan's own landing
+        dX0 = plan_columns["dX"][0]
         X1, dX1 = plan_columns["X"][-1], plan_columns["dX"][-1]
-        self.plan = {"landing_vz": {p: _vz(model, f"{p}_R", X1, dX1) for p in ("heel", "toe")},
+        self.plan = {"landing_vz": {p: vertical_rate(model, "R", p, X1, dX1) for p in ("heel", "toe")},
                      "hip_before": dX1[HIP].tolist(), "hip_after": dX0[HIP].tolist()}
         self.log: list[dict] = []
         self._open: dict | None = None

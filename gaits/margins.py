@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from gaits.trajectory import Trajectory
 
 
-def _z_rate(model: BipedModel, side: str, point: str, X: np.ndarray, dX: np.ndarray) -> float:
+def vertical_rate(model: BipedModel, side: str, point: str, X: np.ndarray, dX: np.ndarray) -> float:
     """Vertical velocity [m/s] of the heel or toe of foot ``side`` at (X, Ẋ): the z row of
     its contact Jacobian times Ẋ."""
     return float((np.array(model.contact_jacobian(side, point)(X)) @ dX)[1])
@@ -194,9 +194,9 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
             _merge(margins, wrench_margins(model, c, other(imp.side), imp.other_mode, Xm, lam_other),
                    "impulse_")
         if imp.leaving and c.liftoff_up:
-            rates = [_z_rate(model, other(imp.side), n, Xm, dXp) for n in imp.leaving]
+            rates = [vertical_rate(model, other(imp.side), n, Xm, dXp) for n in imp.leaving]
             _merge(margins, {"liftoff": min(rates)})
         if c.landing_down:
-            _merge(margins, {"touchdown": min(-_z_rate(model, imp.side, n, Xm, dXm)
+            _merge(margins, {"touchdown": min(-vertical_rate(model, imp.side, n, Xm, dXm)
                                                for n in imp.landing)})
     return margins, errors
