@@ -38,6 +38,9 @@ replay: $(STAMP)
 	    --name $${stem}_pd-measured > results/replay/$${stem}_pd-measured.txt; \
 	  rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
+	$(PY) -c "import json, matplotlib; matplotlib.use('Agg'); from pathlib import Path; \
+	  from biped.plots import replay_steps; r = Path('results/replay'); \
+	  replay_steps({f.stem[:-3]: json.loads(f.read_text()) for f in sorted(r.glob('*_pd.json'))}, r / 'steps.png')"
 
 test: $(STAMP)
 	$(PY) -m pytest -q
