@@ -141,13 +141,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = _load_params(args.params)
-    resolve_gait(args.gait)
+    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)  # validated first
     out = _check_out_dir(Path(args.out))
     series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                (("clearance", args.clearance),), args.refine)
     rows = run_all(series, args.workers, args.dask)
     write_summary(rows, out / "summary.csv")
-    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)
     figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({_tally(rows)}) and {len(figs)} figures")
     return _report_rows(rows)

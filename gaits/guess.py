@@ -37,6 +37,16 @@ def leg_ik(hip: np.ndarray, ankle: np.ndarray, l_thigh: float, l_shin: float) ->
     return psi + alpha, psi - beta
 
 
+def weight_shares(builder: GaitBuilder, spec, n: int) -> np.ndarray:
+    """Contact forces (n rows) that share the weight M·g [N] equally as the normal force of
+    each foot on the ground, the rest zero (laid out as the phase's force vector)."""
+    cs = spec.contacts
+    f = np.zeros((n, sum(cs.force_sizes)))
+    for col in (1, cs.force_sizes[0] + 1)[:len(cs.grounded)]:  # Fz of each foot on the ground
+        f[:, col] = builder.weight / len(cs.grounded)
+    return f
+
+
 def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: int = 41) -> Guess:
     """A guess for every phase of the builder's gait, sampled at ``n`` points per phase."""
     p, gait = builder.design.base, builder.gait
@@ -66,10 +76,7 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         dt = share * T / (n - 1)
         v = np.gradient(q, dt, axis=0)
         a = np.gradient(v, dt, axis=0)
-        sizes = spec.contacts.force_sizes
-        f = np.zeros((n, sum(sizes)))
-        for col in (1, sizes[0] + 1)[:len(spec.contacts.grounded)]:  # Fz of each foot on the ground
-            f[:, col] = builder.weight / len(spec.contacts.grounded)
+        f = weight_shares(builder, spec, n)
         u = np.zeros((n, builder.nu))
         sel = list(builder.chart(spec).coords)  # q holds X[0:7]
         phases.append(PhaseGuess(s, dict(y=q[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
@@ -117,10 +124,7 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
         at = {k: np.column_stack([np.interp(tt, t, rows[k][keep][:, j]) for j in range(rows[k].shape[1])])
               for k in ("X", "dX", "ddX", "G")}
         sel = list(builder.chart(spec).coords)
-        sizes = spec.contacts.force_sizes
-        f = np.zeros((n, sum(sizes)))
-        for col in (1, sizes[0] + 1)[:len(spec.contacts.grounded)]:
-            f[:, col] = builder.weight / len(spec.contacts.grounded)
+        f = weight_shares(builder, spec, n)
         u = np.zeros((n, builder.nu))
         u[:, :at["G"].shape[1]] = at["G"]
         phases.append(PhaseGuess(s, dict(y=at["X"][:, sel], v=at["dX"][:, sel], a=at["ddX"][:, sel],
