@@ -111,6 +111,11 @@ class GaitBuilder:
         self.u = ca.SX.sym("u", self.nu)
         self.torque = self.u[:NU]
 
+    def on_model(self, model: BipedModel) -> "GaitBuilder":
+        """A builder of the same gait and criterion on another (numeric) model, with no
+        design: what :func:`gaits.design.concretize` puts in a solution on its optimal robot."""
+        return GaitBuilder(model, self.gait, self.cost)
+
     def _symbols(self, design: Design) -> None:
         """p, the static symbols θ, the step d and the period T = d/v of the design."""
         m = self.model

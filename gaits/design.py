@@ -212,8 +212,6 @@ def concretize(sol, design: Design, values: dict | None = None):
     the optimal step, the NLP parameters at ``values`` (default: the task's); the Result
     itself is unchanged (its charts' coordinates are the
     same for every robot)."""
-    from gaits.builder import GaitBuilder
-
     static = sol.result.static
     params = optimal_params(design, static, dict(sol.task.robot) if values is None else values)
     model = BipedModel(sol.model.knee, params)
@@ -221,8 +219,7 @@ def concretize(sol, design: Design, values: dict | None = None):
     if design.step is not None:
         d = float(np.clip(np.asarray(static["step"]).ravel()[0], *design.step))
         task = dataclasses.replace(task, step=d)
-    builder = GaitBuilder(model, sol.gait, sol.builder.cost)
-    return dataclasses.replace(sol, model=model, task=task, builder=builder)
+    return dataclasses.replace(sol, model=model, task=task, builder=sol.builder.on_model(model))
 
 
 def design_report(design: Design, sol) -> dict:

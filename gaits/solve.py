@@ -16,7 +16,8 @@ import casadi as ca
 import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask, force_sizes
-from gaits.definitions import Gait
+from gaits.definitions import GAITS, Gait
+from gaits.design import concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.version import VERSION
 from models import BipedModel
@@ -330,7 +331,6 @@ class GaitSolver:
             events.append(dict(kind="seed_failed", seed=self.gait.seed, status=seed.result.status))
         design = self.builder.design
         if design.symbolic or design.step is not None:  # the seed's rows on its numeric robot
-            from gaits.design import concretize
             rows_of = concretize(seed, design)
         else:
             rows_of = seed
@@ -361,7 +361,6 @@ class GaitSolver:
     def _seed_solver(self) -> "GaitSolver":
         """The solver of the seed gait on the same model and mesh, built once (a speed sweep
         of a seeded gait reuses its NLPs)."""
-        from gaits.definitions import GAITS
         return GaitSolver(self.model, GAITS[self.gait.seed], self.cost, self.method, self.intervals,
                           ipopt=self.ipopt, design=self.builder.design)
 

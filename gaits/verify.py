@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
 
+from gaits.builder import GaitBuilder, StepTask
 from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
 from gaits.margins import impact_checks, point_margins, row_margins
-from gaits.solve import GaitSolution, trajectory
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
 from ocp.transcription import make_transcription
@@ -49,6 +50,20 @@ PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
 #: BDF/Newton on the default gaits, in 0.55 s instead of 1.4 s).
 NONSTIFF = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+
+
+class Solved(Protocol):
+    """What the verification reads of a solved gait (a :class:`gaits.solve.GaitSolution`):
+    verification sits below the solver and does not import it."""
+
+    model: BipedModel
+    gait: Gait
+    method: str
+    task: StepTask
+    builder: GaitBuilder
+
+    @property
+    def trajectory(self) -> Trajectory: ...
 
 
 @dataclass
@@ -258,14 +273,14 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     return rep
 
 
-def verify_solution(sol: GaitSolution, tr: Trajectory | None = None, **kw) -> Report:
+def verify_solution(sol: Solved, tr: Trajectory | None = None, **kw) -> Report:
     """:func:`verify` of a solved gait (or of ``tr``, rows standing for it), with the gait's
     method, step, coordinates and μ; keyword arguments go to :func:`verify`.
 
     An integrator that gives up (the gait does not re-simulate) is a failed verification
     with no figures, not an error.
     """
-    tr = Trajectory.from_solution(trajectory(sol)) if tr is None else tr
+    tr = Trajectory.from_solution(sol.trajectory) if tr is None else tr
     try:
         return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step),
                       gait=sol.gait, **kw)

@@ -19,14 +19,18 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from ocp import compiled, entries
+from ocp.entries import CACHE_FORMAT, BlockDerivatives, read_entry, write_entry
+
+__all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "read_entry",
+           "use_disk_cache"]
 
 
 @dataclass(frozen=True)
@@ -67,31 +71,12 @@ class Block:
         return self.fn.size1_out(0)
 
 
-@dataclass(frozen=True)
-class BlockDerivatives:
-    """A block function after common-subexpression elimination, and its derivatives.
-
-    grad (z, w, p) → ∇_z f;  jac (z, w, p) → nonzeros of ∂g/∂z (``jac_sparsity``);
-    hess (z, w, p, σ, λ) → nonzeros of ∇²_z(σ·f + λᵀ·g), both triangles (``hess_sparsity``).
-    """
-
-    fn: ca.Function
-    grad: ca.Function
-    jac: ca.Function
-    jac_sparsity: ca.Sparsity
-    hess: ca.Function
-    hess_sparsity: ca.Sparsity
-
-
 _CACHE: dict[str, BlockDerivatives] = {}
 #: per serialized block function: its entry's digest, until its compiled library is loaded
 _UNCOMPILED: dict[str, str] = {}
-#: Format of the disk cache's entries (bump it to retire them all).
-CACHE_FORMAT = 1
-_MAGIC = "ocp-block-derivatives"
 _DISK: dict = {"dir": None, "salt": "", "compile": False}
-#: The code that builds the derivatives is part of every entry's key.
-_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+#: The code that builds the derivatives and writes the entries is part of every entry's key.
+_SOURCE = hashlib.sha256(Path(__file__).read_bytes() + Path(entries.__file__).read_bytes()).hexdigest()
 
 
 def use_disk_cache(directory: str | Path | None, salt: str = "", compile: bool = False) -> None:
@@ -141,12 +126,11 @@ def block_derivatives(fn: ca.Function) -> BlockDerivatives:
 def _compiled(key: str, d: BlockDerivatives) -> BlockDerivatives:
     """``d`` with its derivatives from the entry's compiled library if it exists and can be
     trusted; else ``d``, with the library's background compile started once."""
-    from ocp import compiled
     digest, folder = _UNCOMPILED[key], _DISK["dir"]
     parts = {part: getattr(d, part) for part in compiled.COMPILED}
     loaded = compiled.load(folder, digest, parts)
     if loaded is None:
-        if (folder / f"{digest}.casadi").exists():  # the compile reads the entry
+        if entries.entry_path(folder, digest).exists():  # the compile reads the entry
             compiled.schedule(folder, digest)
         return d
     del _UNCOMPILED[key]
@@ -180,47 +164,8 @@ def _load(digest: str) -> BlockDerivatives | None:
     return read_entry(_DISK["dir"], digest)
 
 
-def read_entry(folder: Path, digest: str) -> BlockDerivatives | None:
-    """The entry ``digest`` of the disk cache in ``folder``, or None when it is absent,
-    unreadable, corrupted or another's."""
-    try:
-        text = (folder / f"{digest}.casadi").read_text()
-    except (OSError, UnicodeDecodeError):
-        return None
-    header, _, payload = text.partition("\n")
-    if header.split() != [_MAGIC, str(CACHE_FORMAT), digest, hashlib.sha256(payload.encode()).hexdigest()]:
-        return None
-    try:
-        ds = ca.StringDeserializer(payload)
-        fn, grad, jac, jsp, hess, hsp = (ds.unpack() for _ in range(6))
-    except Exception:  # noqa: BLE001 -- a damaged entry is rebuilt, whatever CasADi raises
-        return None
-    kinds = (ca.Function, ca.Function, ca.Function, ca.Sparsity, ca.Function, ca.Sparsity)
-    if not all(isinstance(o, k) for o, k in zip((fn, grad, jac, jsp, hess, hsp), kinds)):
-        return None
-    return BlockDerivatives(fn, grad, jac, jsp, hess, hsp)
-
-
 def _store(digest: str, d: BlockDerivatives) -> None:
-    """Write the entry atomically (temporary file, then rename); a failure is not an error."""
-    ss = ca.StringSerializer()
-    for obj in (d.fn, d.grad, d.jac, d.jac_sparsity, d.hess, d.hess_sparsity):
-        ss.pack(obj)
-    payload = ss.encode()
-    header = f"{_MAGIC} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}"
-    folder = _DISK["dir"]
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{digest[:16]}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(header + "\n" + payload)
-            os.replace(tmp, folder / f"{digest}.casadi")
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-    except OSError:
-        pass  # a read-only or full cache only costs the rebuild next time
+    write_entry(_DISK["dir"], digest, d)
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:

@@ -36,6 +36,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ocp.entries import read_entry
+
 #: Compiler flags: -O0 keeps the compile near 2 s for the biped's largest Hessian (18 k
 #: instructions; -O1 took 12 s) and already gives most of the gain.
 CFLAGS = ("-O0", "-shared", "-fPIC")
@@ -195,8 +197,7 @@ def _renamed(f: ca.Function, name: str) -> ca.Function:
 def compile_now(folder: Path, digest: str, cc: str) -> Path | None:
     """Compile the entry ``digest`` of the disk cache in ``folder`` (read back from its
     file) in this process; None if the entry cannot be read."""
-    from ocp import assembly
-    d = assembly.read_entry(Path(folder), digest)
+    d = read_entry(Path(folder), digest)
     if d is None:
         return None
     return compile_entry(Path(folder), digest, {part: getattr(d, part) for part in COMPILED}, cc)
