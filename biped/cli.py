@@ -246,7 +246,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write the MJCF model of the robot, DIR/NAME.xml (models/mjcf.py; needs no mujoco)."""
-    from models._io import atomic_write_text
+    from fileio import atomic_write_text
     from models.mjcf import mjcf_xml
 
     name = args.name or f"biped_{args.knee}"

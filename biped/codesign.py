@@ -32,7 +32,7 @@ from gaits.files import resolve_gait
 from gaits.refine import Verified, verify_and_refine
 from gaits.solve import GaitSolver, default_intervals
 from models import BipedModel, RobotParams
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 
 CRITERIA = ("torque", "joint-torque")
 REFERENCE = "CK"

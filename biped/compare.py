@@ -28,7 +28,7 @@ from gaits.files import resolve_gait
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
 from gaits.refine import Verified, verify_and_refine
 from models import JOINTS, BipedModel, RobotParams
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 from ocp.problem import Result
 
 SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "intervals", "status",

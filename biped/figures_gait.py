@@ -8,6 +8,7 @@ writes one atomically.  Nothing here picks a matplotlib backend: the command lin
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -16,6 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
+from fileio import atomic_write_bytes
 from gaits.contacts import ON_GROUND
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
@@ -40,10 +42,10 @@ def save_figure(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then rename); close it."""
     path = Path(path)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
-    tmp.replace(path)
+    atomic_write_bytes(path, png.getvalue())
     return path
 
 
@@ -265,9 +267,9 @@ def states_gif(model: BipedModel, states, path: Path, title: str,
             ax.draw_artist(line)
         rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
         images.append(rgb.quantize(colors=16, method=QUANTIZE))
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp.gif")
-    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
-    tmp.replace(path)
+    gif = io.BytesIO()
+    images[0].save(gif, format="GIF", save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
+    atomic_write_bytes(path, gif.getvalue())
     return Path(path)
 
 

@@ -15,7 +15,7 @@ from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts
 from gaits.trajectory import (COLUMNS, DDX, DX, FORCES, TORQUES, InputFileError, Trajectory,  # noqa: F401
                               read_columns)
 from models import COORDINATES, JOINTS, BipedModel
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 from ocp.problem import Guess, PhaseGuess
 
 

@@ -11,7 +11,7 @@ from biped.mj import MjBiped
 from biped.replay import Controller, Plan, Walk
 from biped.replay_impacts import ImpactProbe
 from models import COORDINATES
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 
 #: names of Γ1 … Γ6 in the plan frame: the stance leg is the plan's left leg
 ROLES = ("stance_ankle", "stance_knee", "stance_hip", "swing_hip", "swing_knee", "swing_ankle")

@@ -30,7 +30,7 @@ import numpy as np
 
 from gaits.trajectory import Trajectory
 from models import JOINTS
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 from models.kinematics import RELABEL
 from ocp.transcription import make_transcription
 

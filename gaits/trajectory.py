@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from models import COORDINATES, BipedModel, RobotParams
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 
 DX = [f"d{c}" for c in COORDINATES]
 DDX = [f"dd{c}" for c in COORDINATES]

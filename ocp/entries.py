@@ -12,12 +12,12 @@ compiler (:mod:`ocp.compiled`, which reads them) use this module; it imports nei
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
+
+from fileio import atomic_write_text
 
 #: Format of the disk cache's entries (bump it to retire them all).
 CACHE_FORMAT = 1
@@ -77,16 +77,8 @@ def entry_text(digest: str, d: BlockDerivatives) -> str:
 
 def write_entry(folder: Path, digest: str, d: BlockDerivatives) -> None:
     """Write the entry atomically (temporary file, then rename); a failure is not an error."""
-    folder = Path(folder)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{digest[:16]}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(entry_text(digest, d))
-            os.replace(tmp, entry_path(folder, digest))
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(entry_path(folder, digest), entry_text(digest, d))
     except OSError:
         pass  # a read-only or full cache only costs the rebuild next time

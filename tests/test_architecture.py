@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FORBIDDEN = {"models": {"ocp", "gaits", "biped"}, "ocp": {"models", "gaits", "biped"}}
+FORBIDDEN = {"models": {"ocp", "gaits", "biped"}, "ocp": {"models", "gaits", "biped"},
+             "fileio": {"models", "ocp", "gaits", "biped"}}
 
 
 def imported_packages(path: Path) -> set[str]:
@@ -29,7 +30,7 @@ def test_layering(package):
 
 
 def test_modules_stay_small():
-    for package in ("models", "ocp", "gaits", "biped"):
+    for package in PACKAGES:
         for path in (ROOT / package).rglob("*.py"):
             n = len(path.read_text().splitlines())
             assert n <= 500, f"{path.relative_to(ROOT)} has {n} lines"
@@ -43,7 +44,7 @@ def test_nothing_depends_on_shared_folder():
 
 
 # ------------------------------------------------------------------ the import graph
-PACKAGES = ("models", "ocp", "gaits", "biped")
+PACKAGES = ("fileio", "models", "ocp", "gaits", "biped")
 
 
 def module_name(path: Path) -> str:
