@@ -64,9 +64,9 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from biped.design_cli import design_from_args, design_solver
-    from biped.io import InputFileError, guess_from_csv, write_outputs
     from gaits.design import design_report
     from gaits.refine import solve_verified
+    from gaits.results import InputFileError, guess_from_csv, write_outputs
     from gaits.solve import default_intervals
 
     t_start = time.perf_counter()
@@ -92,7 +92,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if design:
         extra["design"] = design_report(design, sol)
     extra["wall_time"] = time.perf_counter() - t_start
-    paths = write_outputs(sol, out, name, extra=extra)
+    paths = write_outputs(sol, out, name, extra=extra, command=args.command_line)
     r = sol.result
     print(f"{args.knee} {gait.name} v={args.speed:g} m/s d={sol.task.step:g} m  {args.method} N={sol.task.intervals}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
@@ -270,7 +270,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         from biped.replay_report import report, summary_lines, write_report
     except ImportError as exc:
         raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
-    from biped.io import InputFileError
+    from gaits.results import InputFileError
 
     name = args.name or f"{Path(args.result).stem}_replay"
     if Path(name).name != name or name in (".", ".."):
@@ -454,10 +454,9 @@ def select_backend() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import biped
-    biped.COMMAND = ["biped", *(sys.argv[1:] if argv is None else argv)]
     try:
         args = build_parser().parse_args(argv)
+        args.command_line = ["biped", *(sys.argv[1:] if argv is None else argv)]  # the results' provenance
         if args.command in DRAWING:
             select_backend()
         return args.func(args)

@@ -24,7 +24,7 @@ import numpy as np
 
 from biped import exitcodes
 from biped.compare import continuation
-from biped.io import write_outputs
+from gaits.results import write_outputs
 from biped.sweep import solve_along
 from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, design_report

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.io import write_outputs
+from gaits.results import write_outputs
 from gaits.builder import StepTask
 from gaits.definitions import with_constraints
 from gaits.files import resolve_gait

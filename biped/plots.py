@@ -17,7 +17,7 @@ from biped.figures_gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_fi
                                 torques_figure)
 from biped.figures_gait import save_figure as _save
 from biped.figures_gait import walking_gif as _walking_gif
-from biped.io import read_trajectory
+from gaits.results import read_trajectory
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
 
-from biped.io import write_outputs  # noqa: E402
 from gaits import GAITS, solve_gait  # noqa: E402
+from gaits.results import write_outputs  # noqa: E402
 from models import BipedModel  # noqa: E402
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
 FOOT = {"L": 0, "R": 5}
@@ -64,6 +66,24 @@ class ContactSet:
     def force_sizes(self) -> tuple[int, int]:
         """Sizes of the left and right contact forces (3 flat, 2 heel or toe, 0 in the air)."""
         return FORCE_SIZE[self.L], FORCE_SIZE[self.R]
+
+    def force_slices(self) -> dict[str, slice]:
+        """Where each foot's force lies in the phase's stacked force vector f = (F_L, F_R):
+        ``f[force_slices()["R"]]`` is F_R (empty for a foot in the air)."""
+        nL, nR = self.force_sizes
+        return {"L": slice(0, nL), "R": slice(nL, nL + nR)}
+
+    def split_forces(self, f):
+        """(F_L, F_R) of a stacked force vector f (its last axis: one row or many), by
+        :meth:`force_slices`."""
+        where = self.force_slices()
+        return f[..., where["L"]], f[..., where["R"]]
+
+    def stack_forces(self, FL, FR):
+        """The stacked force vector (F_L, F_R) of this contact set from full per-foot forces
+        (Fx, Fz, M) (last axis 3: one row or many): each foot's first ``force_sizes`` components."""
+        nL, nR = self.force_sizes
+        return np.concatenate([np.asarray(FL)[..., :nL], np.asarray(FR)[..., :nR]], axis=-1)
 
     @property
     def coordinates(self) -> tuple[int, ...]:

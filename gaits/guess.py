@@ -2,6 +2,7 @@
 ground, and the legs follow by two-link inverse kinematics."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,6 +102,20 @@ def seed_durations(gait) -> list[float]:
     return list(d / d.sum())
 
 
+def phase_guess(spec, s: np.ndarray, rows: Mapping[str, np.ndarray], forces: np.ndarray,
+                duration: float, nu: int | None = None) -> PhaseGuess:
+    """The start of phase ``spec`` from rows at its normalized times ``s`` ∈ [0, 1]: its chart's
+    coordinates y = X[:, coords], ẏ = Ẋ[:, coords], ÿ = Ẍ[:, coords] from ``rows`` X, dX, ddX
+    (n, 9) [rad, m and rates], the controls u = G [N·m] (widened with zeros to ``nu``
+    columns when given), the stacked ``forces`` (n, nf) [N, N·m] and the ``duration`` [s]."""
+    sel = list(spec.contacts.coordinates)
+    u = np.asarray(rows["G"])
+    if nu is not None and u.shape[1] < nu:
+        u = np.hstack([u, np.zeros((u.shape[0], nu - u.shape[1]))])
+    return PhaseGuess(np.asarray(s), dict(y=rows["X"][:, sel], v=rows["dX"][:, sel], a=rows["ddX"][:, sel],
+                                          u=u, f=np.asarray(forces)), float(duration))
+
+
 def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], label: str,
                     n: int = 41) -> Guess:
     """A start for the builder's gait from another gait's rows of the same step (a homotopy
@@ -123,12 +138,7 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
         tt = t0 + s * dur * scale
         at = {k: np.column_stack([np.interp(tt, t, rows[k][keep][:, j]) for j in range(rows[k].shape[1])])
               for k in ("X", "dX", "ddX", "G")}
-        sel = list(builder.chart(spec).coords)
-        f = weight_shares(builder, spec, n)
-        u = np.zeros((n, builder.nu))
-        u[:, :at["G"].shape[1]] = at["G"]
-        phases.append(PhaseGuess(s, dict(y=at["X"][:, sel], v=at["dX"][:, sel], a=at["ddX"][:, sel],
-                                         u=u, f=f), dur * scale))
+        phases.append(phase_guess(spec, s, at, weight_shares(builder, spec, n), dur * scale, builder.nu))
     lambdas = [np.zeros(sum(imp.after.force_sizes) if imp else 0)
                for imp in (builder.gait.impact(i) for i in range(len(builder.gait.phases)))]
     return Guess(phases, lambdas, label=label)

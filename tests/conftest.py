@@ -111,7 +111,7 @@ def solve_cli(out, name: str, *argv: str) -> tuple[int, dict, dict]:
     import json
 
     from biped.cli import main
-    from biped.io import read_trajectory
+    from gaits.results import read_trajectory
     code = main(["solve", *argv, "--out", str(out), "--name", name])
     data = json.loads((out / f"{name}.json").read_text())
     return code, data, read_trajectory(out / data["csv"])

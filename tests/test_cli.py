@@ -70,7 +70,7 @@ def test_unreadable_params_exits_2(capsys, tmp_path):
 
 
 def _good_csv(tmp_path) -> str:
-    from biped.io import COLUMNS
+    from gaits.results import COLUMNS
     header = ",".join(COLUMNS)
     row = lambda t: ",".join([str(t), "ss", "flat", "none"] + ["0.1"] * (len(COLUMNS) - 4))  # noqa: E731
     return header + "\n" + "\n".join(row(0.1 * k) for k in range(6)) + "\n"

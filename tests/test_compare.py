@@ -16,7 +16,7 @@ import biped.plots
 from biped import exitcodes
 from biped.cli import main
 from biped.compare import Series, comparison_series, run_all, run_series
-from biped.io import read_trajectory
+from gaits.results import read_trajectory
 from models import BipedModel, RobotParams
 
 SPEEDS = [0.6, 0.9]

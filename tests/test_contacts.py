@@ -195,7 +195,7 @@ def test_heel_toe_step_holds_every_mode(tmp_path):
     stance foot on its heel, flat and on its toe, the other foot in the air."""
     from biped import exitcodes
     from biped.cli import main
-    from biped.io import read_trajectory
+    from gaits.results import read_trajectory
     assert main(["solve", "--gait", "heel-toe", "--out", str(tmp_path), "--name", "ht"]) == exitcodes.OK
     rows = read_trajectory(tmp_path / "ht.csv")
     pairs = list(dict.fromkeys(zip(rows["contact_L"], rows["contact_R"])))

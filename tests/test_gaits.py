@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from biped.io import COLUMNS, csv_text, read_trajectory
+from gaits.results import COLUMNS, csv_text, read_trajectory
 from gaits.builder import StepTask
 from gaits.definitions import SS_TOE, get_gait
 from gaits.guess import STARTS
@@ -145,7 +145,7 @@ def test_csv_round_trip(solutions, tmp_path):
 
 @pytest.mark.parametrize("gait", GAITS)
 def test_warm_start_from_csv_returns_the_same_optimum(solutions, tmp_path, gait):
-    from biped.io import guess_from_csv
+    from gaits.results import guess_from_csv
     sol = solutions["CK", gait]
     path = tmp_path / "ws.csv"
     path.write_text(csv_text(sol))

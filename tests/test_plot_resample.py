@@ -165,7 +165,7 @@ def test_importing_the_library_picks_no_backend():
     code = ("import matplotlib\n"
             "def refuse(*a, **k): raise SystemExit('matplotlib.use called')\n"
             "matplotlib.use = refuse\n"
-            "import models, ocp, gaits, gaits.resample, biped.plots, biped.figures_gait, biped.io\n"
+            "import models, ocp, gaits, gaits.resample, biped.plots, biped.figures_gait, gaits.results\n"
             "from gaits import *\nfrom ocp import *\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr

@@ -16,7 +16,7 @@ import pytest
 
 from biped import exitcodes
 from biped.cli import main
-from biped.io import csv_text, read_trajectory
+from gaits.results import csv_text, read_trajectory
 from gaits.definitions import Constraints, get_gait, with_constraints
 from gaits.solve import GaitSolver, default_intervals
 from gaits.verify import verify_solution
@@ -115,7 +115,7 @@ def test_verify_fails_a_swing_foot_lowered_into_the_skim_zone(default_gaits, tmp
     """Turn the swing foot about its ankle in the CSV, late in the swing (σ ∈ [0.7, 0.9],
     where it comes down towards the landing), so that its lowest point sits 3 mm above the
     ground: `biped verify` must exit 3 and name the clearance."""
-    from biped.io import write_outputs
+    from gaits.results import write_outputs
     sol = default_gaits["CK", "ss"]
     paths = write_outputs(sol, tmp_path, "g", extra={})
     assert main(["verify", str(paths["csv"])]) == exitcodes.OK
