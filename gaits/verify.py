@@ -1,8 +1,9 @@
 """Independent checks of a solved gait: re-simulation, off-point residuals, margins.
 
 A gait is only worth publishing if it holds between the collocation points and under a
-real integrator.  Every check here uses the model's forward constrained dynamics (the
-KKT system below), never the transcription's own equations:
+real integrator.  Every check here uses the model's forward constrained dynamics
+(:meth:`models.BipedModel.forward_dynamics`, the KKT system below), never the
+transcription's own equations:
 
     [ D    −Acᵀ ] [ Ẍ ]   [ B·Γ − H − Q ]
     [ Ac    0   ] [ F ] = [ −Ȧc·Ẋ       ]
@@ -96,26 +97,11 @@ class Verifier:
     def __init__(self, model: BipedModel) -> None:
         self.model = model
         self._odes: dict = {}
-        self._forward: dict = {}
 
     def accelerations(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
-        """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given contacts."""
-        if contacts not in self._forward:
-            self._forward[contacts] = self._kkt_forward(contacts)
-        return self._forward[contacts]
-
-    def _kkt_forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
-        m = self.model
-        X, dX, G = ca.SX.sym("X", 9), ca.SX.sym("dX", 9), ca.SX.sym("G", 6)
-        Ac = ca.vertcat(*[m.contact_jacobian(side, mode)(X) for side, mode in contacts])
-        nc = Ac.shape[0]
-        K = ca.blockcat([[m.D(X), -Ac.T], [Ac, ca.SX.zeros(nc, nc)]])
-        rhs = ca.vertcat(m.B(X) @ G - m.H(X, dX) - m.Q(X), -ca.jtimes(Ac @ dX, X, dX))
-        kkt = ca.Function("kkt", [X, dX, G], [K, rhs])
-        Xm, dXm, Gm = ca.MX.sym("X", 9), ca.MX.sym("dX", 9), ca.MX.sym("G", 6)
-        Km, rm = kkt(Xm, dXm, Gm)
-        sol = ca.solve(Km, rm, "lapacklu", {})
-        return ca.Function("forward", [Xm, dXm, Gm], [sol[:9], sol[9:]])
+        """(X, dX, Γ) → (Ẍ, F): the model's constrained forward dynamics with the given
+        contacts (:meth:`models.BipedModel.forward_dynamics`)."""
+        return self.model.forward_dynamics(contacts)
 
     def interval_simulator(self, contacts: tuple[tuple[str, str], ...],
                            taus: tuple[float, ...]) -> ca.Function:

@@ -18,12 +18,20 @@ from functools import cached_property
 
 import casadi as ca
 
-from models.kinematics import (KNEES, SIDES, actuated_angles, e_up, legs, relabel_matrix)
+from models.kinematics import KNEES, SIDES, actuated_angles, e_up, legs, other_side, relabel_matrix
 from models.params import ParameterError, RobotParams
 
 CONTACT_MODES = ("flat", "heel", "toe")
 POINT_NAMES = ("hip", "knee_L", "knee_R", "ankle_L", "ankle_R", "heel_L", "heel_R",
                "toe_L", "toe_R", "trunk_com", "trunk_top", "com")
+
+
+def kkt_matrix(D, Ac):
+    """The matrix of a contact-constrained system (SX or MX), [[D, −Acᵀ], [Ac, 0]]: with
+    D (nq×nq) the inertia matrix and Ac (nc×nq) the stacked contact Jacobians, both the
+    forward dynamics (unknowns Ẍ, F) and the impact map (dX⁺, Λ) solve a system with it."""
+    nc = Ac.shape[0]
+    return ca.blockcat([[D, -Ac.T], [Ac, type(Ac).zeros(nc, nc)]])
 
 
 class BipedModel:
@@ -197,39 +205,76 @@ class BipedModel:
         return self._memoised(("contact_jacobian", side, mode), lambda: self._function(
             f"Ac_{side}_{mode}", [self._X], ["X"], [ca.jacobian(c, self._X)], ["Ac"]))
 
-    # ------------------------------------------------------------- impact
+    # ------------------------------------------------- constrained dynamics
+    def _parameter_inputs(self, kind: type) -> list:
+        """[p] of ``kind`` (SX or MX) when the parameters are symbolic, else []."""
+        return [kind.sym("p", self._p.numel())] if self._p.numel() else []
+
+    def _stacked_jacobian(self, contacts: tuple[tuple[str, str], ...], args: list):
+        """Ac = [Ac_1; Ac_2; …] of the held contacts ((side, mode), …), at ``args`` = [X(, p)]."""
+        return ca.vertcat(*[self.contact_jacobian(side, mode)(*args) for side, mode in contacts])
+
+    def forward_dynamics(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        """The constrained forward dynamics with the ``contacts`` ((side, mode), …) held:
+        Ẍ and the contact forces F solve
+
+            [ D    −Acᵀ ] [ Ẍ ]   [ B·Γ − H − Q ]
+            [ Ac    0   ] [ F ] = [ −Ȧc·Ẋ       ]
+
+        (:func:`kkt_matrix`), i.e. D·Ẍ + H + Q = B·Γ + Acᵀ·F and Ac·Ẍ + Ȧc·Ẋ = 0 (the contacts
+        do not accelerate).
+
+        Returns
+        -------
+        Function (X, dX, G) → (ddX, F) [m/s², rad/s², N, N·m] (one per contact set and model).
+        """
+        contacts = tuple((side, mode) for side, mode in contacts)
+        key = ("forward",) + tuple(f"{side}_{mode}" for side, mode in contacts)
+        return self._memoised(key, lambda: self._forward(contacts))
+
+    def _forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        nq = self.nq
+        X, dX, G = ca.SX.sym("X", nq), ca.SX.sym("dX", nq), ca.SX.sym("G", self.nu)
+        args = [X] + ([self._p] if self._p.numel() else [])
+        Ac = self._stacked_jacobian(contacts, args)
+        K = kkt_matrix(self.D(*args), Ac)
+        rhs = ca.vertcat(self.B(*args) @ G - self.H(X, dX, *args[1:]) - self.Q(*args),
+                         -ca.jtimes(Ac @ dX, X, dX))
+        kkt = ca.Function("kkt", [X, dX, G, *args[1:]], [K, rhs])
+        Xm, dXm, Gm = ca.MX.sym("X", nq), ca.MX.sym("dX", nq), ca.MX.sym("G", self.nu)
+        pm = self._parameter_inputs(ca.MX)
+        Km, rm = kkt(Xm, dXm, Gm, *pm)
+        sol = ca.solve(Km, rm, "lapacklu", {})
+        name = "forward_" + "_".join(f"{side}_{mode}" for side, mode in contacts)
+        return ca.Function(name, [Xm, dXm, Gm, *pm], [sol[:nq], sol[nq:]],
+                           ["X", "dX", "G"] + ["p"] * len(pm), ["ddX", "F"])
+
     def impact_map(self, side: str, mode: str, other: str | None = None) -> ca.Function:
         """Perfectly inelastic impact of foot ``side`` landing in ``mode``.
 
         The other foot leaves the ground (``other=None``) or stays on it in mode ``other``.
         With Ac the stacked Jacobians of the constrained contacts, the post-impact velocity
-        and the impulses Λ solve
+        and the impulses Λ solve (:func:`kkt_matrix`, as the forward dynamics)
 
-            D·(dX⁺ − dX⁻) = Acᵀ·Λ,   Ac·dX⁺ = 0.
+            [ D    −Acᵀ ] [ dX⁺ ]   [ D·dX⁻ ]
+            [ Ac    0   ] [ Λ   ] = [ 0     ],   i.e. D·(dX⁺ − dX⁻) = Acᵀ·Λ,   Ac·dX⁺ = 0.
 
         Returns
         -------
         Function (X, dX_minus) → (dX_plus, impulse, impulse_other) [m/s, rad/s, N·s, N·m·s];
         ``impulse_other`` is empty when the other foot leaves.
         """
-        other_side = "R" if side == "L" else "L"
-        X, dXm = ca.MX.sym("X", 9), ca.MX.sym("dX_minus", 9)
-        args = [X] + ([ca.MX.sym("p", self._p.numel())] if self._p.numel() else [])
-        rows = [self.contact_jacobian(side, mode)(*args)]
-        if other is not None:
-            rows.append(self.contact_jacobian(other_side, other)(*args))
-        Ac = ca.vertcat(*rows)
-        nc = Ac.shape[0]
+        nq = self.nq
+        X, dXm = ca.MX.sym("X", nq), ca.MX.sym("dX_minus", nq)
+        args = [X] + self._parameter_inputs(ca.MX)
+        contacts = [(side, mode)] + ([(other_side(side), other)] if other is not None else [])
+        Ac = self._stacked_jacobian(tuple(contacts), args)
         D = self.D(*args)
-        K = ca.blockcat([[D, -Ac.T], [Ac, ca.MX.zeros(nc, nc)]])
-        sol = ca.solve(K, ca.vertcat(D @ dXm, ca.MX.zeros(nc)), "lapacklu", {})
-        n1 = rows[0].shape[0]
-        outs = [sol[:9], sol[9:9 + n1], sol[9 + n1:]]
-        ins, names = [X, dXm], ["X", "dX_minus"]
-        if self._p.numel():
-            ins, names = ins + [args[1]], names + ["p"]
-        return ca.Function(f"impact_{side}_{mode}_{other or 'leaves'}", ins, outs, names,
-                           ["dX_plus", "impulse", "impulse_other"])
+        sol = ca.solve(kkt_matrix(D, Ac), ca.vertcat(D @ dXm, ca.MX.zeros(Ac.shape[0])), "lapacklu", {})
+        n1 = self.contact_jacobian(side, mode).size1_out(0)
+        outs = [sol[:nq], sol[nq:nq + n1], sol[nq + n1:]]
+        return ca.Function(f"impact_{side}_{mode}_{other or 'leaves'}", [X, dXm, *args[1:]], outs,
+                           ["X", "dX_minus"] + ["p"] * (len(args) - 1), ["dX_plus", "impulse", "impulse_other"])
 
     # --------------------------------------------------------- relabeling
     relabel = staticmethod(relabel_matrix)

@@ -152,6 +152,11 @@ def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rea
     return qq[0], qq[1]
 
 
+def other_side(side: str) -> str:
+    """The other foot: 'R' for 'L', 'L' for 'R'."""
+    return "R" if side == "L" else "L"
+
+
 def legs(p: RobotParams, knee: str, X: ca.SX) -> dict[str, Leg]:
     """Both legs of configuration ``X`` (9×1), keyed by side 'L' and 'R'."""
     hip = X[7:9]
