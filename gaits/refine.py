@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolution, GaitSolver, mesh_size, refine, result_mesh
+from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolution, GaitSolver, refine
+from ocp.mesh import mesh_size, result_mesh, split_mesh
 from gaits.verify import THRESHOLDS, Report, verify_solution
 from ocp.problem import Guess
 
@@ -79,14 +80,6 @@ def pieces(report: Report, method: str, thresholds: dict | None = None) -> list[
         split = (np.asarray(err) > lim["local_error"]) | (np.asarray(margin) < lim["between_margin"])
         out.append(np.where(split, k, 1))
     return out
-
-
-def split_mesh(mesh: tuple[tuple[float, ...], ...], counts: list[np.ndarray]) -> tuple[tuple[float, ...], ...]:
-    """``mesh`` (per phase, relative widths) with interval j of each phase cut into
-    ``counts[phase][j]`` equal pieces."""
-    if len(counts) != len(mesh) or any(len(c) != len(ph) for c, ph in zip(counts, mesh)):
-        raise ValueError("split_mesh: one count per interval of every phase")
-    return tuple(tuple(w / k for w, k in zip(ph, c) for _ in range(int(k))) for ph, c in zip(mesh, counts))
 
 
 def _entry(round_: int, sol: GaitSolution, rep: Report | None, seconds: float, split: int = 0) -> dict:

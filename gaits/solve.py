@@ -23,6 +23,8 @@ from gaits.version import VERSION
 from models import BipedModel
 from ocp.assembly import use_disk_cache
 from ocp.problem import Guess, MultiPhaseProblem, Result
+from ocp.mesh import Mesh, mesh_key, mesh_size, result_mesh  # noqa: F401 (result_mesh: re-exported)
+from ocp.resolve import ACCEPTABLE, solve_polished  # noqa: F401 (ACCEPTABLE: re-exported)
 from ocp.transcription import make_transcription
 
 DEFAULT_METHOD = "hermite-simpson"
@@ -120,29 +122,6 @@ def default_intervals(speed: float, step: float) -> int:
     return int(min(MAX_INTERVALS, max(DEFAULT_INTERVALS, n)))
 
 
-#: A mesh: intervals per step (split between the phases by their shares and graded as the
-#: gait says), or per phase the relative widths of its intervals (as refinement makes them).
-Mesh = int | tuple[tuple[float, ...], ...]
-
-
-def mesh_key(mesh: Mesh) -> Mesh:
-    """A hashable, scale-free form of ``mesh``: each phase's widths summing to 1, rounded to
-    12 digits, so that the same mesh given twice finds the same solver."""
-    if isinstance(mesh, (int, np.integer)):
-        return int(mesh)
-    return tuple(tuple(round(w / sum(ph), 12) for w in ph) for ph in mesh)
-
-
-def mesh_size(mesh: Mesh) -> int:
-    """Intervals of a mesh, over all its phases."""
-    return int(mesh) if isinstance(mesh, (int, np.integer)) else sum(len(ph) for ph in mesh)
-
-
-def result_mesh(res: Result) -> tuple[tuple[float, ...], ...]:
-    """Per phase, the relative widths of the intervals a result was solved on."""
-    return tuple(tuple(np.diff(ph.s[ph.is_node]).tolist()) for ph in res.phases)
-
-
 def build_problem(builder: GaitBuilder, mesh: Mesh, method: str) -> MultiPhaseProblem:
     """The multi-phase NLP of the builder's gait on ``mesh`` (:data:`Mesh`)."""
     gait = builder.gait
@@ -173,9 +152,6 @@ ARTEFACT_TOL = 0.05
 #: Two coarse starts whose costs agree to this relative tolerance reached the same optimum;
 #: the remaining kinematic starts are then skipped (they would only find it again).
 SAME_OPTIMUM_TOL = 1e-6
-#: Ipopt's status when it stops at its acceptable tolerances (not an optimum): a solve on
-#: the requested mesh that ends so is solved once more from its point (``_polished``)
-ACCEPTABLE = "Solved_To_Acceptable_Level"
 
 
 #: Ipopt options for a start that is already an optimum up to the mesh (a refined mesh
@@ -349,13 +325,13 @@ class GaitSolver:
         optimum (measured: a heel-toe CK solve at 1.3 m/s, acceptable after 798 iterations,
         optimal 65 later; an unseen CK ds-ss robot, acceptable at 6763.9 after 89, optimal at
         6751.1 after 19 more)."""
-        res = solve(guess)
-        attempts.append(_attempt(guess.label, self.intervals, res))
-        if res.status == ACCEPTABLE:
-            res = solve(res.as_guess())
-            attempts.append(_attempt(f"{guess.label}, polished", self.intervals, res))
-            events.append(dict(kind="polished", start=guess.label, status=res.status, cost=res.cost))
-        return res
+        first, again = solve_polished(solve, guess)
+        attempts.append(_attempt(guess.label, self.intervals, first))
+        if again is None:
+            return first
+        attempts.append(_attempt(f"{guess.label}, polished", self.intervals, again))
+        events.append(dict(kind="polished", start=guess.label, status=again.status, cost=again.cost))
+        return again
 
     @cached_property
     def _seed_solver(self) -> "GaitSolver":

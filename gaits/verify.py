@@ -35,7 +35,7 @@ from gaits.definitions import Gait
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
-from ocp.transcription import make_transcription
+from ocp.transcription import lagrange_basis, lagrange_weights, make_transcription
 
 #: Documented default thresholds of ``biped verify``: re-simulation errors [rad or m],
 #: contact drift [m, m/s], the impact's post-impact velocity against the model's impact
@@ -112,7 +112,7 @@ class Verifier:
             fwd = self.accelerations(contacts)
             x, s = ca.MX.sym("x", 18), ca.MX.sym("s")
             U, h = ca.MX.sym("U", 6, len(taus)), ca.MX.sym("h")
-            G = sum(U[:, j] * _lagrange(taus, j, s) for j in range(len(taus)))
+            G = sum(U[:, j] * lagrange_basis(taus, j, s) for j in range(len(taus)))
             ddX, _ = fwd(x[:9], x[9:], G)
             dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[9:], ddX)}
             self._odes[key] = ca.integrator("interval", "cvodes", dae, 0.0, 1.0,
@@ -130,14 +130,6 @@ def verifier(model: BipedModel) -> Verifier:
     if model not in _VERIFIERS:
         _VERIFIERS[model] = Verifier(model)
     return _VERIFIERS[model]
-
-
-def _lagrange(taus, j, s):
-    out = 1
-    for k, tk in enumerate(taus):
-        if k != j:
-            out = out * (s - tk) / (taus[j] - tk)
-    return out
 
 
 def _contacts(tr: Trajectory, k: int) -> tuple[tuple[str, str], ...]:
@@ -174,7 +166,7 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
                                                    np.abs(x_open[:9] - tr.X[b]).max())
         y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
         for s in (0.25, 0.75):  # the model's accelerations vs the interpolant's
-            w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
+            w = lagrange_weights(taus, s)
             ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
                                            list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
             Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))

@@ -12,6 +12,26 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 
+def lagrange_basis(taus, j: int, s):
+    """The j-th Lagrange basis polynomial through the points ``taus`` at ``s`` (a number, an
+    array or a CasADi expression):
+
+        ℓ_j(s) = Π_{k ≠ j} (s − τ_k) / (τ_j − τ_k),   so that ℓ_j(τ_i) = δ_ij and
+        p(s) = Σ_j p(τ_j)·ℓ_j(s) for every polynomial p of degree < len(taus).
+    """
+    out = 1
+    for k, tk in enumerate(taus):
+        if k != j:
+            out = out * (s - tk) / (taus[j] - tk)
+    return out
+
+
+def lagrange_weights(taus, s: float) -> np.ndarray:
+    """[ℓ_0(s), …, ℓ_n(s)] (:func:`lagrange_basis`): the values at ``taus`` times these
+    weights interpolate at ``s``."""
+    return np.array([lagrange_basis(taus, j, s) for j in range(len(taus))])
+
+
 class Transcription(ABC):
     """Interface of a collocation scheme on one interval of length h [s]."""
 
