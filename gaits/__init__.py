@@ -13,13 +13,17 @@ Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
 from gaits.definitions import (COSTS, GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec,
                                get_gait, with_constraints)
 from gaits.files import gait_from_dict, load_gait, resolve_gait
-from gaits.solve import (DEFAULT_INTERVALS, DEFAULT_METHOD, GaitSolution, GaitSolver, StepTask,
-                         default_intervals, refine, solve_gait)
+from gaits import refine  # the module; calling it is the deprecated function (use double_mesh)
+from gaits.cache import configure_cache
+from gaits.refine import double_mesh
+from gaits.results import write_outputs
+from gaits.solution import GaitSolution
+from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, GaitSolver, StepTask, default_intervals, solve_gait
 from gaits.trajectory import InputFileError, Trajectory
 from gaits.verify import THRESHOLDS, Report, verify_solution  # not verify: it would hide gaits.verify
 
 __all__ = ["COSTS", "GAITS", "Constraints", "Gait", "GaitError", "PhaseSpec", "TransitionSpec",
            "get_gait", "with_constraints", "gait_from_dict", "load_gait", "resolve_gait",
            "DEFAULT_INTERVALS", "DEFAULT_METHOD", "GaitSolution", "GaitSolver", "StepTask",
-           "default_intervals", "refine", "solve_gait", "InputFileError", "Trajectory",
+           "default_intervals", "double_mesh", "refine", "solve_gait", "configure_cache", "write_outputs", "InputFileError", "Trajectory",
            "THRESHOLDS", "Report", "verify_solution"]

@@ -16,17 +16,24 @@ solve does not reach an optimum (the previous optimum is kept) or when the failu
 not of the mesh (nothing to split: a contact, impact or closed-loop figure alone).
 
 ``uniform`` is the older doubling of the whole mesh until the cost changes by less than a
-relative tolerance (:func:`gaits.solve.refine`); ``none`` solves once.
+relative tolerance (:func:`double_mesh`); ``none`` solves once.
+
+This module is also callable, ``gaits.refine(solver, sol)``, as the function
+``gaits.refine`` of earlier releases was (deprecated: call :func:`double_mesh`).
 """
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
+import types
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolution, GaitSolver, refine
+from gaits.solution import GaitSolution
+from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolver
 from ocp.mesh import mesh_size, result_mesh, split_mesh
 from gaits.verify import THRESHOLDS, Report, verify_solution
 from ocp.problem import Guess
@@ -134,10 +141,27 @@ def _guess(sol: GaitSolution, round_: int) -> Guess:
     return g
 
 
+def double_mesh(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,
+                max_intervals: int = MAX_INTERVALS) -> list[GaitSolution]:
+    """Double the mesh, warm-started from the previous optimum, until the cost changes by
+    less than ``rel_tol`` (relative, |C_2n − C_n| < rel_tol·|C_2n|) or a solve fails;
+    returns every mesh's solution."""
+    sols, n = [first], solver.intervals
+    while sols[-1].success and 2 * n <= max_intervals:
+        n *= 2
+        finer = solver.with_intervals(n)
+        sols.append(finer.solve(first.task.speed, first.task.step, sols[-1].result.as_guess(),
+                                first.task.cost, robot=first.task.robot))
+        prev, last = sols[-2].result.cost, sols[-1].result.cost
+        if sols[-1].success and abs(last - prev) < rel_tol * abs(last):
+            break
+    return sols
+
+
 def refine_uniform(solver: GaitSolver, first: GaitSolution, rel_tol: float, seconds: float = 0.0) -> Verified:
     """Double the mesh until the cost changes by less than ``rel_tol``; verify the finest."""
     t0 = time.perf_counter()
-    sols = refine(solver, first, rel_tol)
+    sols = double_mesh(solver, first, rel_tol)
     finest = sols[-1]
     finest.events = first.events
     rep = verify_solution(finest) if finest.success else None
@@ -191,3 +215,16 @@ def solve_verified(solver: GaitSolver, speed: float, step: float, warm_start: Gu
     sol = solver.solve(speed, step, warm_start, cost)
     return verify_and_refine(solver, sol, mode, refine_tol, time.perf_counter() - t0)
 
+
+
+class _CallableModule(types.ModuleType):
+    """This module, callable as the function ``gaits.refine`` it replaced (deprecated)."""
+
+    def __call__(self, solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,
+                 max_intervals: int = MAX_INTERVALS) -> list[GaitSolution]:
+        warnings.warn("gaits.refine(...) is deprecated; call gaits.double_mesh(...) (gaits.refine is "
+                      "the module of mesh refinement)", DeprecationWarning, stacklevel=2)
+        return double_mesh(solver, first, rel_tol, max_intervals)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -6,26 +6,31 @@ the best optimal one is interpolated onto the requested mesh and solved again.
 """
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from gaits.builder import GaitBuilder, StepTask, force_sizes
+from gaits.builder import GaitBuilder, StepTask
+from gaits.cache import ensure_cache_configured
 from gaits.definitions import GAITS, Gait
 from gaits.design import concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
-from gaits.version import VERSION
+from gaits.solution import GaitSolution
 from models import BipedModel
-from ocp.assembly import use_disk_cache
+from ocp.mesh import Mesh, mesh_key, mesh_size
 from ocp.problem import Guess, MultiPhaseProblem, Result
-from ocp.mesh import Mesh, mesh_key, mesh_size, result_mesh  # noqa: F401 (result_mesh: re-exported)
-from ocp.resolve import ACCEPTABLE, solve_polished  # noqa: F401 (ACCEPTABLE: re-exported)
+from ocp.ipopt import solve_polished
 from ocp.transcription import make_transcription
+
+# Names that lived here before solve.py was split by concern (gaits.cache, gaits.solution,
+# gaits.postprocess, ocp.mesh, ocp.ipopt), still importable from here.
+from gaits.cache import CACHE_ENV, COMPILE_ENV, cache_directory, compile_enabled  # noqa: F401
+from gaits.postprocess import cost_shares, estimate_impulses, impacts  # noqa: F401
+from gaits.solution import trajectory  # noqa: F401
+from ocp.mesh import result_mesh  # noqa: F401
+from ocp.ipopt import ACCEPTABLE  # noqa: F401
 
 DEFAULT_METHOD = "hermite-simpson"
 DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks/mesh_study.py)
@@ -33,82 +38,6 @@ DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks
 REFERENCE_INTERVAL = 0.5 / 0.75 / DEFAULT_INTERVALS
 MIN_INTERVALS = 4
 MAX_INTERVALS = 400
-
-
-#: Environment variable naming the folder of the cache of built derivatives ('none': no disk
-#: cache); by default $XDG_CACHE_HOME/biped-gaits, else ~/.cache/biped-gaits.
-CACHE_ENV = "BIPED_CACHE_DIR"
-
-
-def cache_directory() -> Path | None:
-    """Where built derivatives persist between processes (:data:`CACHE_ENV`), None if off."""
-    given = os.environ.get(CACHE_ENV)
-    if given is not None:
-        return None if given.strip().lower() in ("", "none", "off") else Path(given)
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "biped-gaits"
-
-
-#: Environment variable that switches off the compiled derivatives ('off', '0' or 'none');
-#: by default they are compiled to C in the background once per cache entry and used by the
-#: processes that follow (:mod:`ocp.compiled`; without a C compiler, never).
-COMPILE_ENV = "BIPED_COMPILE"
-
-
-def compile_enabled() -> bool:
-    """Whether built derivatives are compiled to C (:data:`COMPILE_ENV`)."""
-    return os.environ.get(COMPILE_ENV, "on").strip().lower() not in ("off", "0", "none", "no")
-
-
-@dataclass
-class GaitSolution:
-    """A solved (or failed) gait with everything needed to write and check it."""
-
-    model: BipedModel
-    gait: Gait
-    task: StepTask
-    method: str
-    result: Result
-    builder: GaitBuilder
-    attempts: list[dict] = field(default_factory=list)
-    #: what the multi-start did beyond its plan: ``same_optimum`` (starts skipped),
-    #: ``artefact`` (a coarse optimum that its refinement moved by more than ARTEFACT_TOL)
-    #: and ``verified_alternative`` (gaits.refine: the cheapest optimum failed its
-    #: verification, a costlier refined one passed and was kept)
-    events: list[dict] = field(default_factory=list)
-    #: the other optima refined on the requested mesh (cheapest first), when the artefact
-    #: rule refined more than one candidate: fallbacks if this one cannot be verified
-    alternatives: list[Result] = field(default_factory=list)
-    #: the costs of the coarse optima whose refinements were solved (:meth:`GaitSolver.solve_near`
-    #: skips a start that reaches one of them again)
-    coarse_optima: list[float] = field(default_factory=list)
-
-    @property
-    def success(self) -> bool:
-        return self.result.success
-
-    @cached_property
-    def trajectory(self):
-        """The solution's one record of its rows: a :class:`gaits.trajectory.Trajectory`
-        (t, phase, contacts, X, Ẋ, Ẍ, Γ, F_L, F_R at every collocation point, in time order),
-        with the knee, parameters, speed, step, method and gait; computed once (the CSV,
-        the summary rows and the verification share it); ``sol.trajectory.to_csv(path)``
-        writes it."""
-        from gaits.trajectory import Trajectory
-        return Trajectory(*_rows(self), knee=self.model.knee, params=self.model.params,
-                          speed=self.task.speed, step=self.task.step, method=self.method,
-                          gait=self.gait, cost=self.task.cost)
-
-    @property
-    def rows(self):
-        """The same :attr:`trajectory` (its fields read by name as well: ``rows["X"]``)."""
-        return self.trajectory
-
-    def verify(self, **kw):
-        """:func:`gaits.verify.verify_solution` of this solution: a ``Report`` with
-        ``passed``, ``failures`` and ``figures``; keyword arguments go to ``verify``."""
-        from gaits.verify import verify_solution
-        return verify_solution(self, **kw)
 
 
 def default_intervals(speed: float, step: float) -> int:
@@ -207,7 +136,6 @@ class GaitSolver:
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost, design)  # design: gaits.design.Design
-        use_disk_cache(cache_directory(), salt=f"biped-gaits {VERSION}", compile=compile_enabled())
         self._problems: dict[Mesh, MultiPhaseProblem] = {}
         self._solvers: dict[tuple, ca.Function] = {}
 
@@ -219,9 +147,11 @@ class GaitSolver:
 
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
-        own), each built once per distinct mesh and options."""
+        own), each built once per distinct mesh and options.  The first one configures the
+        derivatives' disk cache, unless it is already (:func:`gaits.cache.ensure_cache_configured`)."""
         key = mesh_key(mesh)
         if key not in self._problems:
+            ensure_cache_configured()
             self._problems[key] = build_problem(self.builder, key, self.method)
         options = dict(self.ipopt or {}, **(ipopt or {}))
         skey = (key, tuple(sorted(options.items())))
@@ -311,7 +241,7 @@ class GaitSolver:
         else:
             rows_of = seed
         durations = [f * rows_of.task.period for f in seed_durations(self.gait)]
-        guess = guess_from_rows(self.builder, trajectory(rows_of), durations, f"from {self.gait.seed}")
+        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, f"from {self.gait.seed}")
         guess.static = seed.result.as_guess().static  # its design, if any
         res = self._polished(lambda g: self.solve_on(self.intervals, task.speed, task.step, g, task.cost,
                                                      robot=task.robot).result, guess, attempts, events)
@@ -379,22 +309,6 @@ class GaitSolver:
         return refined
 
 
-def refine(solver: GaitSolver, first: GaitSolution, rel_tol: float = 0.005,
-           max_intervals: int = MAX_INTERVALS) -> list[GaitSolution]:
-    """Double the mesh, warm-started from the previous optimum, until the cost changes by
-    less than ``rel_tol`` (relative) or a solve fails; returns every mesh's solution."""
-    sols, n = [first], solver.intervals
-    while sols[-1].success and 2 * n <= max_intervals:
-        n *= 2
-        finer = solver.with_intervals(n)
-        sols.append(finer.solve(first.task.speed, first.task.step, sols[-1].result.as_guess(),
-                                first.task.cost, robot=first.task.robot))
-        prev, last = sols[-2].result.cost, sols[-1].result.cost
-        if sols[-1].success and abs(last - prev) < rel_tol * abs(last):
-            break
-    return sols
-
-
 def solve_gait(model: BipedModel, gait: Gait, task: StepTask | None = None, method: str = DEFAULT_METHOD,
                warm_start: Guess | None = None, starts: tuple[GuessShape, ...] = STARTS,
                coarse: int | None = None, ipopt: dict | None = None, *, speed: float | None = None,
@@ -416,67 +330,3 @@ def solve_gait(model: BipedModel, gait: Gait, task: StepTask | None = None, meth
     return solver.solve(task.speed, task.step, warm_start)
 
 
-def trajectory(sol: GaitSolution):
-    """The solution's :attr:`GaitSolution.trajectory` (fields also read by name:
-    ``trajectory(sol)["X"]``); treat the arrays as read-only."""
-    return sol.trajectory
-
-
-def _rows(sol: GaitSolution) -> tuple[np.ndarray, ...]:
-    """(t, phase, contact_L, contact_R, X, dX, ddX, G, FL, FR) at every collocation point,
-    X, Ẋ, Ẍ from each phase's chart; a heel or toe force has no moment column (zero)."""
-    b = sol.builder
-    rows = {k: [] for k in ("t", "phase", "contact_L", "contact_R", "X", "dX", "ddX", "G", "FL", "FR")}
-    p = b.nlp_parameters(sol.task)
-    for spec, ph in zip(sol.gait.phases, sol.result.phases):
-        vals, state_map = ph.values, b.chart(spec).state_map
-        nL, nR = force_sizes(spec)
-        for k in range(len(ph.t)):
-            X, dX, ddX = (np.array(v).ravel() for v in state_map(vals["y"][k], vals["v"][k], vals["a"][k], p))
-            f = vals["f"][k]
-            for key, value in (("t", ph.t[k]), ("phase", spec.name), ("contact_L", spec.contact_L),
-                               ("contact_R", spec.contact_R), ("X", X), ("dX", dX), ("ddX", ddX),
-                               ("G", vals["u"][k][:6]), ("FL", np.r_[f[:nL], np.zeros(3 - nL)]),
-                               ("FR", np.r_[f[nL:nL + nR], np.zeros(3 - nR)])):
-                rows[key].append(value)
-    return tuple(np.array(v) for v in rows.values())
-
-
-def impacts(sol: GaitSolution) -> list[dict]:
-    """Each impact: which foot touches down and how, the impulses [N·s, N·m·s] of the
-    contacts after it by foot, and the post-impact velocity (pre-impact labels)."""
-    out, res, b = [], sol.result, sol.builder
-    for i in range(len(sol.gait.phases)):
-        imp = sol.gait.impact(i)
-        if imp is None:
-            continue
-        j = (i + 1) % len(res.phases)
-        nxt, chart = res.phases[j], b.chart(sol.gait.phases[j])
-        _, dXp, _ = chart.state_map(nxt.values["y"][0], nxt.values["v"][0], np.zeros(chart.ny),
-                                    b.nlp_parameters(sol.task))
-        dXp = np.array(dXp).ravel()
-        lam, k, impulse = res.lambdas[i], 0, {}
-        for side, size in zip("LR", imp.after.force_sizes):
-            impulse[f"impulse_{side}"] = lam[k:k + size].tolist()
-            k += size
-        out.append(dict(after_phase=sol.gait.phases[i].name, landing_foot=imp.side, landing=imp.mode,
-                        other=imp.other_mode or "leaves", **impulse,
-                        dX_plus=(b.P @ dXp if imp.closing else dXp).tolist()))
-    return out
-
-
-def estimate_impulses(model: BipedModel, gait: Gait, X_minus: np.ndarray, dX_minus: np.ndarray,
-                      dX_plus: np.ndarray, transition_index: int) -> np.ndarray:
-    """Least-squares impulses from the momentum jump D·(dX⁺ − dX⁻) = Acᵀ·Λ (for warm starts)."""
-    after = gait.impact(transition_index).after
-    rows = [np.array(model.contact_jacobian(side, after.mode(side))(X_minus)) for side in after.grounded]
-    A = np.vstack(rows)
-    jump = np.array(model.D(X_minus)) @ (dX_plus - dX_minus)
-    return np.linalg.lstsq(A.T, jump, rcond=None)[0]
-
-
-def cost_shares(sol: GaitSolution) -> list[float]:
-    """Each joint's share of the cost (sums to 1)."""
-    terms = np.asarray(sol.result.cost_terms, float)
-    total = terms.sum()
-    return (terms / total).tolist() if total > 0 else [0.0] * len(terms)

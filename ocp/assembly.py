@@ -29,8 +29,8 @@ import numpy as np
 from ocp import compiled, entries
 from ocp.entries import CACHE_FORMAT, BlockDerivatives, read_entry, write_entry
 
-__all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "read_entry",
-           "use_disk_cache"]
+__all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "disk_cache_configured",
+           "read_entry", "use_disk_cache"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class Block:
 _CACHE: dict[str, BlockDerivatives] = {}
 #: per serialized block function: its entry's digest, until its compiled library is loaded
 _UNCOMPILED: dict[str, str] = {}
-_DISK: dict = {"dir": None, "salt": "", "compile": False}
+_DISK: dict = {"dir": None, "salt": "", "compile": False, "configured": False}
 #: The code that builds the derivatives and writes the entries is part of every entry's key.
 _SOURCE = hashlib.sha256(Path(__file__).read_bytes() + Path(entries.__file__).read_bytes()).hexdigest()
 
@@ -95,6 +95,12 @@ def use_disk_cache(directory: str | Path | None, salt: str = "", compile: bool =
     _DISK["dir"] = None if directory is None else Path(directory)
     _DISK["salt"] = salt
     _DISK["compile"] = bool(compile)
+    _DISK["configured"] = True
+
+
+def disk_cache_configured() -> bool:
+    """Whether :func:`use_disk_cache` was called in this process (else: no disk cache)."""
+    return bool(_DISK["configured"])
 
 
 def block_derivatives(fn: ca.Function) -> BlockDerivatives:

@@ -11,59 +11,20 @@ results are in :mod:`ocp.solution`.
 """
 from __future__ import annotations
 
-import signal
-import threading
 import time
-from contextlib import contextmanager
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 
 from ocp.assembly import Block, BlockNLP
+from ocp.ipopt import DEFAULT_IPOPT, interruptible
 from ocp.phase import Phase, Transition, call, check_static_names
 from ocp.solution import Guess, Multipliers, PhaseGuess, PhaseResult, Result  # noqa: F401 (re-exported)
 from ocp.static import DURATIONS, StaticLayout, StaticVariable
 from ocp.transcription import Transcription
 
 KINDS = ("y", "v", "a", "u", "f")
-DEFAULT_IPOPT = {
-    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-    "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.max_iter": 3000,
-    "ipopt.mu_strategy": "adaptive",
-    # keep the primal start as given (the multipliers start at zero): measured on the ss
-    # gait, it reaches lower optima from the same starts (CK 0.3 m/s: 447 vs 502) and
-    # refines a coarse optimum in about half the iterations
-    "ipopt.warm_start_init_point": "yes",
-}
-
-
-@contextmanager
-def _interruptible():
-    """Let Ctrl-C stop Ipopt and reach the caller as KeyboardInterrupt.
-
-    CasADi turns a KeyboardInterrupt raised while it evaluates the NLP into an Ipopt
-    failure (``NonIpopt_Exception_Thrown``), which would pass for an ordinary failed
-    solve; the SIGINT is recorded here and raised again once Ipopt has returned.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    hit = []
-
-    def handler(signum, frame):
-        hit.append(signum)
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
-    if hit:
-        raise KeyboardInterrupt
-
-
 class _Vars:
     """Lays out the decision variables in x, with bounds and an initial guess."""
 
@@ -443,7 +404,7 @@ class MultiPhaseProblem:
         warm = dict(lam_x0=mult.lam_x, lam_g0=mult.lam_g) \
             if mult is not None and mult.mesh == self.mesh_signature else {}
         t0 = time.perf_counter()
-        with _interruptible():
+        with interruptible():
             sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()

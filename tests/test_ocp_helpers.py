@@ -1,5 +1,5 @@
 """The transcription and solver knowledge of ocp/ that knows no biped: meshes (ocp/mesh.py),
-the Lagrange interpolant (ocp/transcription.py) and the re-solve policy (ocp/resolve.py),
+the Lagrange interpolant (ocp/transcription.py) and the re-solve policy (ocp/ipopt.py),
 each checked against its definition."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ocp.mesh import mesh_key, mesh_size, result_mesh, split_mesh
-from ocp.resolve import ACCEPTABLE, solve_polished
+from ocp.ipopt import ACCEPTABLE, solve_polished
 from ocp.transcription import lagrange_basis, lagrange_weights
 
 
