@@ -13,9 +13,10 @@ from pathlib import Path
 from biped import exitcodes
 from biped.cli_args import (add_clearance_option, add_intervals_option, bounded_int, optional_bound,
                             positive_float, step_count, value_list, worker_count)
-from gaits.definitions import COSTS, GAITS, GaitError, with_constraints
+from gaits.definitions import COSTS, GAITS, GaitError
 from gaits.files import resolve_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
+from models.kinematics import other_side
 from ocp.transcription import TRANSCRIPTIONS
 
 
@@ -50,7 +51,7 @@ def cmd_gaits(args: argparse.Namespace) -> int:
             dur = f"free in {ph.duration}" if ph.duration else f"fixed {ph.time_share:g}"
             imp = gait.impact(i)
             after = "continuous" if imp is None else \
-                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {'L' if imp.side == 'R' else 'R'} leaves")
+                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {other_side(imp.side)} leaves")
             print(f"  {ph.name:>6}  L {ph.contact_L:<5} R {ph.contact_R:<5} duration {dur:<22} then {after}")
     return 0
 
@@ -74,7 +75,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     model = BipedModel(args.knee, params)
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
-    gait = with_constraints(resolve_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
     out = _check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -133,7 +134,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = _load_params(args.params)
-    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)  # validated first
+    gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
     out = _check_out_dir(Path(args.out))
     series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                (("clearance", args.clearance),), args.refine)

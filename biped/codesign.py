@@ -26,11 +26,10 @@ from biped import exitcodes
 from biped.compare import continuation
 from gaits.results import write_outputs
 from biped.sweep import solve_along
-from gaits.definitions import with_constraints
-from gaits.design import Design, DesignSolver, design_report
+from gaits.design import Design, design_report
 from gaits.files import resolve_gait
 from gaits.refine import Verified, verify_and_refine
-from gaits.solve import GaitSolver, default_intervals
+from gaits.solve import default_intervals, gait_solver
 from models import BipedModel, RobotParams
 from fileio import atomic_write_text
 
@@ -74,7 +73,7 @@ class Codesign:
 def _solvers(task: Codesign, knee: str, cost: str, design: Design | None) -> Callable[[float], object]:
     """``solver_for(v)``: one solver per mesh (default intervals per speed), of the design
     (its solutions on the numeric optimal robot) or of the base robot."""
-    gait = with_constraints(resolve_gait(task.gait), **dict(task.constraints))
+    gait = resolve_gait(task.gait, **dict(task.constraints))
     base = RobotParams.from_dict(task.params)
     model = BipedModel(knee, design.symbolic_params() if design is not None else base)
     made: dict[int, object] = {}
@@ -82,8 +81,7 @@ def _solvers(task: Codesign, knee: str, cost: str, design: Design | None) -> Cal
     def solver_for(v: float):
         n = task.intervals or default_intervals(v, task.step)
         if n not in made:
-            inner = GaitSolver(model, gait, cost, intervals=n, design=design)
-            made[n] = DesignSolver(inner, design) if design is not None else inner
+            made[n] = gait_solver(model, gait, cost, intervals=n, design=design)
         return made[n]
     return solver_for
 
@@ -119,11 +117,11 @@ def landscape(task: Codesign, cost: str, done: Callable[[], None]) -> list[dict]
               for i, a in enumerate(axes[0]) for b in (axes[1] if i % 2 == 0 else axes[1][::-1])]
     fixed = Design.make(RobotParams.from_dict(task.params), parameters=LANDSCAPE)
     v = task.landscape_speed
-    gait = with_constraints(resolve_gait(task.gait), **dict(task.constraints))
-    inner = GaitSolver(BipedModel(task.knee, fixed.symbolic_params()), gait, cost,
-                       intervals=task.intervals or default_intervals(v, task.step), design=fixed)
+    gait = resolve_gait(task.gait, **dict(task.constraints))
+    solver = gait_solver(BipedModel(task.knee, fixed.symbolic_params()), gait, cost,
+                         intervals=task.intervals or default_intervals(v, task.step), design=fixed)
     rows = []
-    for robot, (start, at, sol) in zip(robots, solve_along(DesignSolver(inner, fixed), robots, v, task.step, cost)):
+    for robot, (start, at, sol) in zip(robots, solve_along(solver, robots, v, task.step, cost)):
         checked = verify_and_refine(at, sol, task.refine)
         r = checked.solution.result
         rows.append(dict(criterion=cost, speed=v, **dict(robot), cost=r.cost, status=r.status,

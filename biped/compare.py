@@ -23,7 +23,6 @@ import numpy as np
 
 from gaits.results import write_outputs
 from gaits.builder import StepTask
-from gaits.definitions import with_constraints
 from gaits.files import resolve_gait
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
 from gaits.refine import Verified, verify_and_refine
@@ -191,7 +190,7 @@ def series_solver(s: Series, v: float) -> GaitSolver:
     key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n)
     if key not in _SOLVERS:
         model = _model(s.knee, key[1])
-        gait = with_constraints(resolve_gait(s.gait), **dict(s.constraints))
+        gait = resolve_gait(s.gait, **dict(s.constraints))
         _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
     return _SOLVERS[key]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from gaits.design import DEFAULT_BOUNDS_HELP, Design, DesignSolver, check_field
+from gaits.design import DEFAULT_BOUNDS_HELP, Design, check_field
 from models import BipedModel, ParameterError, RobotParams
 
 DEFAULT_STEP_BOUNDS = (0.2, 1.0)  # [m]
@@ -102,11 +102,11 @@ def design_solver(knee: str, params: RobotParams, design: Design | None, gait, c
                   intervals: int):
     """The solver of ``biped solve``: a GaitSolver of the numeric robot, or with the design's
     fields as symbols, its solutions on the optimal robot (:class:`gaits.design.DesignSolver`)."""
-    from gaits.solve import GaitSolver
+    from gaits.solve import gait_solver
     if design is None:
-        return GaitSolver(BipedModel(knee, params), gait, cost, method, intervals)
+        return gait_solver(BipedModel(knee, params), gait, cost, method, intervals)
     model = BipedModel(knee, design.symbolic_params() if design.symbolic else params)
-    return DesignSolver(GaitSolver(model, gait, cost, method, intervals, design=design), design)
+    return gait_solver(model, gait, cost, method, intervals, design=design)
 
 
 def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):

@@ -21,6 +21,7 @@ from fileio import atomic_write_bytes
 from gaits.contacts import ON_GROUND
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
+from models import kinematics
 from models.kinematics import bar_angle
 
 #: The GIFs' 16-colour quantizer: maximum coverage keeps the white background exact and
@@ -30,8 +31,6 @@ QUANTIZE = Image.Quantize.MAXCOVERAGE
 
 JOINT_LABELS = ["ankle L (stance)", "knee L (stance)", "hip L (stance)", "hip R (swing)",
                 "knee R (swing)", "ankle R (swing)"]
-#: (a, b) of each joint angle θ_j = q_a − q_b (docs/model.md)
-JOINT_PAIRS = [(1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5)]
 LEG_COLORS = {"trunk": "k", "L": "tab:blue", "R": "tab:red"}
 #: Names of the figures of one gait (:func:`plot_gait`), the GIF last.
 GAIT_FIGURES = ("torques", "joint_angles", "ground_reaction", "foot_heights", "chronophotography", "walking")
@@ -56,7 +55,7 @@ def step_fraction(tr: Trajectory) -> np.ndarray:
 
 def joint_angles(tr: Trajectory) -> np.ndarray:
     """θ of every row, (n, 6) [rad]."""
-    return np.column_stack([tr.X[:, a] - tr.X[:, b] for a, b in JOINT_PAIRS])
+    return kinematics.joint_angles(tr.X)
 
 
 def _grid(series: Series, title: str, ylabel: str, values) -> Figure:

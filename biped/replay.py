@@ -37,6 +37,7 @@ from biped.replay_control import (IMPACT_WINDOW, Gains, Terms, damping_weight, m
 from biped.replay_impacts import ImpactProbe
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, BipedModel, RobotParams
+from models.kinematics import other_side
 from models.mjcf import MU
 
 INDEXES = ("phase", "time")  # what indexes the reference: the hip's progress, or the time
@@ -181,7 +182,7 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
     """A touchdown of the swing foot: its sole's normal force ``force`` [fraction of m·g] over
     ``TOUCHDOWN_FORCE``, late enough in the step (phase and time) and a step ahead of the
     stance foot, so that a skimming swing foot or a shuffle is never counted as a step."""
-    swing = "R" if walk.stance == "L" else "L"
+    swing = other_side(walk.stance)
     ahead = (sim.site(f"ankle_{swing}")[0] - sim.site(f"ankle_{walk.stance}")[0]) / plan.step
     late = (sim.data.time - walk.t_step) / plan.duration
     return (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE and ahead > TOUCHDOWN_MIN_STEP
@@ -216,7 +217,7 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
 
 def _switch(sim: MjBiped, walk: Walk) -> None:
     """Count the step and make the landed foot the stance foot."""
-    swing = "R" if walk.stance == "L" else "L"
+    swing = other_side(walk.stance)
     walk.touchdowns.append(float(sim.data.time))
     walk.hip_x_at_touchdown.append(float(sim.state()[0][COORDINATES.index("xH")]))
     walk.step_error.append(walk.current_error)
@@ -261,7 +262,7 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
         if reason is not None:
             walk.fell_at, walk.fall_reason = t, reason
             break
-        swing = "R" if walk.stance == "L" else "L"
+        swing = other_side(walk.stance)
         if _landed(sim, plan, walk, s, contacts.get(SOLES[swing], 0.0) / weight):
             probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
                             walk.stance, s)

@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from biped.replay_control import Gains, Reference, Terms
-from gaits.contacts import FORCE_SIZE
+from gaits.contacts import FORCE_SIZE, force_slices
 from models.kinematics import SIDES
 
 #: absolute segment angles q0 … q6 (the tracked coordinates S·X)
@@ -131,7 +131,7 @@ class ComputedTorque:
         sol = self._solve(H, g, eq, np.concatenate([-dyn["HQ"], -drift]), W)
         self.last = {"ddX": sol[ACC], "G": sol[TORQUE],
                      "residual": float(np.linalg.norm(self.S @ sol[ACC] - target)),
-                     "F": dict(zip([s for s, _ in feet], np.split(sol[WRENCH:], np.cumsum(sizes)[:-1])))}
+                     "F": {s: sol[WRENCH:][force_slices(contacts)[s]] for s, _ in feet}}
         return sol[TORQUE]
 
     def _objective(self, ref: Reference, target: np.ndarray, feet: list[tuple[str, str]]

@@ -22,6 +22,7 @@ from biped.mj import SOLES, MjBiped
 from biped.replay_control import IMPACT_WINDOW, Terms
 from gaits.margins import vertical_rate
 from models import COORDINATES
+from models.kinematics import other_side
 
 HIP = [COORDINATES.index("xH"), COORDINATES.index("zH")]
 
@@ -44,7 +45,7 @@ class ImpactProbe:
     def touchdown(self, sim: MjBiped, X: np.ndarray, dX: np.ndarray, stance: str, s: float) -> None:
         """At a detected touchdown, before the legs switch: (X, Ẋ) in the old plan frame."""
         self.close()
-        landing = "R" if stance == "L" else "L"
+        landing = other_side(stance)
         vz = {p: float(sim.site_velocity(f"{p}_{landing}")[1]) for p in ("heel", "toe")}
         dX_rigid = self.terms.P @ np.array(self.rigid(X, dX)[0]).ravel()  # new plan frame
         self._open = {"t": float(sim.data.time), "phase": float(s), "rear": stance,

@@ -16,10 +16,9 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from biped.compare import Series, verified_row
-from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, check_field
 from gaits.files import resolve_gait
-from gaits.solve import GaitSolution, GaitSolver, default_intervals
+from gaits.solve import GaitSolution, default_intervals, gait_solver
 from models import BipedModel, ParameterError, RobotParams
 
 CRITERION = "torque"
@@ -61,10 +60,10 @@ def parametric_solver(s: Series, parameters: tuple[str, ...] | None = None,
     """The series' one solver: its model with ``parameters`` (default: ``s.param``) as NLP
     parameters, on the mesh of its first speed, for the ``cost`` criterion."""
     design = Design.make(RobotParams.from_dict(s.params), parameters=parameters or (s.param,))
-    gait = with_constraints(resolve_gait(s.gait), **dict(s.constraints))
+    gait = resolve_gait(s.gait, **dict(s.constraints))
     n = s.intervals or default_intervals(s.speeds[0], s.step)
     model = BipedModel(s.knee, design.symbolic_params())
-    return DesignSolver(GaitSolver(model, gait, cost, intervals=n, design=design), design)
+    return gait_solver(model, gait, cost, intervals=n, design=design)
 
 
 def solve_along(solver: DesignSolver, robots: list[tuple], speed: float, step: float,

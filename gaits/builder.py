@@ -27,7 +27,7 @@ from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
-from models.kinematics import REACH, joint_angles, knee_gap, relabel_matrix
+from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
@@ -237,8 +237,7 @@ class GaitBuilder:
             if cost != self.cost:
                 raise GaitError(f"cost: with symbolic radii the NLP serves {self.cost!r} only")
         elif cost == "joint-torque" and self.model.knee == "RK":
-            p = self.model.params
-            w[[1, 4]] = (p.r1 / (p.r1 + p.r2)) ** 2
+            w[[1, 4]] = knee_ratio(self.model.params) ** 2
         return w
 
     def _knee_ratio(self) -> ca.SX | None:
@@ -247,7 +246,7 @@ class GaitBuilder:
         p = self.model.params
         if self.model.knee != "RK" or not any(isinstance(r, ca.SX) for r in (p.r1, p.r2)):
             return None
-        return (p.r1 / (p.r1 + p.r2)) ** 2
+        return knee_ratio(p) ** 2
 
     def running_cost(self, chart: Chart) -> tuple[ca.SX, ca.SX]:
         """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
@@ -297,11 +296,10 @@ class GaitBuilder:
         the points of each foot off the ground above it (clearance for a swinging foot),
         and a closed double support within reach."""
         m, c, p, cs = self.m, self.gait.constraints, self.model.params, spec.contacts
-        generalized, cons, k = ca.SX.zeros(9), [], 0
-        for side, size in zip(SIDES, cs.force_sizes):
-            mode, F = cs.mode(side), f[k:k + size]
-            k += size
-            if size:
+        generalized, cons = ca.SX.zeros(self.model.nq), []
+        for side, F in zip(SIDES, cs.split_forces(f)):
+            mode = cs.mode(side)
+            if F.numel():
                 generalized += m.contact_jacobian(side, mode)(X).T @ F
                 cons += self._wrench_constraints(f"F_{side}", F, args)
             heights = ca.vertcat(*[m.point(f"{n}_{side}")(X)[1] for n in cs.off_ground(side)])
@@ -420,12 +418,11 @@ class GaitBuilder:
         after = imp.after
         lam = ca.SX.sym("lam", sum(after.force_sizes))
         args = [ym, vm, yp, vp, lam, self.prm, *self.theta]
-        momentum, cons, k = m.D(Xm) @ (dXp - dXm), [], 0
-        for side, size in zip(SIDES, after.force_sizes):
-            if size:
-                momentum -= m.contact_jacobian(side, after.mode(side))(Xm).T @ lam[k:k + size]
-                cons += self._wrench_constraints(f"impulse_{side}", lam[k:k + size], args)
-            k += size
+        momentum, cons = m.D(Xm) @ (dXp - dXm), []
+        for side, impulse in zip(SIDES, after.split_forces(lam)):
+            if impulse.numel():
+                momentum -= m.contact_jacobian(side, after.mode(side))(Xm).T @ impulse
+                cons += self._wrench_constraints(f"impulse_{side}", impulse, args)
         if imp.leaving and c.liftoff_up:
             rates = self._vertical_rates(tuple(f"{n}_{other(imp.side)}" for n in imp.leaving))
             cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm, self.prm, *self.theta) @ dXp]), 0.0))

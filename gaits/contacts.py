@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models.kinematics import other_side
+
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
 FOOT = {"L": 0, "R": 5}
@@ -28,12 +30,19 @@ FORCE_SIZE = {"none": 0, "flat": 3, "heel": 2, "toe": 2}
 ON_GROUND = {"none": (), "flat": ("heel", "toe"), "heel": ("heel",), "toe": ("toe",)}
 
 
+def force_slices(modes: dict[str, str]) -> dict[str, slice]:
+    """Where each foot's force lies in a stacked force vector (F_L, F_R) of feet in ``modes``
+    (side → mode, a missing side in the air): sizes :data:`FORCE_SIZE`, left first."""
+    nL, nR = (FORCE_SIZE[modes.get(side, "none")] for side in SIDES)
+    return {"L": slice(0, nL), "R": slice(nL, nL + nR)}
+
+
 class ContactError(ValueError):
     """An impossible contact set or transition; the message names the phase."""
 
 
-def other(side: str) -> str:
-    return "R" if side == "L" else "L"
+#: The other foot: 'R' for 'L', 'L' for 'R' (:func:`models.kinematics.other_side`).
+other = other_side
 
 
 @dataclass(frozen=True)
@@ -70,14 +79,13 @@ class ContactSet:
     def force_slices(self) -> dict[str, slice]:
         """Where each foot's force lies in the phase's stacked force vector f = (F_L, F_R):
         ``f[force_slices()["R"]]`` is F_R (empty for a foot in the air)."""
-        nL, nR = self.force_sizes
-        return {"L": slice(0, nL), "R": slice(nL, nL + nR)}
+        return force_slices({side: self.mode(side) for side in SIDES})
 
     def split_forces(self, f):
-        """(F_L, F_R) of a stacked force vector f (its last axis: one row or many), by
-        :meth:`force_slices`."""
+        """(F_L, F_R) of one stacked force vector f = (F_L, F_R) (an array or a CasADi
+        column), by :meth:`force_slices`."""
         where = self.force_slices()
-        return f[..., where["L"]], f[..., where["R"]]
+        return f[where["L"]], f[where["R"]]
 
     def stack_forces(self, FL, FR):
         """The stacked force vector (F_L, F_R) of this contact set from full per-foot forces

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from gaits.contacts import ContactError, ContactSet, Impact, classify
+from models.params import FRICTION_COEFFICIENT
 
 COSTS = ("torque", "energy", "joint-torque")
 
@@ -118,7 +119,7 @@ class Constraints:
 
     unilateral: bool = True
     friction: bool = True
-    mu: float = 0.7
+    mu: float = FRICTION_COEFFICIENT
     cop: bool = True
     ground: bool = True
     clearance: float | None = 0.01

@@ -30,7 +30,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from gaits.definitions import GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec
+from gaits.definitions import GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec, with_constraints
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -115,10 +115,13 @@ def load_gait(path: str | Path) -> Gait:
         raise GaitError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
-def resolve_gait(name_or_path: str) -> Gait:
-    """A built-in gait by name, or a gait file (a path ending in .toml)."""
+def resolve_gait(name_or_path: str, **constraints) -> Gait:
+    """A built-in gait by name, or a gait file (a path ending in .toml), with the
+    :class:`Constraints` fields ``constraints`` changed (:func:`with_constraints`, validated)."""
     if name_or_path.endswith(".toml"):
-        return load_gait(name_or_path)
-    if name_or_path in GAITS:
-        return GAITS[name_or_path]
-    raise GaitError(f"--gait: must be one of {', '.join(GAITS)} or a FILE.toml, got {name_or_path!r}")
+        gait = load_gait(name_or_path)
+    elif name_or_path in GAITS:
+        gait = GAITS[name_or_path]
+    else:
+        raise GaitError(f"--gait: must be one of {', '.join(GAITS)} or a FILE.toml, got {name_or_path!r}")
+    return with_constraints(gait, **constraints) if constraints else gait

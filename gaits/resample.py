@@ -31,10 +31,9 @@ import numpy as np
 from gaits.trajectory import Trajectory
 from models import JOINTS
 from fileio import atomic_write_text
-from models.kinematics import RELABEL
+from models.kinematics import RELABEL, joint_angles
 from ocp.transcription import make_transcription
 
-JOINT_PAIRS = [(1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5)]  # θ_j = q_a − q_b
 REFERENCE_COLUMNS = (["t", "step", "phase", "stance", "contact_L", "contact_R"]
                      + [f"theta_{j}" for j in JOINTS] + [f"dtheta_{j}" for j in JOINTS]
                      + [f"G_{j}" for j in JOINTS] + ["xH", "zH", "q6"])
@@ -101,11 +100,6 @@ class Interpolant:
             return Y, V, U
         X, dX, _ = fn(Y.T, V.T, A.T)  # mapped over the columns
         return np.array(X).T, np.array(dX).T, U
-
-
-def joint_angles(X: np.ndarray) -> np.ndarray:
-    """θ of each row of Xe (k, 9) → (k, 6) [rad] (or the rates, from Ẋ)."""
-    return np.column_stack([X[:, a] - X[:, b] for a, b in JOINT_PAIRS])
 
 
 def resample(tr: Trajectory, rate: float, steps: int = 1, method: str | None = None,

@@ -15,7 +15,7 @@ import numpy as np
 from gaits.builder import GaitBuilder, StepTask
 from gaits.cache import ensure_cache_configured
 from gaits.definitions import GAITS, Gait
-from gaits.design import concretize
+from gaits.design import Design, DesignSolver, concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
 from models import BipedModel
@@ -307,6 +307,16 @@ class GaitSolver:
             events.append(dict(kind="artefact", start=guess.label, coarse_cost=coarse, fine_cost=res.cost,
                                next=guesses[k + 1].label if k + 1 < len(guesses) else None))
         return refined
+
+
+def gait_solver(model: BipedModel, gait: Gait, cost: str = "torque", method: str = DEFAULT_METHOD,
+                intervals: int = DEFAULT_INTERVALS, design: Design | None = None, **options) -> GaitSolver | DesignSolver:
+    """The solver of ``gait`` on ``model``: a :class:`GaitSolver`, or, with a ``design`` (the
+    model's symbolic fields), the :class:`gaits.design.DesignSolver` around one, whose
+    solutions come back on the numeric optimal robot.  ``options``: GaitSolver's others
+    (``coarse``, ``starts``, ``ipopt``)."""
+    inner = GaitSolver(model, gait, cost, method, intervals, design=design, **options)
+    return inner if design is None else DesignSolver(inner, design)
 
 
 def solve_gait(model: BipedModel, gait: Gait, task: StepTask | None = None, method: str = DEFAULT_METHOD,

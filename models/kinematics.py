@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from models.params import RobotParams
 
@@ -163,10 +164,29 @@ def legs(p: RobotParams, knee: str, X: ca.SX) -> dict[str, Leg]:
     return {side: leg_chain(p, knee, hip, *(X[i] for i in LEG_INDICES[side])) for side in SIDES}
 
 
-def joint_angles(X: ca.SX) -> ca.SX:
-    """θ = [q1-q0, q2-q1, q6-q2, q6-q3, q3-q4, q4-q5] [rad] (knee flexion θ2, θ5 ≥ 0)."""
-    q = X
-    return ca.vertcat(q[1] - q[0], q[2] - q[1], q[6] - q[2], q[6] - q[3], q[3] - q[4], q[4] - q[5])
+#: (a, b) of each joint angle θ_j = q_a − q_b, in :data:`JOINTS` order.
+JOINT_PAIRS = ((1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5))
+
+
+def joint_angles(X):
+    """θ = [q1-q0, q2-q1, q6-q2, q6-q3, q3-q4, q4-q5] [rad] (knee flexion θ2, θ5 ≥ 0), or the
+    joint rates from Ẋ.
+
+    ``X``: a CasADi column (9×1; an expression 6×1 is returned), or an array whose last axis
+    is X ((9,) → (6,), rows (n, 9) → (n, 6)).
+    """
+    if isinstance(X, (ca.SX, ca.MX, ca.DM)):
+        return ca.vertcat(*[X[a] - X[b] for a, b in JOINT_PAIRS])
+    X = np.asarray(X, float)
+    return np.stack([X[..., a] - X[..., b] for a, b in JOINT_PAIRS], axis=-1)
+
+
+def knee_ratio(p: RobotParams):
+    """r1/(r1 + r2) [-] of a rolling knee: the share of θ_knee = q_shin − q_thigh that its bar
+    turns relative to the thigh (q_thigh − γ = r1/(r1+r2)·θ_knee), and so the ratio of the
+    knee's joint torque to its motor's, τ = r1/(r1+r2)·Γ (a number, or an expression of
+    symbolic radii)."""
+    return p.r1 / (p.r1 + p.r2)
 
 
 def actuated_angles(p: RobotParams, knee: str, X: ca.SX) -> ca.SX:
@@ -177,7 +197,7 @@ def actuated_angles(p: RobotParams, knee: str, X: ca.SX) -> ca.SX:
     """
     theta = joint_angles(X)
     if knee == "RK":
-        ratio = p.r1 / (p.r1 + p.r2)
+        ratio = knee_ratio(p)
         theta = ca.vertcat(theta[0], ratio * theta[1], theta[2], theta[3], ratio * theta[4], theta[5])
     return theta
 

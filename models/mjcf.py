@@ -39,12 +39,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.kinematics import COORDINATES, JOINTS, KNEES, LEG_INDICES, SIDES
-from models.params import ParameterError, RobotParams
+from models.kinematics import COORDINATES, JOINTS, KNEES, LEG_INDICES, SIDES, knee_ratio
+from models.params import FRICTION_COEFFICIENT, ParameterError, RobotParams
 
 #: Rotation axis of every hinge: counter-clockwise in the (x, z) plane is about −y.
 HINGE_AXIS = "0 -1 0"
-MU = 0.7
+MU = FRICTION_COEFFICIENT
 SOLE_HALF_WIDTH = 0.05  # [m] half the sole's width along y (out of plane: only for contact)
 SOLE_HALF_THICKNESS = 0.01  # [m]
 #: time step [s]: five steps per contact time constant (MuJoCo needs at least two)
@@ -103,8 +103,8 @@ def _check(params: RobotParams, knee: str) -> None:
 
 def _ratios(params: RobotParams) -> tuple[float, float]:
     """(r1/(r1+r2), r2/(r1+r2)): shares of θ = q_shin − q_thigh turned by the bar and the shin."""
-    r1, r2 = float(params.r1), float(params.r2)
-    return r1 / (r1 + r2), r2 / (r1 + r2)
+    bar = float(knee_ratio(params))
+    return bar, 1.0 - bar
 
 
 def _leg_joints(params: RobotParams, knee: str, side: str) -> list[MjJoint]:

@@ -23,6 +23,10 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 
 Scalar = Union[float, ca.SX, ca.MX]
 
+#: Coulomb friction coefficient μ [-] of a sole on the floor: the gaits' friction cone
+#: (|Fx| ≤ μ·Fz) and the MuJoCo contacts use this one value.
+FRICTION_COEFFICIENT = 0.7
+
 #: Segment table of Winter (Biomechanics and Motor Control of Human Movement).
 WINTER = {
     "mass": {"foot": 0.0145, "shank": 0.0465, "thigh": 0.100},

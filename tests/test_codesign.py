@@ -11,10 +11,10 @@ import pytest
 
 from biped.cli import main
 from gaits.definitions import get_gait
-from gaits.design import Design, DesignSolver
+from gaits.design import Design
 from gaits.guess import STARTS
 from gaits.refine import verify_and_refine
-from gaits.solve import GaitSolver
+from gaits.solve import GaitSolver, gait_solver
 from models import BipedModel, RobotParams
 
 N = 12  # mesh intervals: small
@@ -82,7 +82,7 @@ def test_refine_uniform_with_a_design(capsys, tmp_path, design_args):
     design = Design.make(RobotParams.default(), step=(0.2, 1.0)) if free else \
         Design.make(RobotParams.default(), ("r1", "r2"), {"r1": (0.01, 0.15), "r2": (0.01, 0.10)})
     model = BipedModel("RK", design.symbolic_params() if design.symbolic else RobotParams.default())
-    direct = DesignSolver(GaitSolver(model, get_gait("ss"), intervals=meshes[-1], design=design), design)
+    direct = gait_solver(model, get_gait("ss"), intervals=meshes[-1], design=design)
     sol = direct.solve(0.75, design.step_guess if free else 0.5)
     assert sol.success and meta["cost"] == pytest.approx(sol.result.cost, rel=1e-4)
     assert meta["params"]["r1"] == pytest.approx(sol.model.params.r1, rel=1e-4)
@@ -94,9 +94,8 @@ def test_codesign_solves_and_verifies_on_every_gait(gait):
     """--free r1,r2 on ds-ss and heel-toe: an optimum on the optimal robot, verified after
     the verification-driven refinement, and no costlier than the base radii on its mesh."""
     design = Design.make(RobotParams.default(), ("r1", "r2"), {"r1": (0.01, 0.15), "r2": (0.01, 0.10)})
-    inner = GaitSolver(BipedModel("RK", design.symbolic_params()), get_gait(gait), intervals=24,
-                       starts=STARTS[:1], design=design)
-    solver = DesignSolver(inner, design)
+    solver = gait_solver(BipedModel("RK", design.symbolic_params()), get_gait(gait), intervals=24,
+                         starts=STARTS[:1], design=design)
     done = verify_and_refine(solver, solver.solve(0.75, 0.5), "auto")
     sol = done.solution
     assert sol.success and done.verified, done.report.failures if done.report else sol.result.status
