@@ -22,7 +22,7 @@ from gaits.contacts import ON_GROUND
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
 from models import kinematics
-from models.kinematics import bar_angle
+from models.kinematics import HIP, bar_angle
 
 #: The GIFs' 16-colour quantizer: maximum coverage keeps the white background exact and
 #: took 0.9 s for a 121-frame GIF where median cut (Pillow's ADAPTIVE) took 1.4 s, 90 % of
@@ -166,7 +166,7 @@ def knee_circles(model: BipedModel, X: np.ndarray) -> list[tuple[np.ndarray, flo
     C1 = C2 + (r1 + r2)·e(γ) of radius r1 (:func:`models.kinematics.leg_chain`); none for CK."""
     if model.knee != "RK":
         return []
-    p, hip, out = model.params, np.asarray(X[7:9], float), []
+    p, hip, out = model.params, np.asarray(X[HIP], float), []
     e = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
     for thigh, shin in ((2, 1), (3, 4)):
         c2 = hip + (p.l2 - p.r2) * e(X[thigh])

@@ -31,7 +31,7 @@ from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
-NU = 6  # motor torques
+NU = BipedModel.nu  # motor torques
 
 
 def coordinates(spec: PhaseSpec) -> tuple[int, ...]:
@@ -45,7 +45,11 @@ def force_sizes(spec: PhaseSpec) -> tuple[int, int]:
     return spec.contacts.force_sizes
 
 
-N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
+#: Layout of the NLP parameters p = (v [m/s], d [m], w1 … w6 joint weights of the cost).
+SPEED, STEP, WEIGHTS = 0, 1, slice(2, 2 + NU)
+N_PARAMS = WEIGHTS.stop
+#: The inputs of a phase's point Functions before the static vectors: (y, v, a, u, f, p).
+POINT_INPUTS = 6
 
 
 def family(cost: str) -> str:
@@ -128,7 +132,7 @@ class GaitBuilder:
         base = ca.SX.sym("p", N_PARAMS)
         self.prm = ca.vertcat(base, *[syms[n] for n in design.parameters])
         self.n_params = N_PARAMS + len(design.parameters)
-        self.speed, self.step, self.weights = base[0], base[1], base[2:8]
+        self.speed, self.step, self.weights = base[SPEED], base[STEP], base[WEIGHTS]
         self.theta, names = [], []
         if design.free:
             self.theta.append(ca.vertcat(*[syms[n] for n in design.free_names]))
@@ -273,7 +277,7 @@ class GaitBuilder:
     def _vertical_rates(self, points: tuple[str, ...]) -> ca.Function:
         """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
         velocities [m/s]."""
-        Xs = ca.SX.sym("Xs", 9)
+        Xs = ca.SX.sym("Xs", self.model.nq)
         rows = [ca.jacobian(self.m.point(n)(Xs)[1], Xs) for n in points]
         return ca.Function("vertical_rates", [Xs, self.prm, *self.theta], [ca.vertcat(*rows)])
 
@@ -287,7 +291,7 @@ class GaitBuilder:
         before = sum((tau[j] for j in swing if j < k), ca.SX(0))
         sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
         need = self.gait.constraints.required_clearance(sigma)
-        fn = ca.Function(f"swing_clearance_{side}", args[:6] + [s, tau] + args[6:], [heights - need])
+        fn = ca.Function(f"swing_clearance_{side}", args[:POINT_INPUTS] + [s, tau] + args[POINT_INPUTS:], [heights - need])
         return Constraint(f"swing_clearance_{side}", fn, 0.0, timed=True)
 
     # -------------------------------------------------------------- phases
@@ -413,7 +417,7 @@ class GaitBuilder:
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
         Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm, *self.theta)
         _, dXp, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm, *self.theta)
-        relabel = self.P if imp.closing else np.eye(9)
+        relabel = self.P if imp.closing else np.eye(self.model.nq)
         dXp, Xp = relabel @ dXp, relabel @ Xm  # post-impact velocity in the pre-impact labels
         after = imp.after
         lam = ca.SX.sym("lam", sum(after.force_sizes))

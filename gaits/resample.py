@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gaits.trajectory import Trajectory
-from models import JOINTS
 from fileio import atomic_write_text
-from models.kinematics import RELABEL, joint_angles
+from gaits.trajectory import Trajectory
+from models import COORDINATES, JOINTS
+from models.kinematics import NQ, NU, RELABEL, TRUNK, joint_angles
 from ocp.transcription import make_transcription
 
 REFERENCE_COLUMNS = (["t", "step", "phase", "stance", "contact_L", "contact_R"]
@@ -72,7 +72,7 @@ class Interpolant:
         (default: :meth:`phase_at` of each time)."""
         t = np.atleast_1d(np.asarray(t, float))
         idx = np.array([self.phase_at(x) if phase is None else phase for x in t])
-        X, dX, G = np.zeros((len(t), 9)), np.zeros((len(t), 9)), np.zeros((len(t), 6))
+        X, dX, G = np.zeros((len(t), NQ)), np.zeros((len(t), NQ)), np.zeros((len(t), NU))
         for i in np.unique(idx):
             sel = idx == i
             X[sel], dX[sel], G[sel] = self._phase(int(i), t[sel])
@@ -81,11 +81,11 @@ class Interpolant:
     def _phase(self, i: int, t: np.ndarray):
         tr, rows, ni = self.tr, self.phases[i], self.scheme.n_inner
         name = str(tr.phase[rows[0]])
-        coords, fn = self.maps[name] if self.maps else (tuple(range(9)), None)
+        coords, fn = self.maps[name] if self.maps else (tuple(range(NQ)), None)
         coords = list(coords)
         nodes = rows[::ni + 1]
         k = np.clip(np.searchsorted(tr.t[nodes], t, side="right") - 1, 0, len(nodes) - 2)
-        Y, V, A, U = (np.zeros((len(t), n)) for n in (len(coords), len(coords), len(coords), 6))
+        Y, V, A, U = (np.zeros((len(t), n)) for n in (len(coords), len(coords), len(coords), NU))
         for j in np.unique(k):
             a, b, sel = nodes[j], nodes[j + 1], k == j
             h = tr.t[b] - tr.t[a]
@@ -128,7 +128,7 @@ def resample(tr: Trajectory, rate: float, steps: int = 1, method: str | None = N
     th, dth = joint_angles(X), joint_angles(dX)
     for j, joint in enumerate(JOINTS):
         out[f"theta_{joint}"], out[f"dtheta_{joint}"], out[f"G_{joint}"] = th[:, j], dth[:, j], G[:, j]
-    out.update(xH=X[:, 7], zH=X[:, 8], q6=X[:, 6])
+    out.update(xH=X[:, COORDINATES.index("xH")], zH=X[:, COORDINATES.index("zH")], q6=X[:, TRUNK])
     return {c: out[c] for c in REFERENCE_COLUMNS}
 
 

@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from models import COORDINATES, BipedModel, RobotParams
 from fileio import atomic_write_text
+from gaits.rows import ROW_FIELDS
+from models import COORDINATES, BipedModel, RobotParams
 
 DX = [f"d{c}" for c in COORDINATES]
 DDX = [f"dd{c}" for c in COORDINATES]
@@ -78,7 +79,7 @@ class Trajectory:
         if isinstance(sol, cls):
             return sol
         if isinstance(sol, dict):
-            return cls(*(sol[f.name] for f in dataclasses.fields(cls)[:10]))
+            return cls(*(sol[name] for name in ROW_FIELDS))
         return sol.trajectory
 
     @classmethod

@@ -35,6 +35,7 @@ from gaits.definitions import Gait
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
+from models.kinematics import joint_angles
 from ocp.transcription import lagrange_basis, lagrange_weights, make_transcription
 
 #: Documented default thresholds of ``biped verify``: re-simulation errors [rad or m],
@@ -46,6 +47,9 @@ from ocp.transcription import lagrange_basis, lagrange_weights, make_transcripti
 #: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
               "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
+#: Layout of a simulated state x = (X, Ẋ) and of the closed loop's reference (X, Ẋ, Γ).
+NQ, NU = BipedModel.nq, BipedModel.nu
+POSITION, VELOCITY, TORQUE = slice(0, NQ), slice(NQ, 2 * NQ), slice(2 * NQ, 2 * NQ + NU)
 PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop check
 #: CVODES in Adams mode with functional iteration: the re-simulated dynamics are not stiff,
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
@@ -110,11 +114,11 @@ class Verifier:
         key = ("interval", contacts, taus)
         if key not in self._odes:
             fwd = self.accelerations(contacts)
-            x, s = ca.MX.sym("x", 18), ca.MX.sym("s")
-            U, h = ca.MX.sym("U", 6, len(taus)), ca.MX.sym("h")
+            x, s = ca.MX.sym("x", 2 * NQ), ca.MX.sym("s")
+            U, h = ca.MX.sym("U", NU, len(taus)), ca.MX.sym("h")
             G = sum(U[:, j] * lagrange_basis(taus, j, s) for j in range(len(taus)))
-            ddX, _ = fwd(x[:9], x[9:], G)
-            dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[9:], ddX)}
+            ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
+            dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[VELOCITY], ddX)}
             self._odes[key] = ca.integrator("interval", "cvodes", dae, 0.0, 1.0,
                                             dict(NONSTIFF, abstol=1e-11, reltol=1e-11, max_num_steps=100000))
         return self._odes[key]
@@ -155,15 +159,15 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
         h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
         pu = np.r_[U.ravel(order="F"), h]
         xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
-        errors.append(np.abs(xf[:9] - tr.X[b]).max())
+        errors.append(np.abs(xf[POSITION] - tr.X[b]).max())
         figures["local_error"] = max(figures["local_error"], errors[-1])
         if np.all(np.isfinite(x_open)):
             try:
                 x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
             except RuntimeError:  # the unstable open loop may leave the feasible region
-                x_open = np.full(18, np.nan)
+                x_open = np.full(2 * NQ, np.nan)
             figures["open_loop_phase_drift"] = max(figures["open_loop_phase_drift"],
-                                                   np.abs(x_open[:9] - tr.X[b]).max())
+                                                   np.abs(x_open[POSITION] - tr.X[b]).max())
         y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
         for s in (0.25, 0.75):  # the model's accelerations vs the interpolant's
             w = lagrange_weights(taus, s)
@@ -228,8 +232,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
             worst_cl = max(worst_cl, err)
             imp = gait.impact(i)
             if imp is not None and not imp.closing:  # an impact within the step: the model's map
-                dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[:9], x_end[9:])[0]
-                x_end = np.r_[x_end[:9], np.array(dXp).ravel()]
+                dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]
+                x_end = np.r_[x_end[POSITION], np.array(dXp).ravel()]
     margins = row_margins(model, gait, tr, between)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
     rep.check("local_error", figures["local_error"], lim["local_error"])
@@ -242,7 +246,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
         last = gait.impact(len(gait.phases) - 1)  # the simulated pre-impact state, impact map
-        dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[:9], x_end[9:])[0]).ravel()
+        dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
     for k, v in sorted({**margins, **impact_margins}.items()):
@@ -271,21 +275,20 @@ def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarr
                  x_start: np.ndarray | None) -> tuple[float, np.ndarray]:
     """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback, from
     ``x_start`` (default: the reference's first state), and the simulated final state."""
-    from models.kinematics import joint_angles
     t = tr.t[rows] - tr.t[rows[0]]
     keep = np.r_[True, np.diff(t) > 0]
     t, idx = t[keep], rows[keep]
-    x, tau = ca.MX.sym("x", 18), ca.MX.sym("t")
+    x, tau = ca.MX.sym("x", 2 * NQ), ca.MX.sym("t")
     ref = ca.interpolant("ref", "linear", [t], np.c_[tr.X[idx], tr.dX[idx], tr.G[idx]].T.ravel(order="F"))
     r = ref(tau)
-    Xr, dXr, Gff = r[:9], r[9:18], r[18:]
+    Xr, dXr, Gff = r[POSITION], r[VELOCITY], r[TORQUE]
     Kp, Kd = PD_GAINS
-    th, thr = joint_angles(x[:9]), joint_angles(Xr)
-    dth, dthr = joint_angles(x[9:]), joint_angles(dXr)
+    th, thr = joint_angles(x[POSITION]), joint_angles(Xr)
+    dth, dthr = joint_angles(x[VELOCITY]), joint_angles(dXr)
     G = Gff + Kp * (thr - th) + Kd * (dthr - dth)
-    ddX, _ = fwd(x[:9], x[9:], G)
-    sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[9:], ddX)}, 0.0, t[1:],
+    ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
+    sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[VELOCITY], ddX)}, 0.0, t[1:],
                         dict(NONSTIFF, abstol=1e-9, reltol=1e-9, max_num_steps=100000))
     x0 = np.r_[tr.X[idx[0]], tr.dX[idx[0]]] if x_start is None else x_start
     xs = np.array(sim(x0=x0)["xf"])
-    return float(np.abs(xs[:9].T - tr.X[idx[1:]]).max()), xs[:, -1]
+    return float(np.abs(xs[POSITION].T - tr.X[idx[1:]]).max()), xs[:, -1]

@@ -18,7 +18,8 @@ from functools import cached_property
 
 import casadi as ca
 
-from models.kinematics import KNEES, SIDES, actuated_angles, e_up, legs, other_side, relabel_matrix
+from models.kinematics import (HIP, KNEES, NQ, NU, SIDES, TRUNK, actuated_angles, e_up, legs, other_side,
+                               relabel_matrix)
 from models.params import ParameterError, RobotParams
 
 CONTACT_MODES = ("flat", "heel", "toe")
@@ -48,8 +49,8 @@ class BipedModel:
     ``dX`` where it needs velocities.
     """
 
-    nq = 9
-    nu = 6
+    nq = NQ
+    nu = NU
 
     def __init__(self, knee: str = "CK", params: RobotParams | None = None) -> None:
         if knee not in KNEES:
@@ -59,8 +60,8 @@ class BipedModel:
         if knee == "RK":
             self.params.check_rolling_knee()
         self._p = ca.vertcat(*self.params.symbols())
-        self._X = ca.SX.sym("X", 9)
-        self._dX = ca.SX.sym("dX", 9)
+        self._X = ca.SX.sym("X", self.nq)
+        self._dX = ca.SX.sym("dX", self.nq)
         self._legs = legs(self.params, knee, self._X)
         self._memo: dict[tuple[str, ...], ca.Function] = {}  # point, contact_point, contact_jacobian
 
@@ -80,9 +81,9 @@ class BipedModel:
     @cached_property
     def _points(self) -> dict[str, ca.SX]:
         X, p, L, R = self._X, self.params, self._legs["L"], self._legs["R"]
-        hip = X[7:9]
-        pts = {"hip": hip, "trunk_com": hip + p.s3 * e_up(X[6]),
-               "trunk_top": hip + p.trunk_length * e_up(X[6])}
+        hip = X[HIP]
+        pts = {"hip": hip, "trunk_com": hip + p.s3 * e_up(X[TRUNK]),
+               "trunk_top": hip + p.trunk_length * e_up(X[TRUNK])}
         for side, leg in (("L", L), ("R", R)):
             for part in ("knee", "ankle", "heel", "toe"):
                 pts[f"{part}_{side}"] = getattr(leg, part)
@@ -91,7 +92,7 @@ class BipedModel:
 
     def _masses(self) -> list[tuple]:
         p, L, R = self.params, self._legs["L"], self._legs["R"]
-        out = [(p.m3, self._X[7:9] + p.s3 * e_up(self._X[6]))]
+        out = [(p.m3, self._X[HIP] + p.s3 * e_up(self._X[TRUNK]))]
         for leg in (L, R):
             out += [(p.m0, leg.com_foot), (p.m1, leg.com_shin), (p.m2, leg.com_thigh)]
         return out
@@ -159,12 +160,13 @@ class BipedModel:
     def C(self) -> ca.Function:
         """(X, dX) → C (9×9) from the Christoffel symbols of D; C·dX = H, Ḋ − 2C skew."""
         X, dX, D = self._X, self._dX, self._D
-        dD = [ca.jacobian(D[:, j], X) for j in range(9)]  # dD[j][i, k] = ∂D_ij/∂X_k
-        C = ca.SX.zeros(9, 9)
-        for i in range(9):
-            for j in range(9):
+        n = self.nq
+        dD = [ca.jacobian(D[:, j], X) for j in range(n)]  # dD[j][i, k] = ∂D_ij/∂X_k
+        C = ca.SX.zeros(n, n)
+        for i in range(n):
+            for j in range(n):
                 C[i, j] = sum(0.5 * (dD[j][i, k] + dD[k][i, j] - dD[k][j, i]) * dX[k]
-                              for k in range(9))
+                              for k in range(n))
         return self._function("C", [X, dX], ["X", "dX"], [C], ["C"])
 
     @cached_property

@@ -26,6 +26,11 @@ RELABEL = (5, 4, 3, 2, 1, 0, 6, 7, 8)
 COORDINATES = ("q0", "q1", "q2", "q3", "q4", "q5", "q6", "xH", "zH")
 #: Names of the joint angles θ and of the motor torques Γ acting on them.
 JOINTS = ("ankle_L", "knee_L", "hip_L", "hip_R", "knee_R", "ankle_R")
+#: Sizes: coordinates of Xe (nq = 9) and motors (nu = 6).
+NQ, NU = len(COORDINATES), len(JOINTS)
+#: Index in Xe of the trunk angle q6, and the slice of the hip position (xH, zH) [m].
+TRUNK = COORDINATES.index("q6")
+HIP = slice(COORDINATES.index("xH"), COORDINATES.index("zH") + 1)
 
 
 def e_down(q: ca.SX) -> ca.SX:
@@ -160,7 +165,7 @@ def other_side(side: str) -> str:
 
 def legs(p: RobotParams, knee: str, X: ca.SX) -> dict[str, Leg]:
     """Both legs of configuration ``X`` (9×1), keyed by side 'L' and 'R'."""
-    hip = X[7:9]
+    hip = X[HIP]
     return {side: leg_chain(p, knee, hip, *(X[i] for i in LEG_INDICES[side])) for side in SIDES}
 
 
@@ -204,7 +209,7 @@ def actuated_angles(p: RobotParams, knee: str, X: ca.SX) -> ca.SX:
 
 def relabel_matrix() -> ca.DM:
     """Permutation P with P·Xe swapping the legs (P is its own inverse)."""
-    P = ca.DM.zeros(9, 9)
+    P = ca.DM.zeros(NQ, NQ)
     for i, j in enumerate(RELABEL):
         P[i, j] = 1
     return P

@@ -236,7 +236,8 @@ class MultiPhaseProblem:
         theta = st.build(parts.pop(0), w[2:])
         tau = theta[DURATIONS]
         h = tau[i] * self._period(p, theta) * w[0]
-        args = parts[:10] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[10:], "auf")]
+        nodes = 2 * len(KINDS)  # (y, v, a, u, f) at node 0, then at node 1; then the inner a, u, f
+        args = parts[:nodes] + [ca.reshape(q, sizes[k], ni) for q, k in zip(parts[nodes:], "auf")]
         g, cost, terms = fn(h, w[1], w[0], tau, *args, p, *(theta[n] for n in ph.static))
         lbg, ubg = np.tile(lb, (N, 1)).T, np.tile(ub, (N, 1)).T
         n_as = sum(c.fn.size1_out(0) for c in ph.constraints if c.where == "after_start")
