@@ -8,6 +8,12 @@ The curated API (``from gaits import …``)::
     report = sol.verify()            # re-simulation and margins: report.passed, report.figures
     sol.trajectory.to_csv("rk.csv")  # a Trajectory: the rows, with what produced them
 
+Modules: gaits and contacts as data (``contacts``, ``definitions``, ``files``), the NLP
+of a gait (``charts``, ``builder``, ``design``, ``guess``), the solver (``solve``, ``cache``,
+``solution``, ``rows``, ``refine``), checks and results (``verify``, ``margins``,
+``postprocess``, ``trajectory``, ``results``, ``resample``).  It imports ``models``,
+``ocp`` and ``fileio``, never ``biped``.
+
 Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
 """
 from gaits.definitions import (COSTS, GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec,

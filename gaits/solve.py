@@ -19,9 +19,9 @@ from gaits.design import Design, DesignSolver, concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
 from models import BipedModel
+from ocp.ipopt import solve_polished
 from ocp.mesh import Mesh, mesh_key, mesh_size
 from ocp.problem import Guess, MultiPhaseProblem, Result
-from ocp.ipopt import solve_polished
 from ocp.transcription import make_transcription
 
 # Names that lived here before solve.py was split by concern (gaits.cache, gaits.solution,
@@ -29,8 +29,8 @@ from ocp.transcription import make_transcription
 from gaits.cache import CACHE_ENV, COMPILE_ENV, cache_directory, compile_enabled  # noqa: F401
 from gaits.postprocess import cost_shares, estimate_impulses, impacts  # noqa: F401
 from gaits.solution import trajectory  # noqa: F401
-from ocp.mesh import result_mesh  # noqa: F401
 from ocp.ipopt import ACCEPTABLE  # noqa: F401
+from ocp.mesh import result_mesh  # noqa: F401
 
 DEFAULT_METHOD = "hermite-simpson"
 DEFAULT_INTERVALS = 40  # ss cost 0.23 % below the 80-interval value (benchmarks/mesh_study.py)
