@@ -27,11 +27,11 @@ from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
-from models.kinematics import REACH, joint_angles, knee_gap, relabel_matrix
+from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
-NU = 6  # motor torques
+NU = BipedModel.nu  # motor torques
 
 
 def coordinates(spec: PhaseSpec) -> tuple[int, ...]:
@@ -45,7 +45,11 @@ def force_sizes(spec: PhaseSpec) -> tuple[int, int]:
     return spec.contacts.force_sizes
 
 
-N_PARAMS = 8  # p = (v [m/s], d [m], w1 … w6 joint weights of the cost)
+#: Layout of the NLP parameters p = (v [m/s], d [m], w1 … w6 joint weights of the cost).
+SPEED, STEP, WEIGHTS = 0, 1, slice(2, 2 + NU)
+N_PARAMS = WEIGHTS.stop
+#: The inputs of a phase's point Functions before the static vectors: (y, v, a, u, f, p).
+POINT_INPUTS = 6
 
 
 def family(cost: str) -> str:
@@ -111,6 +115,11 @@ class GaitBuilder:
         self.u = ca.SX.sym("u", self.nu)
         self.torque = self.u[:NU]
 
+    def on_model(self, model: BipedModel) -> "GaitBuilder":
+        """A builder of the same gait and criterion on another (numeric) model, with no
+        design: what :func:`gaits.design.concretize` puts in a solution on its optimal robot."""
+        return GaitBuilder(model, self.gait, self.cost)
+
     def _symbols(self, design: Design) -> None:
         """p, the static symbols θ, the step d and the period T = d/v of the design."""
         m = self.model
@@ -123,7 +132,7 @@ class GaitBuilder:
         base = ca.SX.sym("p", N_PARAMS)
         self.prm = ca.vertcat(base, *[syms[n] for n in design.parameters])
         self.n_params = N_PARAMS + len(design.parameters)
-        self.speed, self.step, self.weights = base[0], base[1], base[2:8]
+        self.speed, self.step, self.weights = base[SPEED], base[STEP], base[WEIGHTS]
         self.theta, names = [], []
         if design.free:
             self.theta.append(ca.vertcat(*[syms[n] for n in design.free_names]))
@@ -232,8 +241,7 @@ class GaitBuilder:
             if cost != self.cost:
                 raise GaitError(f"cost: with symbolic radii the NLP serves {self.cost!r} only")
         elif cost == "joint-torque" and self.model.knee == "RK":
-            p = self.model.params
-            w[[1, 4]] = (p.r1 / (p.r1 + p.r2)) ** 2
+            w[[1, 4]] = knee_ratio(self.model.params) ** 2
         return w
 
     def _knee_ratio(self) -> ca.SX | None:
@@ -242,7 +250,7 @@ class GaitBuilder:
         p = self.model.params
         if self.model.knee != "RK" or not any(isinstance(r, ca.SX) for r in (p.r1, p.r2)):
             return None
-        return (p.r1 / (p.r1 + p.r2)) ** 2
+        return knee_ratio(p) ** 2
 
     def running_cost(self, chart: Chart) -> tuple[ca.SX, ca.SX]:
         """(L, per-joint terms) of the criterion, with joint weights w from the parameters.
@@ -269,7 +277,7 @@ class GaitBuilder:
     def _vertical_rates(self, points: tuple[str, ...]) -> ca.Function:
         """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
         velocities [m/s]."""
-        Xs = ca.SX.sym("Xs", 9)
+        Xs = ca.SX.sym("Xs", self.model.nq)
         rows = [ca.jacobian(self.m.point(n)(Xs)[1], Xs) for n in points]
         return ca.Function("vertical_rates", [Xs, self.prm, *self.theta], [ca.vertcat(*rows)])
 
@@ -283,7 +291,7 @@ class GaitBuilder:
         before = sum((tau[j] for j in swing if j < k), ca.SX(0))
         sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
         need = self.gait.constraints.required_clearance(sigma)
-        fn = ca.Function(f"swing_clearance_{side}", args[:6] + [s, tau] + args[6:], [heights - need])
+        fn = ca.Function(f"swing_clearance_{side}", args[:POINT_INPUTS] + [s, tau] + args[POINT_INPUTS:], [heights - need])
         return Constraint(f"swing_clearance_{side}", fn, 0.0, timed=True)
 
     # -------------------------------------------------------------- phases
@@ -292,11 +300,10 @@ class GaitBuilder:
         the points of each foot off the ground above it (clearance for a swinging foot),
         and a closed double support within reach."""
         m, c, p, cs = self.m, self.gait.constraints, self.model.params, spec.contacts
-        generalized, cons, k = ca.SX.zeros(9), [], 0
-        for side, size in zip(SIDES, cs.force_sizes):
-            mode, F = cs.mode(side), f[k:k + size]
-            k += size
-            if size:
+        generalized, cons = ca.SX.zeros(self.model.nq), []
+        for side, F in zip(SIDES, cs.split_forces(f)):
+            mode = cs.mode(side)
+            if F.numel():
                 generalized += m.contact_jacobian(side, mode)(X).T @ F
                 cons += self._wrench_constraints(f"F_{side}", F, args)
             heights = ca.vertcat(*[m.point(f"{n}_{side}")(X)[1] for n in cs.off_ground(side)])
@@ -410,17 +417,16 @@ class GaitBuilder:
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
         Xm, dXm, _ = ca_.state_map(ym, vm, ca.DM.zeros(ca_.ny), self.prm, *self.theta)
         _, dXp, _ = cb.state_map(yp, vp, ca.DM.zeros(cb.ny), self.prm, *self.theta)
-        relabel = self.P if imp.closing else np.eye(9)
+        relabel = self.P if imp.closing else np.eye(self.model.nq)
         dXp, Xp = relabel @ dXp, relabel @ Xm  # post-impact velocity in the pre-impact labels
         after = imp.after
         lam = ca.SX.sym("lam", sum(after.force_sizes))
         args = [ym, vm, yp, vp, lam, self.prm, *self.theta]
-        momentum, cons, k = m.D(Xm) @ (dXp - dXm), [], 0
-        for side, size in zip(SIDES, after.force_sizes):
-            if size:
-                momentum -= m.contact_jacobian(side, after.mode(side))(Xm).T @ lam[k:k + size]
-                cons += self._wrench_constraints(f"impulse_{side}", lam[k:k + size], args)
-            k += size
+        momentum, cons = m.D(Xm) @ (dXp - dXm), []
+        for side, impulse in zip(SIDES, after.split_forces(lam)):
+            if impulse.numel():
+                momentum -= m.contact_jacobian(side, after.mode(side))(Xm).T @ impulse
+                cons += self._wrench_constraints(f"impulse_{side}", impulse, args)
         if imp.leaving and c.liftoff_up:
             rates = self._vertical_rates(tuple(f"{n}_{other(imp.side)}" for n in imp.leaving))
             cons.append(Constraint("liftoff_up", ca.Function("liftoff", args, [rates(Xm, self.prm, *self.theta) @ dXp]), 0.0))
