@@ -64,7 +64,7 @@ replay: $(STAMP)
 	  rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
 	$(PY) -c "import json, matplotlib; matplotlib.use('Agg'); from pathlib import Path; \
-	  from biped.plots import replay_steps; r = Path('results/replay'); \
+	  from biped.figures.comparison import replay_steps; r = Path('results/replay'); \
 	  replay_steps({f.stem[:-3]: json.loads(f.read_text()) for f in sorted(r.glob('*_pd.json'))}, r / 'steps.png', 'PD'); \
 	  replay_steps({f.stem[:-16]: json.loads(f.read_text()) for f in sorted(r.glob('*_computed-torque.json'))}, \
 	    r / 'steps_computed-torque.png', 'computed torque')"

@@ -1,6 +1,6 @@
 """Per-point time of a robot-parameter sweep: cold solves of a new model per value (as
 `biped sweep` did before it went parametric) against `biped sweep`'s own path
-(:func:`biped.sweep.solve_along`: one solver with the field as an NLP parameter,
+(:func:`biped.batch.sweep.solve_along`: one solver with the field as an NLP parameter,
 warm-started along the sweep from the previous value's optimum and its multipliers).
 
     .venv/bin/python benchmarks/bench_sweep.py [--param r1] [--values 0.03:0.09:0.01] [--repeats 1]
@@ -25,9 +25,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from biped.cli_args import value_list
-from biped.compare import Series
-from biped.sweep import parametric_solver, solve_along
+from biped.cli.args import value_list
+from biped.batch.compare import Series
+from biped.batch.sweep import parametric_solver, solve_along
 from gaits.definitions import get_gait
 from gaits.solve import CACHE_ENV, GaitSolver
 from gaits.verify import verify_solution

@@ -20,8 +20,8 @@ from models import BipedModel  # noqa: E402
 def main(knee: str = "CK", steps: int = 2, speed: float = 0.75, intervals: int | None = None) -> dict | None:
     """Walk ``steps`` steps in MuJoCo; returns ``biped replay``'s report (None without mujoco)."""
     try:
-        from biped.replay import Controller, Plan, simulate
-        from biped.replay_report import report
+        from biped.replay.walk import Controller, Plan, simulate
+        from biped.replay.report import report
     except ImportError as exc:
         print(f"this example needs mujoco ({exc})")
         return None

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import knee_transmission, solve_cli, states, step_integral, torques
 
-from biped import exitcodes
+from biped.cli import exitcodes
 from biped.cli import main
 from gaits.verify import THRESHOLDS
 from models import BipedModel, RobotParams

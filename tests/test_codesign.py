@@ -1,4 +1,4 @@
-"""biped codesign (biped/codesign.py) and the design with every gait and with refinement:
+"""biped codesign (biped/batch/codesign.py) and the design with every gait and with refinement:
 the co-design optimum is no costlier than any fixed-radii point of the landscape, CK's
 row is a plain CK solve, co-design solves and verifies on ds-ss and heel-toe, --refine
 uniform refines a design; bad input exits 2 naming the option."""

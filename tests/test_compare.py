@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from conftest import knee_transmission, require, step_integral, torques
 
-import biped.compare
-import biped.plots
-from biped import exitcodes
+import biped.batch.compare
+import biped.figures.comparison
+from biped.cli import exitcodes
 from biped.cli import main
-from biped.compare import Series, comparison_series, run_all, run_series
+from biped.batch.compare import Series, comparison_series, run_all, run_series
 from biped.io import read_trajectory
 from models import BipedModel, RobotParams
 
@@ -35,7 +35,7 @@ def compared(tmp_path_factory) -> dict:
     exit code, stdout and stderr, and the speeds of the trajectories drawn step by step."""
     out = tmp_path_factory.mktemp("compare")
     got = {"out": out, "drawn": []}
-    run_all_, chrono = biped.compare.run_all, biped.plots.chronophotography
+    run_all_, chrono = biped.batch.compare.run_all, biped.figures.comparison.chronophotography
 
     def spy_run_all(*args, **kw):
         got["rows"] = run_all_(*args, **kw)
@@ -46,8 +46,8 @@ def compared(tmp_path_factory) -> dict:
         return chrono(model, data, *args, **kw)
     stdout, stderr = io.StringIO(), io.StringIO()
     with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        mp.setattr(biped.compare, "run_all", spy_run_all)
-        mp.setattr(biped.plots, "chronophotography", spy_chrono)
+        mp.setattr(biped.batch.compare, "run_all", spy_run_all)
+        mp.setattr(biped.figures.comparison, "chronophotography", spy_chrono)
         got["code"] = main(["compare", "--speeds", ",".join(map(str, SPEEDS)), "--intervals", str(NODES),
                             "--refine", "none", "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
     got["stdout"], got["stderr"] = stdout.getvalue(), stderr.getvalue()
@@ -103,7 +103,7 @@ class _FakeSolver:
 
 
 def test_continuation_keeps_the_cheapest_optimum_and_names_its_start():
-    from biped.compare import continuation
+    from biped.batch.compare import continuation
     speeds = (0.5, 0.6, 0.7, 0.8)
     table = {(0.5, "kinematic"): 10.0, (0.6, "kinematic"): 30.0, (0.6, 0.5): 20.0,
              (0.7, "kinematic"): 50.0, (0.7, 0.5): 45.0, (0.8, "kinematic"): 5.0,
@@ -210,7 +210,7 @@ def test_a_failed_solve_in_compare_exits_1(tmp_path, capsys, monkeypatch):
     """Solves that cannot reach an optimum (Ipopt stopped after 2 iterations) are rows that
     failed: exit 1, each named on stderr, and the figures are still drawn."""
     from gaits.solve import GaitSolver
-    monkeypatch.setattr(biped.compare, "GaitSolver",
+    monkeypatch.setattr(biped.batch.compare, "GaitSolver",
                         lambda *a, **kw: GaitSolver(*a, ipopt={"ipopt.max_iter": 2}, **kw))
     code = main(["compare", "--speeds", "0.6", "--intervals", str(NODES), "--workers", "1", "--out", str(tmp_path)])
     out, err = capsys.readouterr()
@@ -234,12 +234,12 @@ def _row(knee, success, verified, **kw):
     ([(False, False), (True, False)], exitcodes.SOLVE_FAILED),
 ])
 def test_compare_and_sweep_exit_with_the_worst_row(tmp_path, capsys, monkeypatch, verdicts, code):
-    monkeypatch.setattr(biped.plots, "comparison_figures", lambda *a, **kw: [])
-    monkeypatch.setattr(biped.plots, "param_sweep", lambda *a, **kw: None)
+    monkeypatch.setattr(biped.figures.comparison, "comparison_figures", lambda *a, **kw: [])
+    monkeypatch.setattr(biped.figures.comparison, "param_sweep", lambda *a, **kw: None)
     for argv, extra in ((["compare", "--speeds", "0.6"], {}),
                         (["sweep", "--param", "m3", "--values", "50", "--knee", "CK"], {"param": "m3", "value": 50.0})):
         fake = [_row(f"K{i}", s, v, **extra) for i, (s, v) in enumerate(verdicts)]
-        monkeypatch.setattr(biped.compare, "run_all", lambda *a, fake=fake, **kw: fake)
+        monkeypatch.setattr(biped.batch.compare, "run_all", lambda *a, fake=fake, **kw: fake)
         assert main(argv + ["--out", str(tmp_path)]) == code, argv
         err = capsys.readouterr().err
         assert err.count("FAILED (no optimum)") == sum(not s for s, _ in verdicts)

@@ -193,7 +193,7 @@ def test_heel_toe_step_holds_every_mode(tmp_path):
     """`biped solve --gait heel-toe` (CK, 0.75 m/s, defaults) exits 0, and its CSV's contact
     columns hold each mode of the step in order: the heel/toe double support, then the
     stance foot on its heel, flat and on its toe, the other foot in the air."""
-    from biped import exitcodes
+    from biped.cli import exitcodes
     from biped.cli import main
     from biped.io import read_trajectory
     assert main(["solve", "--gait", "heel-toe", "--out", str(tmp_path), "--name", "ht"]) == exitcodes.OK

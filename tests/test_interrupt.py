@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from biped import exitcodes
+from biped.cli import exitcodes
 from biped.cli import main
 
 

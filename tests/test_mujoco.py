@@ -34,7 +34,7 @@ def relative_error(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.fixture(scope="module")
 def mj():
     require_mujoco()
-    from biped.mj import MjBiped
+    from biped.replay.mj import MjBiped
     return {k: MjBiped(RobotParams.default(), k) for k in KNEES}
 
 
@@ -92,7 +92,7 @@ def test_mass_matrix_and_bias_equal_the_model(mj, models, knee):
 @pytest.mark.parametrize("knee", KNEES)
 def test_other_parameters_too(knee):
     require_mujoco()
-    from biped.mj import MjBiped
+    from biped.replay.mj import MjBiped
     rng = np.random.default_rng(3)
     for _ in range(3):
         p = random_params(rng)
@@ -219,7 +219,7 @@ def test_replay_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option):
 
 def test_plan_phase_runs_from_0_to_1(small_gait):
     require_mujoco()
-    from biped.replay import Plan
+    from biped.replay.walk import Plan
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     assert plan.s[0] == 0 and abs(plan.s[-1] - 1) < 1e-6 and np.all(np.diff(plan.s) > 0)
     mid = plan.at(0.5)
@@ -230,8 +230,8 @@ def test_computed_torque_reproduces_the_plan_on_its_own_states(small_gait, model
     """On the plan's state, with the stance foot in contact, the law returns the plan's torques:
     the plan's accelerations already satisfy the contact and the equations of motion."""
     require_mujoco()
-    from biped.replay import Plan
-    from biped.replay_control import Gains, Terms, make_law, reference
+    from biped.replay.walk import Plan
+    from biped.replay.control import Gains, Terms, make_law, reference
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law = Terms(models["CK"]), make_law("computed-torque", 200.0, 0.7)
     for s in plan.s[1:-1:7]:
@@ -312,9 +312,9 @@ def test_computed_torque_is_mujocos_inverse_dynamics(small_gait, models, knee):
     inverse dynamics needs for the law's accelerations: Jᵀ·(M·q̈ + bias) = Jᵀ·(qfrc_actuator(Γ)
     + J_siteᵀ·λ), and those accelerations hold the stance ankle and foot still."""
     require_mujoco()
-    from biped.mj import MjBiped
-    from biped.replay import Plan
-    from biped.replay_control import Gains, Terms, make_law, reference
+    from biped.replay.mj import MjBiped
+    from biped.replay.walk import Plan
+    from biped.replay.control import Gains, Terms, make_law, reference
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law = Terms(models[knee]), make_law("computed-torque", None, 0.7)
     sim, rng = MjBiped(plan.params, knee, torque_bound=None), np.random.default_rng(3)
@@ -338,8 +338,8 @@ def test_computed_torque_realizes_the_servo_accelerations(small_gait, models):
     pressure stays inside the sole): fully actuated, so every segment angle accelerates as the
     computed-torque servo says, q̈ = q̈_ref + 2ζω·(q̇_ref − q̇) + ω²·(q_ref − q)."""
     require_mujoco()
-    from biped.replay import Plan
-    from biped.replay_control import Gains, Terms, make_law, reference
+    from biped.replay.walk import Plan
+    from biped.replay.control import Gains, Terms, make_law, reference
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law, gains = Terms(models["CK"]), make_law("computed-torque", None, 0.7), Gains()
     rng, w = np.random.default_rng(9), gains.omega
@@ -358,9 +358,9 @@ def test_computed_torque_never_asks_for_an_inadmissible_wrench(small_gait, model
     law's wrench is admissible by the margins' own definition (gaits.margins.wrench_margins):
     Fz ≥ 0, friction, CoP at least COP_MARGIN inside; the tracking gives way instead."""
     require_mujoco()
-    from biped.replay import Plan
-    from biped.replay_control import Gains, Terms, make_law, reference
-    from biped.replay_ct import COP_MARGIN
+    from biped.replay.walk import Plan
+    from biped.replay.control import Gains, Terms, make_law, reference
+    from biped.replay.computed_torque import COP_MARGIN
     from gaits.definitions import Constraints
     from gaits.margins import wrench_margins
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
@@ -381,8 +381,8 @@ def test_computed_torque_never_asks_for_an_inadmissible_wrench(small_gait, model
 def test_wrench_rows_are_the_margins(models):
     """W·λ ≥ 0 row by row equals the margins' normal, friction and CoP definitions (margin 0)."""
     require_mujoco()
-    from biped.replay_control import Terms
-    from biped.replay_ct import wrench_rows
+    from biped.replay.control import Terms
+    from biped.replay.computed_torque import wrench_rows
     from gaits.definitions import Constraints
     from gaits.margins import wrench_margins
     terms, c, rng = Terms(models["RK"]), Constraints(), np.random.default_rng(11)
@@ -405,7 +405,7 @@ def test_computed_torque_short_replay_tracks(small_gait):
     """Two steps in MuJoCo with computed torque: completed, small tracking error, the QP solved
     at every control step and the torques within the bound."""
     require_mujoco()
-    from biped.replay import Controller, Plan, simulate
+    from biped.replay.walk import Controller, Plan, simulate
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     walk, _, _ = simulate(plan, 2, Controller(control="computed-torque"))
     assert len(walk.touchdowns) == 2 and walk.fell_at is None

@@ -12,7 +12,7 @@ import pytest
 from conftest import solve_cli
 
 from biped.cli import main
-from biped.figures_gait import GAIT_FIGURES, chronophotography_figure, knee_circles, plot_gait
+from biped.figures.gait import GAIT_FIGURES, chronophotography_figure, knee_circles, plot_gait
 from gaits import GAITS, StepTask, Trajectory, solve_gait
 from gaits.resample import REFERENCE_COLUMNS, Interpolant, resample
 from models import BipedModel
@@ -165,7 +165,7 @@ def test_importing_the_library_picks_no_backend():
     code = ("import matplotlib\n"
             "def refuse(*a, **k): raise SystemExit('matplotlib.use called')\n"
             "matplotlib.use = refuse\n"
-            "import models, ocp, gaits, gaits.resample, biped.plots, biped.figures_gait, biped.io\n"
+            "import models, ocp, gaits, gaits.resample, biped.figures.comparison, biped.figures.gait, biped.io\n"
             "from gaits import *\nfrom ocp import *\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr

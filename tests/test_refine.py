@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from biped import exitcodes
+from biped.cli import exitcodes
 from biped.cli import main
 from gaits.definitions import get_gait
 from gaits.refine import MAX_PIECES, pieces, refine_auto, split_mesh, verify_and_refine
@@ -189,7 +189,7 @@ def test_a_neighbours_start_is_tested_on_the_coarse_mesh(models, monkeypatch):
 
 
 def test_compare_rows_are_refined_by_the_same_function(tmp_path):
-    from biped.compare import Series, run_series
+    from biped.batch.compare import Series, run_series
     from models import RobotParams
     s = Series("CK", ("torque",), "ss", (0.75,), 0.5, RobotParams.default().as_dict(), 16, str(tmp_path))
     (row,) = run_series(s)

@@ -1,4 +1,4 @@
-"""biped sweep through one parametric solver (biped/sweep.py): each row's cost equals a cold
+"""biped sweep through one parametric solver (biped/batch/sweep.py): each row's cost equals a cold
 `biped solve --params` of the numeric robot at that value, on the same small mesh; the
 warm start is what the sweep says it is; a swept mass changes the total mass; bad input."""
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 import pytest
 
 from biped.cli import main
-from biped.compare import Series
-from biped.sweep import parametric_solver, solve_along
+from biped.batch.compare import Series
+from biped.batch.sweep import parametric_solver, solve_along
 from models import RobotParams
 
 N = 12  # mesh intervals: small; the cold solves use the same

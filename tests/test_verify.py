@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from biped import exitcodes
+from biped.cli import exitcodes
 from biped.cli import main
 from gaits.definitions import GAITS, get_gait
 from gaits.guess import STARTS

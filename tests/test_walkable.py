@@ -14,7 +14,7 @@ import json
 import numpy as np
 import pytest
 
-from biped import exitcodes
+from biped.cli import exitcodes
 from biped.cli import main
 from biped.io import csv_text, read_trajectory
 from gaits.definitions import Constraints, get_gait, with_constraints

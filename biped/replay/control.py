@@ -154,5 +154,5 @@ def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..
     ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]; a new one per replay."""
     if control == "pd":
         return pd_law
-    from biped.replay_ct import ComputedTorque
+    from biped.replay.computed_torque import ComputedTorque
     return ComputedTorque(torque_bound, mu)

@@ -55,7 +55,7 @@ class Series:
     value: float | None = None
     constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
     refine: str = "auto"  # mesh refinement of a row that fails its verification (gaits.refine)
-    values: tuple[float, ...] = ()  # a sweep's values of param, one parametric solver (biped.sweep)
+    values: tuple[float, ...] = ()  # a sweep's values of param, one parametric solver (biped.batch.sweep)
 
     def label(self, criterion: str) -> str:
         tag = f"_{self.param}{self.value:g}" if self.param else ""
@@ -275,8 +275,8 @@ def staged(series: list[Series], pmap: PMap, done: Callable[[], None] | None = N
 
 
 def sweep_job(s: Series) -> list[dict]:
-    """A parameter sweep's series (``s.values``), whole: :func:`biped.sweep.run_sweep`."""
-    from biped.sweep import run_sweep
+    """A parameter sweep's series (``s.values``), whole: :func:`biped.batch.sweep.run_sweep`."""
+    from biped.batch.sweep import run_sweep
     return run_sweep(s)
 
 

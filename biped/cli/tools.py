@@ -20,7 +20,7 @@ method; Hermite-Simpson: quadratic accelerations and torques), through the phase
 
 
 def _load(args) -> Trajectory:
-    from biped.cli import UsageError
+    from biped.cli.app import UsageError
     csv_path = Path(args.result)
     json_path = Path(args.json) if args.json else csv_path.with_suffix(".json")
     try:
@@ -30,7 +30,7 @@ def _load(args) -> Trajectory:
 
 
 def _stem(args, suffix: str) -> str:
-    from biped.cli import UsageError
+    from biped.cli.app import UsageError
     name = args.name or f"{Path(args.result).stem}{suffix}"
     if not name or Path(name).name != name or name in (".", ".."):
         raise UsageError(f"--name: must be a plain file stem, got {name!r}")
@@ -38,9 +38,9 @@ def _stem(args, suffix: str) -> str:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """Draw every figure of one solved gait (biped/figures_gait.py)."""
-    from biped.cli import _check_out_dir
-    from biped.figures_gait import plot_gait
+    """Draw every figure of one solved gait (biped/figures/gait.py)."""
+    from biped.cli.app import _check_out_dir
+    from biped.figures.gait import plot_gait
     tr = _load(args)
     out = _check_out_dir(Path(args.out) if args.out else Path(args.result).resolve().parent)
     paths = plot_gait(tr, out, _stem(args, ""), gif=not args.no_gif)
@@ -51,7 +51,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_resample(args: argparse.Namespace) -> int:
     """Write a controller's references at a fixed rate over N steps (gaits/resample.py)."""
-    from biped.cli import _check_out_dir
+    from biped.cli.app import _check_out_dir
     from gaits.resample import resample, write_references
     tr = _load(args)
     out = _check_out_dir(Path(args.out) if args.out else Path(args.result).resolve().parent)

@@ -40,7 +40,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from biped.replay_control import Gains, Reference, Terms
+from biped.replay.control import Gains, Reference, Terms
 from gaits.contacts import FORCE_SIZE
 from models.kinematics import SIDES
 

@@ -15,7 +15,7 @@ import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from biped.compare import Series, verified_row
+from biped.batch.compare import Series, verified_row
 from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, check_field
 from gaits.files import resolve_gait

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped.mj import SOLES, MjBiped
-from biped.replay_control import IMPACT_WINDOW, Terms
+from biped.replay.mj import SOLES, MjBiped
+from biped.replay.control import IMPACT_WINDOW, Terms
 from gaits.margins import vertical_rate
 from models import COORDINATES
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.mj import MjBiped
-from biped.replay import Controller, Plan, Walk
-from biped.replay_impacts import ImpactProbe
+from biped.replay.mj import MjBiped
+from biped.replay.walk import Controller, Plan, Walk
+from biped.replay.impacts import ImpactProbe
 from models import COORDINATES
 from models._io import atomic_write_text
 

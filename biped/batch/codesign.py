@@ -2,7 +2,7 @@
 and the joint-torque criteria, and the cost landscape over (r1, r2) at one speed.
 
 Per criterion, the design (the ``--free`` fields as decision variables, :mod:`gaits.design`)
-is solved along the speeds by ``compare``'s continuation (:func:`biped.compare.continuation`:
+is solved along the speeds by ``compare``'s continuation (:func:`biped.batch.compare.continuation`:
 the kinematic starts and the optima at the neighbouring speeds, the cheapest kept), and so
 is CK with the base robot; every row is verified on its numeric robot and refined per
 ``--refine``.  CK's joint torque is its motor torque (every joint weight is 1), so CK is
@@ -10,7 +10,7 @@ solved once, under ``torque``, and is the reference of both criteria.
 
 The landscape: a G×G grid of fixed (r1, r2) over the design's bounds, solved at the
 landscape speed by one solver with both radii as NLP parameters, walked in a serpentine so
-that every point starts from its neighbour's optimum (:func:`biped.sweep.solve_along`).
+that every point starts from its neighbour's optimum (:func:`biped.batch.sweep.solve_along`).
 """
 from __future__ import annotations
 
@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from biped import exitcodes
-from biped.compare import continuation
+from biped.cli import exitcodes
+from biped.batch.compare import continuation
 from biped.io import write_outputs
-from biped.sweep import solve_along
+from biped.batch.sweep import solve_along
 from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, design_report
 from gaits.files import resolve_gait

@@ -10,7 +10,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from biped.figures_gait import save_figure
+from biped.figures.gait import save_figure
 
 CRITERION_STYLE = {"torque": dict(color="tab:red", marker="o", label="motor torque"),
                    "joint-torque": dict(color="tab:orange", marker="s", ls="--", label="joint torque")}

@@ -1,5 +1,5 @@
 """Figures of the CK-vs-RK comparison (PNG and GIF), drawn by the functions of one gait's
-figures (:mod:`biped.figures_gait`) with a series per knee and criterion.
+figures (:mod:`biped.figures.gait`) with a series per knee and criterion.
 
 Importing this module picks no matplotlib backend (``biped.cli`` does, for the command line).
 """
@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from biped.figures_gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_figure,  # noqa: F401
+from biped.figures.gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_figure,  # noqa: F401
                                 ground_reaction_figure, joint_angles_figure, plot_gait, states_gif,
                                 torques_figure)
-from biped.figures_gait import save_figure as _save
-from biped.figures_gait import walking_gif as _walking_gif
+from biped.figures.gait import save_figure as _save
+from biped.figures.gait import walking_gif as _walking_gif
 from biped.io import read_trajectory
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
@@ -95,12 +95,12 @@ def ground_reaction(rows, out: Path, speed: float, path: Path, hp: float) -> Pat
 
 
 def chronophotography(model: BipedModel, data: Trajectory, path: Path, frames: int = 12) -> Path:
-    """:func:`biped.figures_gait.chronophotography_figure`, written to ``path``."""
+    """:func:`biped.figures.gait.chronophotography_figure`, written to ``path``."""
     return _save(chronophotography_figure(model, data, frames), path)
 
 
 def walking_gif(model: BipedModel, data: Trajectory, step: float, path: Path, steps: int = 3) -> Path:
-    """:func:`biped.figures_gait.walking_gif`."""
+    """:func:`biped.figures.gait.walking_gif`."""
     return _walking_gif(model, data, step, path, steps)
 
 

@@ -17,8 +17,8 @@ The replay walks several steps by seeing the robot, at every instant, through th
   step time after the last touchdown, switches the stance leg and counts a step;
 - **the plan's contact set** at the phase s (``Plan.contacts_at``): the contacts whose
   Jacobians and admissible wrenches the computed-torque law uses;
-- the control laws, the reference's velocity and the impact window: ``biped.replay_control``;
-  the touchdown measurements: ``biped.replay_impacts``; the report: ``biped.replay_report``.
+- the control laws, the reference's velocity and the impact window: ``biped.replay.control``;
+  the touchdown measurements: ``biped.replay.impacts``; the report: ``biped.replay.report``.
 
 Every motor is clipped at the torque bound; the replay counts the control steps that hit it.
 """
@@ -31,10 +31,10 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from biped.mj import SOLES, MjBiped
-from biped.replay_control import (IMPACT_WINDOW, Gains, Terms, damping_weight, make_law,
+from biped.replay.mj import SOLES, MjBiped
+from biped.replay.control import (IMPACT_WINDOW, Gains, Terms, damping_weight, make_law,
                                   phase_rate, reference)
-from biped.replay_impacts import ImpactProbe
+from biped.replay.impacts import ImpactProbe
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, BipedModel, RobotParams
 from models.mjcf import MU
@@ -51,7 +51,7 @@ RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
 
 @dataclass(frozen=True)
 class Controller:
-    """The replay's controller settings (``biped.replay_control`` describes each part).
+    """The replay's controller settings (``biped.replay.control`` describes each part).
 
     Attributes
     ----------

@@ -23,7 +23,7 @@ def step_or_free(text: str) -> float | str:
     """``--step``: a length [m] > 0, or 'free' (a decision variable)."""
     if text.strip().lower() == "free":
         return "free"
-    from biped.cli_args import positive_float
+    from biped.cli.args import positive_float
     return positive_float("--step", also="free")(text)
 
 
@@ -112,7 +112,7 @@ def design_solver(knee: str, params: RobotParams, design: Design | None, gait, c
 def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
     """The :class:`biped.codesign.Codesign` of ``biped codesign``'s options; ParameterError
     (exit 2) naming the option on bad input."""
-    from biped.codesign import Codesign
+    from biped.batch.codesign import Codesign
     free = parse_free(args.free, args.knee)
     bounds = parse_bounds(args.bounds, free) if args.bounds else {}
     try:

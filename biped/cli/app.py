@@ -1,6 +1,6 @@
 """``biped``: solve minimum-torque gaits of the planar biped, CK vs RK knees.
 
-Every command exits with one of the codes below (biped/exitcodes.py).
+Every command exits with one of the codes below (biped/cli/exitcodes.py).
 """
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from biped import exitcodes
-from biped.cli_args import (add_clearance_option, add_intervals_option, bounded_int, optional_bound,
+from biped.cli import exitcodes
+from biped.cli.args import (add_clearance_option, add_intervals_option, bounded_int, optional_bound,
                             positive_float, step_count, value_list, worker_count)
 from gaits.definitions import COSTS, GAITS, GaitError, with_constraints
 from gaits.files import resolve_gait
@@ -63,7 +63,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from biped.design_cli import design_from_args, design_solver
+    from biped.cli.design import design_from_args, design_solver
     from biped.io import InputFileError, guess_from_csv, write_outputs
     from gaits.design import design_report
     from gaits.refine import solve_verified
@@ -127,8 +127,8 @@ def print_history(done) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from biped.compare import comparison_series, run_all, write_summary
-    from biped.plots import comparison_figures
+    from biped.batch.compare import comparison_series, run_all, write_summary
+    from biped.figures.comparison import comparison_figures
 
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
@@ -167,9 +167,9 @@ def _report_rows(rows: list[dict]) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from biped.compare import run_all, write_summary
-    from biped.plots import param_sweep, read_summary
-    from biped.sweep import check_sweep, sweep_series
+    from biped.batch.compare import run_all, write_summary
+    from biped.figures.comparison import param_sweep, read_summary
+    from biped.batch.sweep import check_sweep, sweep_series
 
     base = _load_params(args.params)
     knees = args.knee or ["CK", "RK"]
@@ -186,9 +186,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_codesign(args: argparse.Namespace) -> int:
-    from biped.codesign import report_lines, run_codesign, worst_code
-    from biped.design_cli import codesign_task
-    from biped.figures_design import cost_landscape, design_vs_speed
+    from biped.batch.codesign import report_lines, run_codesign, worst_code
+    from biped.cli.design import codesign_task
+    from biped.figures.design import cost_landscape, design_vs_speed
 
     params = _load_params(args.params)
     resolve_gait(args.gait)  # validated first
@@ -264,10 +264,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    """Simulate a solved gait in MuJoCo (biped/replay.py); exit 0 only if every step completed."""
+    """Simulate a solved gait in MuJoCo (biped/replay/walk.py); exit 0 only if every step completed."""
     try:
-        from biped.replay import Controller, Plan, simulate
-        from biped.replay_report import report, summary_lines, write_report
+        from biped.replay.walk import Controller, Plan, simulate
+        from biped.replay.report import report, summary_lines, write_report
     except ImportError as exc:
         raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
     from biped.io import InputFileError
@@ -293,7 +293,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     print("\n".join(summary_lines(rep)))
     print(f"  wrote {path}")
     if frames:
-        from biped.plots import states_gif
+        from biped.figures.comparison import states_gif
         from models import BipedModel
         gif = states_gif(BipedModel(plan.knee, plan.params), frames, out / f"{name}.gif",
                          f"{plan.knee} {plan.gait} in MuJoCo ({args.control})")
@@ -302,7 +302,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from biped.design_cli import add_design_options, step_or_free
+    from biped.cli.design import add_design_options, step_or_free
     from gaits.refine import MAX_ROUNDS, MODES
     from gaits.solve import DEFAULT_INTERVALS, DEFAULT_METHOD, MAX_INTERVALS
 
@@ -391,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
     s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
     s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
-                   help="feedback law (default pd; see biped/replay_control.py, biped/replay_ct.py)")
+                   help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py)")
     s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
                    help="reference velocity: the plan's at the current phase (default, a velocity "
                         "field), or scaled by the measured phase rate")
@@ -435,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="landscape points per radius (default 5: a 5×5 grid over the bounds)")
     sweep_options(s, "results/codesign", parallel=False)
     s.set_defaults(func=cmd_codesign)
-    from biped.cli_tools import add_parsers
+    from biped.cli.tools import add_parsers
     add_parsers(sub, positive_float, step_count)  # plot, resample
     for command in sub.choices.values():  # the exit codes in every command's --help
         command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter

@@ -1,0 +1,8 @@
+"""The MuJoCo replay: a solved gait walked in MuJoCo under a feedback law, and its report.
+
+Everything here needs mujoco, an optional dependency (``pip install 'biped-gaits[mujoco]'``):
+importing this package without it raises one :class:`ImportError` whose message says so.
+
+May import: mujoco, ``gaits``, ``models``.  Not ``biped.cli``, ``biped.batch`` nor
+``biped.figures``.
+"""
