@@ -7,7 +7,10 @@ eliminates the bar/shin hinge pair by the rolling relation.
 """
 from __future__ import annotations
 
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,6 +50,33 @@ def test_mjcf_is_well_formed_and_names_every_joint(knee):
     assert all(j.get("axis") == "0 -1 0" for j in root.iter("joint") if j.get("type") == "hinge")
     assert len(list(root.iter("motor"))) == 6
     assert len(list(root.find("equality") or [])) == (2 if knee == "RK" else 0)
+
+
+WITHOUT_MUJOCO = "import sys; sys.modules['mujoco'] = None  # an import of mujoco now fails\n"
+
+
+def test_without_mujoco_the_replay_package_says_what_to_install():
+    """The optional import sits at biped.replay's boundary: any of its modules, imported
+    without mujoco, raises one ImportError naming mujoco and the extra to install."""
+    code = WITHOUT_MUJOCO + (
+        "for name in ('biped.replay', 'biped.replay.control', 'biped.replay.walk'):\n"
+        "    try:\n"
+        "        __import__(name)\n"
+        "    except ImportError as exc:\n"
+        "        assert exc.name == 'mujoco' and \"pip install 'biped-gaits[mujoco]'\" in str(exc), exc\n"
+        "    else:\n"
+        "        raise SystemExit(name + ' imported without mujoco')\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+
+
+def test_replay_without_mujoco_exits_2_with_one_line(tmp_path):
+    code = WITHOUT_MUJOCO + "from biped.cli import main\nraise SystemExit(main(['replay', 'gait.csv']))\n"
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "needs mujoco" in lines[0] and "biped-gaits[mujoco]" in lines[0], run.stderr
 
 
 def test_export_writes_the_file(tmp_path):

@@ -159,7 +159,7 @@ def test_an_integrator_that_gives_up_is_a_failed_verification(solved, monkeypatc
 
 
 def test_verify_cli_bad_csv_and_an_integrator_that_gives_up(default_solve, tmp_path, capsys, monkeypatch):
-    import gaits.verify as V
+    import biped.cli.solving as V  # the command's verify (gaits.verify.verify)
     _, _, _, folder = default_solve
     assert main(["verify", str(tmp_path / "none.csv"), "--json", str(folder / "g.json")]) == exitcodes.BAD_INPUT
     err = capsys.readouterr().err

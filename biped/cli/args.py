@@ -6,7 +6,8 @@ import argparse
 import math
 import sys
 
-from gaits.definitions import Constraints
+from gaits.definitions import GAITS, Constraints
+from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
 
 
 def positive_float(name: str, also: str = ""):
@@ -36,7 +37,6 @@ optional_bound = optional_positive("--torque-bound")
 
 def interval_count(text: str) -> int:
     """Mesh intervals per step (argparse names the option in its message)."""
-    from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
     try:
         n = int(text)
     except ValueError:
@@ -104,3 +104,10 @@ def add_clearance_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
                    metavar="M|none", help="least height of the swing heel and toe over the middle of the "
                    f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
+
+
+def add_gait_option(s: argparse.ArgumentParser) -> None:
+    """``--gait``: a built-in gait's name or a gait file (default ss)."""
+    s.add_argument("--gait", default="ss", metavar="NAME|FILE.toml",
+                   help=f"a built-in gait ({', '.join(GAITS)}; `biped gaits` lists them) or a gait file")
+

@@ -1,15 +1,17 @@
 """``biped solve --free FIELDS [--bounds …] [--step free --step-bounds LB:UB]``: the robot's
 design fields and the step length optimized with the gait (:mod:`gaits.design`).
 
-Bad input raises :class:`biped.cli.UsageError`-like errors through ``usage``, one line
-naming the option.
+Bad input raises :class:`models.ParameterError`, one line naming the option (exit code 2).
 """
 from __future__ import annotations
 
 import argparse
 import math
 
+from biped.batch.codesign import Codesign
+from biped.cli.args import positive_float
 from gaits.design import DEFAULT_BOUNDS_HELP, Design, DesignSolver, check_field
+from gaits.solve import GaitSolver
 from models import BipedModel, ParameterError, RobotParams
 
 DEFAULT_STEP_BOUNDS = (0.2, 1.0)  # [m]
@@ -23,7 +25,6 @@ def step_or_free(text: str) -> float | str:
     """``--step``: a length [m] > 0, or 'free' (a decision variable)."""
     if text.strip().lower() == "free":
         return "free"
-    from biped.cli.args import positive_float
     return positive_float("--step", also="free")(text)
 
 
@@ -102,7 +103,6 @@ def design_solver(knee: str, params: RobotParams, design: Design | None, gait, c
                   intervals: int):
     """The solver of ``biped solve``: a GaitSolver of the numeric robot, or with the design's
     fields as symbols, its solutions on the optimal robot (:class:`gaits.design.DesignSolver`)."""
-    from gaits.solve import GaitSolver
     if design is None:
         return GaitSolver(BipedModel(knee, params), gait, cost, method, intervals)
     model = BipedModel(knee, design.symbolic_params() if design.symbolic else params)
@@ -110,9 +110,8 @@ def design_solver(knee: str, params: RobotParams, design: Design | None, gait, c
 
 
 def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
-    """The :class:`biped.codesign.Codesign` of ``biped codesign``'s options; ParameterError
+    """The :class:`biped.batch.codesign.Codesign` of ``biped codesign``'s options; ParameterError
     (exit 2) naming the option on bad input."""
-    from biped.batch.codesign import Codesign
     free = parse_free(args.free, args.knee)
     bounds = parse_bounds(args.bounds, free) if args.bounds else {}
     try:

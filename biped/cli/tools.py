@@ -1,11 +1,23 @@
-"""``biped plot`` and ``biped resample``: the figures of one solved gait, and a controller's
-references from it (registered by :func:`add_parsers` in ``biped.cli``)."""
+"""The commands that read one solved gait: ``plot`` (its figures), ``resample`` (a
+controller's references from it) and ``replay`` (walked in MuJoCo), each with the function
+that adds its parser.
+
+The figures are imported inside the commands that draw them (0.6 s of matplotlib and PIL,
+:mod:`biped.cli.batches`), and the replay inside ``replay``: mujoco is optional, and
+:mod:`biped.replay` raises an ImportError naming it when it is missing, which
+:func:`biped.cli.app.main` turns into one line and exit code 2.
+"""
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from biped.cli import exitcodes
+from biped.cli.args import positive_float, step_count
+from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
+from gaits.resample import resample, write_references
 from gaits.trajectory import InputFileError, Trajectory
+from models import BipedModel
 
 RESAMPLE_HELP = """\
 Writes DIR/NAME.csv, one row per sample at t = j/RATE < STEPS·T, columns:
@@ -19,54 +31,33 @@ method; Hermite-Simpson: quadratic accelerations and torques), through the phase
 """
 
 
-def _load(args) -> Trajectory:
-    from biped.cli.app import UsageError
-    csv_path = Path(args.result)
-    json_path = Path(args.json) if args.json else csv_path.with_suffix(".json")
+def load_result(args: argparse.Namespace) -> Trajectory:
+    """The solved gait of ``args.result`` (and ``args.json``, default beside it)."""
     try:
-        return Trajectory.from_csv(csv_path, json_path)
+        return Trajectory.from_csv(*json_beside(args))
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
 
 
-def _stem(args, suffix: str) -> str:
-    from biped.cli.app import UsageError
-    name = args.name or f"{Path(args.result).stem}{suffix}"
-    if not name or Path(name).name != name or name in (".", ".."):
-        raise UsageError(f"--name: must be a plain file stem, got {name!r}")
-    return name
+def output_dir(args: argparse.Namespace) -> Path:
+    """``--out``, default the folder of the result's CSV."""
+    return check_out_dir(Path(args.out) if args.out else Path(args.result).resolve().parent)
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """Draw every figure of one solved gait (biped/figures/gait.py)."""
-    from biped.cli.app import _check_out_dir
     from biped.figures.gait import plot_gait
-    tr = _load(args)
-    out = _check_out_dir(Path(args.out) if args.out else Path(args.result).resolve().parent)
-    paths = plot_gait(tr, out, _stem(args, ""), gif=not args.no_gif)
+    tr = load_result(args)
+    out = output_dir(args)
+    paths = plot_gait(tr, out, file_stem(args.name or Path(args.result).stem), gif=not args.no_gif)
     for p in paths.values():
         print(f"  wrote {p}")
     return 0
 
 
-def cmd_resample(args: argparse.Namespace) -> int:
-    """Write a controller's references at a fixed rate over N steps (gaits/resample.py)."""
-    from biped.cli.app import _check_out_dir
-    from gaits.resample import resample, write_references
-    tr = _load(args)
-    out = _check_out_dir(Path(args.out) if args.out else Path(args.result).resolve().parent)
-    table = resample(tr, args.rate, args.steps)
-    path = write_references(table, out / f"{_stem(args, f'_{args.rate:g}Hz')}.csv")
-    print(f"  wrote {path}: {len(table['t'])} samples at {args.rate:g} Hz over {args.steps} steps "
-          f"({args.steps * tr.period:.4g} s)")
-    return 0
-
-
-def add_parsers(sub, positive_float, step_count) -> None:
-    """Register ``plot`` and ``resample`` on the subparsers ``sub`` of ``biped``."""
+def add_plot(sub) -> None:
     s = sub.add_parser("plot", help="draw every figure of one solved gait into DIR (PNG and a GIF)")
-    s.add_argument("result", metavar="RESULT.csv")
-    s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
+    add_result_arguments(s)
     s.add_argument("--out", metavar="DIR", help="output folder (default: the CSV's)")
     s.add_argument("--name", help="file stem (default RESULT): NAME_torques.png, NAME_joint_angles.png, "
                    "NAME_ground_reaction.png, NAME_foot_heights.png, NAME_chronophotography.png, "
@@ -74,13 +65,75 @@ def add_parsers(sub, positive_float, step_count) -> None:
     s.add_argument("--no-gif", action="store_true", help="leave out the walking GIF")
     s.set_defaults(func=cmd_plot)
 
+
+def cmd_resample(args: argparse.Namespace) -> int:
+    """Write a controller's references at a fixed rate over N steps (gaits/resample.py)."""
+    tr = load_result(args)
+    out = output_dir(args)
+    table = resample(tr, args.rate, args.steps)
+    path = write_references(table, out / f"{file_stem(args.name or f'{Path(args.result).stem}_{args.rate:g}Hz')}.csv")
+    print(f"  wrote {path}: {len(table['t'])} samples at {args.rate:g} Hz over {args.steps} steps "
+          f"({args.steps * tr.period:.4g} s)")
+    return 0
+
+
+def add_resample(sub) -> None:
     s = sub.add_parser("resample", help="a controller's references (θ, θ̇, Γ) at a fixed rate over N steps",
                        description=RESAMPLE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("result", metavar="RESULT.csv")
-    s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
+    add_result_arguments(s)
     s.add_argument("--rate", type=positive_float("--rate"), default=1000.0, help="samples per second [Hz] "
                    "(default 1000)")
     s.add_argument("--steps", type=step_count, default=1, help="steps (default 1)")
     s.add_argument("--out", metavar="DIR", help="output folder (default: the CSV's)")
     s.add_argument("--name", help="file stem (default RESULT_RATEHz)")
     s.set_defaults(func=cmd_resample)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Simulate a solved gait in MuJoCo (biped/replay/walk.py); exit 0 only if every step completed."""
+    from biped.replay.report import report, summary_lines, write_report
+    from biped.replay.walk import Controller, Plan, simulate
+
+    name = file_stem(args.name or f"{Path(args.result).stem}_replay")
+    csv_path, json_path = result_paths(args)
+    try:
+        plan = Plan.load(csv_path, json_path)
+    except InputFileError as exc:
+        raise UsageError(str(exc)) from None
+    out = check_out_dir(Path(args.out))
+    ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
+                      torque_bound=args.torque_bound)
+    frames = [] if args.gif else None
+    walk, sim, probe = simulate(plan, args.steps, ctrl,
+                                record=None if frames is None else lambda s: frames.append(s.state()[0]))
+    rep = report(plan, walk, args.steps, ctrl, sim, probe)
+    rep["result"] = str(csv_path)
+    path = out / f"{name}.json"
+    write_report(rep, path)
+    print("\n".join(summary_lines(rep)))
+    print(f"  wrote {path}")
+    if frames:
+        from biped.figures.gait import states_gif
+        gif = states_gif(BipedModel(plan.knee, plan.params), frames, out / f"{name}.gif",
+                         f"{plan.knee} {plan.gait} in MuJoCo ({args.control})")
+        print(f"  wrote {gif}")
+    return exitcodes.OK if rep["completed"] else exitcodes.NOT_COMPLETED
+
+
+def add_replay(sub) -> None:
+    s = sub.add_parser("replay", help="simulate a solved gait in MuJoCo; write DIR/NAME.json")
+    add_result_arguments(s)
+    s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
+    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
+                   help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py)")
+    s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
+                   help="reference velocity: the plan's at the current phase (default, a velocity "
+                        "field), or scaled by the measured phase rate")
+    s.add_argument("--index", choices=("phase", "time"), default="phase",
+                   help="what indexes the reference: the hip's progress (default) or the time")
+    s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
+                   help="|torque| clip of every motor [N·m] (default 200)")
+    s.add_argument("--out", default="results", metavar="DIR", help="output folder")
+    s.add_argument("--name", help="report file stem (default RESULT_replay)")
+    s.add_argument("--gif", action="store_true", help="also draw the MuJoCo states as DIR/NAME.gif")
+    s.set_defaults(func=cmd_replay)

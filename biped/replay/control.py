@@ -16,7 +16,7 @@ Parts, each named where it is implemented:
 - ``pd``: Γ = Γ_ref + G⁻ᵀ·(Kp·(θ_ref − θ) + Kd·(θ̇_ref − θ̇)), with θ = T·X the joint angles
   and φ = G·θ the motor angles (RK knee motor: r1/(r1+r2)·θ), so the gains are joint stiffness
   and damping;
-- ``computed-torque`` (:class:`biped.replay_ct.ComputedTorque`): whole-body inverse
+- ``computed-torque`` (:class:`biped.replay.computed_torque.ComputedTorque`): whole-body inverse
   dynamics with the model's D, H, Q, B, the plan's contact set and forces, as a small QP.
 """
 from __future__ import annotations

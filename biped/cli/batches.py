@@ -1,0 +1,166 @@
+"""The batch commands: ``compare`` (CK vs RK over speeds), ``sweep`` (one robot parameter)
+and ``codesign`` (the best knee design per speed), each with the function that adds its
+parser; the jobs themselves are :mod:`biped.batch`'s.
+
+The figures are imported inside the commands that draw them: matplotlib.pyplot and PIL
+take 0.6 s to import (``biped --help`` 0.33 s without them, 0.90 s with them, measured),
+which every other command would pay.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from biped.batch import codesign, compare, sweep
+from biped.cli import exitcodes
+from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
+                            positive_float, value_list, worker_count)
+from biped.cli.common import UsageError, check_out_dir, load_params
+from biped.cli.design import codesign_task
+from gaits.definitions import with_constraints
+from gaits.files import resolve_gait
+from gaits.refine import MODES
+from models import KNEES
+
+#: ``--speeds``' default, a,b,c or start:stop:step [m/s]
+SPEEDS = "0.3:1.2:0.1"
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """CK vs RK over ``--speeds``: the summary CSV, the figures, the worst row's exit code."""
+    from biped.figures.comparison import comparison_figures
+
+    if any(v <= 0 for v in args.speeds):
+        raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
+    params = load_params(args.params)
+    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)  # validated first
+    out = check_out_dir(Path(args.out))
+    series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
+                                       (("clearance", args.clearance),), args.refine)
+    rows = compare.run_all(series, args.workers, args.dask)
+    compare.write_summary(rows, out / "summary.csv")
+    figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
+    print(f"wrote {out / 'summary.csv'} ({tally(rows)}) and {len(figs)} figures")
+    return report_rows(rows)
+
+
+def tally(rows: list[dict]) -> str:
+    """How many rows are verified, not verified and failed, in words."""
+    failed = sum(not r["success"] for r in rows)
+    unverified = sum(bool(r["success"]) and r["verified"] is not True for r in rows)
+    return f"{len(rows)} solves: {len(rows) - failed - unverified} verified, {unverified} not verified, {failed} failed"
+
+
+def report_rows(rows: list[dict]) -> int:
+    """Name every row that failed, on stderr; the worst exit code of the rows."""
+    codes = []
+    for r in rows:
+        code = exitcodes.solution_code(bool(r["success"]), r["verified"] is True)
+        codes.append(code)
+        what = f"{r['knee']} {r['criterion']} v={r['speed']:g}"
+        what += f" {r['param']}={r['value']:g}" if r["param"] else ""
+        if code == exitcodes.SOLVE_FAILED:
+            print(f"  FAILED (no optimum) {what}: Ipopt returned {r['status']}", file=sys.stderr)
+        elif code == exitcodes.UNVERIFIED:
+            print(f"  NOT VERIFIED {what}: local error {r['local_error']:.2g}, closed loop "
+                  f"{r['closed_loop_error']:.2g} (failures in {r['csv'].replace('.csv', '.json')})", file=sys.stderr)
+    return exitcodes.worst(codes)
+
+
+def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bool = True) -> None:
+    """The options that ``compare``, ``sweep`` and ``codesign`` share."""
+    add_gait_option(s)
+    add_clearance_option(s)
+    s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
+    s.add_argument("--params", metavar="FILE.toml")
+    add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
+    s.add_argument("--refine", choices=MODES, default="auto",
+                   help="mesh refinement of a row whose optimum fails its verification, as in "
+                        "biped solve (default auto; uniform or none)")
+    if parallel:
+        s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+        s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    s.add_argument("--out", default=default_out)
+
+
+def add_compare(sub) -> None:
+    s = sub.add_parser("compare", help="CK vs RK over a range of speeds: summary CSV and figures")
+    s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")(SPEEDS),
+                   help=f"a,b,c or start:stop:step [m/s] (default {SPEEDS})")
+    s.add_argument("--figure-speed", type=positive_float("--figure-speed"), default=0.8,
+                   help="speed of the per-step figures [m/s]")
+    add_batch_options(s, "results/compare")
+    s.set_defaults(func=cmd_compare)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """The cost against one robot parameter, per knee: summary CSV, figure, exit code."""
+    from biped.figures.comparison import param_sweep, read_summary
+
+    base = load_params(args.params)
+    knees = args.knee or ["CK", "RK"]
+    sweep.check_sweep(args.param, args.values, knees, base)  # every value, before solving anything
+    resolve_gait(args.gait)
+    out = check_out_dir(Path(args.out))
+    series = sweep.sweep_series(knees, args.param, args.values, args.gait, args.speed, args.step, base,
+                                args.intervals, out, (("clearance", args.clearance),), args.refine)
+    rows = compare.run_all(series, args.workers, args.dask)
+    compare.write_summary(rows, out / "summary.csv")
+    param_sweep(read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
+    print(f"wrote {out / 'summary.csv'} ({tally(rows)})")
+    return report_rows(rows)
+
+
+def add_sweep(sub) -> None:
+    s = sub.add_parser("sweep", help="sensitivity of the cost to one robot parameter (one solver per "
+                       "knee, the field an NLP parameter, warm-started along the values)")
+    s.add_argument("--param", required=True, help="a RobotParams field but l3, e.g. r1, r2, m3, l1, g")
+    s.add_argument("--values", type=value_list("--values"), required=True, help="a,b,c or start:stop:step")
+    s.add_argument("--knee", choices=KNEES, action="append")
+    s.add_argument("--speed", type=positive_float("--speed"), default=0.75)
+    add_batch_options(s, "results/sweep")
+    s.set_defaults(func=cmd_sweep)
+
+
+def cmd_codesign(args: argparse.Namespace) -> int:
+    """The best design per speed next to CK, and the landscape: CSVs, figures, exit code."""
+    from biped.figures.design import cost_landscape, design_vs_speed
+
+    params = load_params(args.params)
+    resolve_gait(args.gait)  # validated first
+    out = check_out_dir(Path(args.out))
+    task = codesign_task(args, params, str(out))
+    rows, grid = codesign.run_codesign(task)
+    figs = [design_vs_speed(rows, task.free, dict(task.design.free), out / "design_vs_speed.png")]
+    if grid:
+        figs.append(cost_landscape(grid, rows, codesign.LANDSCAPE, out / "landscape.png"))
+    print(f"wrote {out / 'summary.csv'}{' and landscape.csv' if grid else ''}, {len(figs)} figures")
+    print("\n".join(codesign.report_lines(task, rows)))
+    return codesign_code(rows, grid)
+
+
+def codesign_code(rows: list[dict], landscape_rows: list[dict]) -> int:
+    """The worst exit code of every solve (the design and CK per row, every grid point)."""
+    codes = [exitcodes.solution_code(bool(r[f"{k}success"]), r[f"{k}verified"] is True)
+             for r in rows for k in ("", "ck_")]
+    codes += [exitcodes.solution_code(bool(r["success"]), r["verified"] is True) for r in landscape_rows]
+    return exitcodes.worst(codes)
+
+
+def add_codesign(sub) -> None:
+    s = sub.add_parser("codesign", help="the best knee design per speed next to CK, under motor and "
+                       "joint torque; the cost landscape over (r1, r2)")
+    s.add_argument("--knee", choices=KNEES, default="RK")
+    s.add_argument("--free", default="r1,r2", metavar="F1,F2", help="design fields optimized with the gait "
+                   "(default r1,r2; as biped solve --free)")
+    s.add_argument("--bounds", metavar="F=LB:UB,…", help="bounds of the --free fields [SI] (default: from "
+                   "the geometry, see biped solve --help)")
+    s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")(SPEEDS),
+                   help=f"a,b,c or start:stop:step [m/s] (default {SPEEDS}; the landscape speed is added)")
+    s.add_argument("--landscape-speed", type=positive_float("--landscape-speed"), default=0.75,
+                   help="speed of the cost landscape over (r1, r2) [m/s] (default 0.75)")
+    s.add_argument("--grid", type=bounded_int("--grid", 2, 15), default=5,
+                   help="landscape points per radius (default 5: a 5×5 grid over the bounds)")
+    add_batch_options(s, "results/codesign", parallel=False)
+    s.set_defaults(func=cmd_codesign)
