@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from biped.cli.args import value_list
-from biped.batch.compare import Series
+from biped.batch.series import Series
 from biped.batch.sweep import parametric_solver, solve_along
 from gaits.definitions import get_gait
 from gaits.solve import CACHE_ENV, GaitSolver
@@ -50,8 +50,9 @@ def first_use(tmp: Path) -> None:
 
 def one_run(a, base: RobotParams, gait, tmp: Path) -> list[dict]:
     """One cold solve per value and one parametric sweep over the values, interleaved."""
-    series = Series(a.knee, ("torque",), "ss", (a.speed,), 0.5, base.as_dict(), a.intervals, "",
-                    a.param, None, values=tuple(a.values))
+    series = Series(knee=a.knee, criteria=("torque",), gait="ss", speeds=(a.speed,), step=0.5,
+                    params=base.as_dict(), intervals=a.intervals, out="", param=a.param,
+                    values=tuple(a.values))
     solver, t_build = timed(lambda: parametric_solver(series))
     along, rows = solve_along(solver, [((a.param, v),) for v in series.values], a.speed, 0.5), []
     # (the sweep's solver keeps its NLPs in memory: clearing the caches does not touch it)

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from conftest import knee_transmission, require, step_integral, torques
 
-import biped.batch.compare
+import biped.batch.executor
 import biped.figures.comparison
-from biped.cli import exitcodes
-from biped.cli import main
-from biped.batch.compare import Series, comparison_series, run_all, run_series
+from biped.batch.compare import comparison_series
+from biped.batch.executor import run_all, run_series
+from biped.batch.series import Series
+from biped.cli import exitcodes, main
 from biped.io import read_trajectory
 from models import BipedModel, RobotParams
 
@@ -35,7 +36,7 @@ def compared(tmp_path_factory) -> dict:
     exit code, stdout and stderr, and the speeds of the trajectories drawn step by step."""
     out = tmp_path_factory.mktemp("compare")
     got = {"out": out, "drawn": []}
-    run_all_, chrono = biped.batch.compare.run_all, biped.figures.comparison.chronophotography
+    run_all_, chrono = biped.batch.executor.run_all, biped.figures.comparison.chronophotography
 
     def spy_run_all(*args, **kw):
         got["rows"] = run_all_(*args, **kw)
@@ -46,7 +47,7 @@ def compared(tmp_path_factory) -> dict:
         return chrono(model, data, *args, **kw)
     stdout, stderr = io.StringIO(), io.StringIO()
     with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        mp.setattr(biped.batch.compare, "run_all", spy_run_all)
+        mp.setattr(biped.batch.executor, "run_all", spy_run_all)
         mp.setattr(biped.figures.comparison, "chronophotography", spy_chrono)
         got["code"] = main(["compare", "--speeds", ",".join(map(str, SPEEDS)), "--intervals", str(NODES),
                             "--refine", "none", "--workers", "1", "--figure-speed", str(FIGURE_SPEED), "--out", str(out)])
@@ -184,7 +185,8 @@ def test_a_missing_optional_dependency_fails_under_ci(monkeypatch):
 
 @pytest.mark.slow  # the 20 m/s solves fail after many iterations: 15 s
 def test_failure_is_reported_not_dropped(tmp_path):
-    s = Series("CK", ("torque",), "ss", (0.6, 20.0), 0.5, RobotParams.default().as_dict(), NODES, str(tmp_path))
+    s = Series(knee="CK", criteria=("torque",), gait="ss", speeds=(0.6, 20.0), step=0.5,
+               params=RobotParams.default().as_dict(), intervals=NODES, out=str(tmp_path))
     rows = run_series(s)
     assert [r["speed"] for r in rows] == [0.6, 20.0]
     assert rows[0]["success"] and not rows[1]["success"]
@@ -210,7 +212,7 @@ def test_a_failed_solve_in_compare_exits_1(tmp_path, capsys, monkeypatch):
     """Solves that cannot reach an optimum (Ipopt stopped after 2 iterations) are rows that
     failed: exit 1, each named on stderr, and the figures are still drawn."""
     from gaits.solve import GaitSolver
-    monkeypatch.setattr(biped.batch.compare, "GaitSolver",
+    monkeypatch.setattr(biped.batch.executor, "GaitSolver",
                         lambda *a, **kw: GaitSolver(*a, ipopt={"ipopt.max_iter": 2}, **kw))
     code = main(["compare", "--speeds", "0.6", "--intervals", str(NODES), "--workers", "1", "--out", str(tmp_path)])
     out, err = capsys.readouterr()
@@ -239,7 +241,7 @@ def test_compare_and_sweep_exit_with_the_worst_row(tmp_path, capsys, monkeypatch
     for argv, extra in ((["compare", "--speeds", "0.6"], {}),
                         (["sweep", "--param", "m3", "--values", "50", "--knee", "CK"], {"param": "m3", "value": 50.0})):
         fake = [_row(f"K{i}", s, v, **extra) for i, (s, v) in enumerate(verdicts)]
-        monkeypatch.setattr(biped.batch.compare, "run_all", lambda *a, fake=fake, **kw: fake)
+        monkeypatch.setattr(biped.batch.executor, "run_all", lambda *a, fake=fake, **kw: fake)
         assert main(argv + ["--out", str(tmp_path)]) == code, argv
         err = capsys.readouterr().err
         assert err.count("FAILED (no optimum)") == sum(not s for s, _ in verdicts)

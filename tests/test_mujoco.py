@@ -261,7 +261,8 @@ def test_computed_torque_reproduces_the_plan_on_its_own_states(small_gait, model
     the plan's accelerations already satisfy the contact and the equations of motion."""
     require_mujoco()
     from biped.replay.walk import Plan
-    from biped.replay.control import Gains, Terms, make_law, reference
+    from biped.replay.control import Gains, Terms, reference
+    from biped.replay.walk import make_law
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law = Terms(models["CK"]), make_law("computed-torque", 200.0, 0.7)
     for s in plan.s[1:-1:7]:
@@ -344,7 +345,8 @@ def test_computed_torque_is_mujocos_inverse_dynamics(small_gait, models, knee):
     require_mujoco()
     from biped.replay.mj import MjBiped
     from biped.replay.walk import Plan
-    from biped.replay.control import Gains, Terms, make_law, reference
+    from biped.replay.control import Gains, Terms, reference
+    from biped.replay.walk import make_law
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law = Terms(models[knee]), make_law("computed-torque", None, 0.7)
     sim, rng = MjBiped(plan.params, knee, torque_bound=None), np.random.default_rng(3)
@@ -369,7 +371,8 @@ def test_computed_torque_realizes_the_servo_accelerations(small_gait, models):
     computed-torque servo says, q̈ = q̈_ref + 2ζω·(q̇_ref − q̇) + ω²·(q_ref − q)."""
     require_mujoco()
     from biped.replay.walk import Plan
-    from biped.replay.control import Gains, Terms, make_law, reference
+    from biped.replay.control import Gains, Terms, reference
+    from biped.replay.walk import make_law
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     terms, law, gains = Terms(models["CK"]), make_law("computed-torque", None, 0.7), Gains()
     rng, w = np.random.default_rng(9), gains.omega
@@ -389,7 +392,8 @@ def test_computed_torque_never_asks_for_an_inadmissible_wrench(small_gait, model
     Fz ≥ 0, friction, CoP at least COP_MARGIN inside; the tracking gives way instead."""
     require_mujoco()
     from biped.replay.walk import Plan
-    from biped.replay.control import Gains, Terms, make_law, reference
+    from biped.replay.control import Gains, Terms, reference
+    from biped.replay.walk import make_law
     from biped.replay.computed_torque import COP_MARGIN
     from gaits.definitions import Constraints
     from gaits.margins import wrench_margins

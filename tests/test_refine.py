@@ -189,9 +189,11 @@ def test_a_neighbours_start_is_tested_on_the_coarse_mesh(models, monkeypatch):
 
 
 def test_compare_rows_are_refined_by_the_same_function(tmp_path):
-    from biped.batch.compare import Series, run_series
+    from biped.batch.executor import run_series
+    from biped.batch.series import Series
     from models import RobotParams
-    s = Series("CK", ("torque",), "ss", (0.75,), 0.5, RobotParams.default().as_dict(), 16, str(tmp_path))
+    s = Series(knee="CK", criteria=("torque",), gait="ss", speeds=(0.75,), step=0.5,
+               params=RobotParams.default().as_dict(), intervals=16, out=str(tmp_path))
     (row,) = run_series(s)
     assert row["success"] and row["verified"] is True and row["intervals"] > 16
     data = json.loads((tmp_path / row["csv"].replace(".csv", ".json")).read_text())

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from biped.cli import main
-from biped.batch.compare import Series
+from biped.batch.series import Series
 from biped.batch.sweep import parametric_solver, solve_along
 from models import RobotParams
 
@@ -55,8 +55,8 @@ def test_sweep_costs_equal_cold_solves_at_each_value(capsys, tmp_path, knee, par
 def test_warm_start_carries_the_multipliers():
     """Along the sweep, the previous optimum's multipliers reach Ipopt (same NLP, same mesh):
     fewer iterations than from the primal point alone, to the same optimum."""
-    s = Series("RK", ("torque",), "ss", (0.75,), 0.5, RobotParams.default().as_dict(), N, "", "r1", None,
-               values=(0.05, 0.06))
+    s = Series(knee="RK", criteria=("torque",), gait="ss", speeds=(0.75,), step=0.5,
+               params=RobotParams.default().as_dict(), intervals=N, out="", param="r1", values=(0.05, 0.06))
     solver = parametric_solver(s)
     (_, _, first), (start, at, warm) = solve_along(solver, [(("r1", v),) for v in s.values], 0.75, 0.5)
     assert start == "previous value" and warm.success

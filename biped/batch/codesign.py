@@ -14,32 +14,30 @@ that every point starts from its neighbour's optimum (:func:`biped.batch.sweep.s
 """
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from biped.cli import exitcodes
 from biped.batch.compare import continuation
-from biped.io import write_outputs
+from biped.batch.summary import write_rows
 from biped.batch.sweep import solve_along
+from biped.io import write_outputs
 from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, design_report
 from gaits.files import resolve_gait
 from gaits.refine import Verified, verify_and_refine
 from gaits.solve import GaitSolver, default_intervals
 from models import BipedModel, RobotParams
-from models._io import atomic_write_text
 
 CRITERIA = ("torque", "joint-torque")
 REFERENCE = "CK"
 LANDSCAPE = ("r1", "r2")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Codesign:
     """What ``biped codesign`` solves (its options, validated)."""
 
@@ -153,24 +151,6 @@ def summary_rows(task: Codesign, design_rows: dict, reference: list[dict]) -> li
     return out
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    """The rows as a CSV (columns of the first row), atomically."""
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()} for r in rows)
-    atomic_write_text(path, buf.getvalue())
-
-
-def worst_code(rows: list[dict], landscape_rows: list[dict]) -> int:
-    """The worst exit code of every solve (the design and CK per row, every grid point)."""
-    codes = [exitcodes.solution_code(bool(r[f"{k}success"]), r[f"{k}verified"] is True)
-             for r in rows for k in ("", "ck_")]
-    codes += [exitcodes.solution_code(bool(r["success"]), r["verified"] is True) for r in landscape_rows]
-    return exitcodes.worst(codes)
-
-
 def report_lines(task: Codesign, rows: list[dict]) -> list[str]:
     """One line per criterion and speed: the design's cost and fields (active bounds named),
     CK's cost and the ratio."""
@@ -188,14 +168,13 @@ def report_lines(task: Codesign, rows: list[dict]) -> list[str]:
 def run_codesign(task: Codesign, progress: bool = True) -> tuple[list[dict], list[dict]]:
     """Solve everything (one process; the progress bar counts solves); write the summary
     and landscape CSVs; return their rows."""
-    from tqdm import tqdm
     design = task.design
     with tqdm(total=task.solve_count(), desc="solves", unit="solve", disable=not progress) as bar:
         designs = {cost: solve_series(task, task.knee, cost, design, bar.update) for cost in CRITERIA}
         reference = solve_series(task, REFERENCE, "torque", None, bar.update)
         grid = [r for cost in CRITERIA for r in landscape(task, cost, bar.update)] if task.has_landscape else []
     rows = summary_rows(task, designs, reference)
-    write_csv(rows, Path(task.out) / "summary.csv")
+    write_rows(rows, Path(task.out) / "summary.csv")
     if grid:
-        write_csv(grid, Path(task.out) / "landscape.csv")
+        write_rows(grid, Path(task.out) / "landscape.csv")
     return rows, grid

@@ -15,7 +15,7 @@ import dataclasses
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from biped.batch.compare import Series, verified_row
+from biped.batch.series import Series, verified_row
 from gaits.definitions import with_constraints
 from gaits.design import Design, DesignSolver, check_field
 from gaits.files import resolve_gait
@@ -52,8 +52,9 @@ def sweep_series(knees: list[str], param: str, values: list[float], gait: str, s
                  constraints: tuple[tuple[str, object], ...] = (), refine: str = "auto") -> list[Series]:
     """One series per knee: every value of ``param``, at one speed and step, under the
     torque criterion."""
-    return [Series(knee, (CRITERION,), gait, (speed,), step, params.as_dict(), intervals, str(out), param,
-                   None, constraints, refine, tuple(sorted(values))) for knee in knees]
+    return [Series(knee=knee, criteria=(CRITERION,), gait=gait, speeds=(speed,), step=step, params=params.as_dict(),
+                   intervals=intervals, out=str(out), param=param, value=None, constraints=constraints,
+                   refine=refine, values=tuple(sorted(values))) for knee in knees]
 
 
 def parametric_solver(s: Series, parameters: tuple[str, ...] | None = None,

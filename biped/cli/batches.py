@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from biped.batch import codesign, compare, sweep
+from biped.batch import codesign, compare, executor, summary, sweep
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
                             positive_float, value_list, worker_count)
@@ -38,8 +38,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                        (("clearance", args.clearance),), args.refine)
-    rows = compare.run_all(series, args.workers, args.dask)
-    compare.write_summary(rows, out / "summary.csv")
+    rows = executor.run_all(series, args.workers, args.dask)
+    summary.write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)}) and {len(figs)} figures")
     return report_rows(rows)
@@ -96,7 +96,7 @@ def add_compare(sub) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """The cost against one robot parameter, per knee: summary CSV, figure, exit code."""
-    from biped.figures.comparison import param_sweep, read_summary
+    from biped.figures.comparison import param_sweep
 
     base = load_params(args.params)
     knees = args.knee or ["CK", "RK"]
@@ -105,9 +105,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     series = sweep.sweep_series(knees, args.param, args.values, args.gait, args.speed, args.step, base,
                                 args.intervals, out, (("clearance", args.clearance),), args.refine)
-    rows = compare.run_all(series, args.workers, args.dask)
-    compare.write_summary(rows, out / "summary.csv")
-    param_sweep(read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
+    rows = executor.run_all(series, args.workers, args.dask)
+    summary.write_summary(rows, out / "summary.csv")
+    param_sweep(summary.read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)})")
     return report_rows(rows)
 

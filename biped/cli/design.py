@@ -121,6 +121,7 @@ def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
     if any(v <= 0 for v in args.speeds):
         raise ParameterError(f"--speeds: every speed must be > 0, got {args.speeds}")
     speeds = tuple(sorted(set(args.speeds) | {args.landscape_speed}))
-    return Codesign(args.knee, free, tuple(bounds.items()), speeds, args.step, args.gait, params.as_dict(),
-                    args.intervals, out, (("clearance", args.clearance),), args.refine,
-                    args.landscape_speed, args.grid)
+    return Codesign(knee=args.knee, free=free, bounds=tuple(bounds.items()), speeds=speeds, step=args.step,
+                    gait=args.gait, params=params.as_dict(), intervals=args.intervals, out=out,
+                    constraints=(("clearance", args.clearance),), refine=args.refine,
+                    landscape_speed=args.landscape_speed, grid=args.grid)

@@ -5,7 +5,6 @@ Importing this module picks no matplotlib backend (``biped.cli`` does, for the c
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from biped.figures.gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_fi
                                 torques_figure)
 from biped.figures.gait import save_figure as _save
 from biped.figures.gait import walking_gif as _walking_gif
+from biped.batch.summary import read_summary
 from biped.io import read_trajectory
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
@@ -24,11 +24,6 @@ from models import COORDINATES, BipedModel
 STYLE = {("CK", "torque"): dict(color="tab:blue", label="CK"),
          ("RK", "torque"): dict(color="tab:red", label="RK, motor torque"),
          ("RK", "joint-torque"): dict(color="tab:orange", ls="--", label="RK, joint torque")}
-
-
-def read_summary(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 def cost_vs_speed(rows: list[dict], path: Path) -> Path:

@@ -22,7 +22,6 @@ Parts, each named where it is implemented:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -147,12 +146,3 @@ def pd_law(terms: Terms, ref: Reference, X: np.ndarray, dX: np.ndarray, contacts
     ``contacts`` unused."""
     fb = gains.kp * (terms.T @ (ref.X - X)) + damp * gains.kd * (terms.T @ (ref.dX - dX))
     return ref.G + np.linalg.solve(terms.G.T, fb)
-
-
-def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..., np.ndarray]:
-    """The law named ``control`` (:data:`CONTROLS`), called as
-    ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]; a new one per replay."""
-    if control == "pd":
-        return pd_law
-    from biped.replay.computed_torque import ComputedTorque
-    return ComputedTorque(torque_bound, mu)

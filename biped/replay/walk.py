@@ -31,10 +31,10 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from biped.replay.mj import SOLES, MjBiped
-from biped.replay.control import (IMPACT_WINDOW, Gains, Terms, damping_weight, make_law,
-                                  phase_rate, reference)
+from biped.replay.computed_torque import ComputedTorque
+from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
+from biped.replay.mj import SOLES, MjBiped
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, BipedModel, RobotParams
 from models.mjcf import MU
@@ -223,6 +223,13 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
     walk.current_error = 0.0
     walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
     walk.t_step = float(sim.data.time)
+
+
+def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..., np.ndarray]:
+    """The law named ``control`` (:data:`biped.replay.control.CONTROLS`), called as
+    ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]: :func:`pd_law`, or a new
+    :class:`ComputedTorque` (one per replay, it counts its fallbacks)."""
+    return pd_law if control == "pd" else ComputedTorque(torque_bound, mu)
 
 
 def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
