@@ -65,7 +65,7 @@ def summary_row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_na
     status and cost, each joint's cost share and peak torque [N·m], the work [J], how it
     was started, the verification's verdict (:func:`verification_fields`) and the CSV."""
     r = sol.result
-    shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * 6
+    shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * len(JOINTS)
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
     row = dict(knee=s.knee, gait=sol.gait.name, criterion=criterion, param=s.param, value=s.value,
                speed=sol.task.speed, step=sol.task.step, intervals=sol.task.intervals,

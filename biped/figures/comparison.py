@@ -11,13 +11,12 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from biped.figures.gait import (GAIT_FIGURES, JOINT_LABELS, chronophotography_figure,  # noqa: F401
-                                ground_reaction_figure, joint_angles_figure, plot_gait, states_gif,
-                                torques_figure)
-from biped.figures.gait import save_figure as _save
-from biped.figures.gait import walking_gif as _walking_gif
 from biped.batch.summary import read_summary
+from biped.figures.gait import (chronophotography_figure, ground_reaction_figure, joint_angles_figure,
+                                save_figure, torques_figure)
+from biped.figures.gait import walking_gif as gait_gif
 from biped.io import read_trajectory
+from gaits.definitions import Constraints
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
 
@@ -54,7 +53,7 @@ def cost_vs_speed(rows: list[dict], path: Path) -> Path:
     ax2.set_xlabel("speed v [m/s]")
     ax2.set_ylabel("(RK − CK)/CK [%]")
     ax2.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _load(out: Path, rows: list[dict], knee: str, criterion: str, speed: float) -> Trajectory | None:
@@ -73,30 +72,30 @@ def _series(out: Path, rows: list[dict], speed: float) -> list[tuple[Trajectory,
 
 def torques(rows, out: Path, speed: float, path: Path) -> Path:
     """Motor torques over one step, every knee and criterion at ``speed`` [m/s]."""
-    return _save(torques_figure(_series(out, rows, speed), f"Motor torques over one step at v = {speed:g} m/s"),
+    return save_figure(torques_figure(_series(out, rows, speed), f"Motor torques over one step at v = {speed:g} m/s"),
                  path)
 
 
 def joint_angles(rows, out: Path, speed: float, path: Path) -> Path:
     """Joint angles over one step, every knee and criterion at ``speed`` [m/s]."""
-    return _save(joint_angles_figure(_series(out, rows, speed), f"Joint angles θ over one step at v = {speed:g} m/s"),
+    return save_figure(joint_angles_figure(_series(out, rows, speed), f"Joint angles θ over one step at v = {speed:g} m/s"),
                  path)
 
 
 def ground_reaction(rows, out: Path, speed: float, path: Path, hp: float) -> Path:
     """Foot forces and the centre of pressure ξ = (M − hp·Fx)/Fz at ``speed`` [m/s]."""
-    return _save(ground_reaction_figure(_series(out, rows, speed), hp, f"Ground reaction at v = {speed:g} m/s"),
+    return save_figure(ground_reaction_figure(_series(out, rows, speed), hp, f"Ground reaction at v = {speed:g} m/s"),
                  path)
 
 
 def chronophotography(model: BipedModel, data: Trajectory, path: Path, frames: int = 12) -> Path:
     """:func:`biped.figures.gait.chronophotography_figure`, written to ``path``."""
-    return _save(chronophotography_figure(model, data, frames), path)
+    return save_figure(chronophotography_figure(model, data, frames), path)
 
 
 def walking_gif(model: BipedModel, data: Trajectory, step: float, path: Path, steps: int = 3) -> Path:
     """:func:`biped.figures.gait.walking_gif`."""
-    return _walking_gif(model, data, step, path, steps)
+    return gait_gif(model, data, step, path, steps)
 
 
 def _swing(model: BipedModel, data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -150,7 +149,7 @@ def swing_heights(rows: list[dict], out: Path, model_params, speed: float, const
     ax2.set_title("Clearance over the middle 80 % of the swing")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def param_sweep(rows: list[dict], path: Path, param: str) -> Path:
@@ -165,14 +164,13 @@ def param_sweep(rows: list[dict], path: Path, param: str) -> Path:
     ax.set_title(f"Sensitivity of the cost to {param}")
     ax.grid(alpha=0.3)
     ax.legend()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def comparison_figures(out: Path, model_params, speed: float, step: float,
                        constraints=None) -> list[Path]:
     """Every figure of a comparison folder, from its summary.csv and trajectories;
     ``constraints`` are the gait's (for the clearance profile; default settings if None)."""
-    from gaits.definitions import Constraints
     rows = read_summary(out / "summary.csv")
     figs = [cost_vs_speed(rows, out / "cost_vs_speed.png"),
             swing_heights(rows, out, model_params, speed, constraints or Constraints(),
@@ -205,4 +203,4 @@ def replay_steps(reports: dict[str, dict], path: Path, law: str = "") -> Path:
         a.grid(alpha=0.3)
     a1.legend(fontsize=8)
     fig.suptitle(f"MuJoCo replay{', ' + law if law else ''}, per step")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -159,15 +159,20 @@ def segments(model: BipedModel, X: np.ndarray) -> list[np.ndarray]:
     return [np.array([pts[n] for n in c]) for c in chains]
 
 
+#: (xH, zH) in Xe, and per leg (thigh, shin) segment angles: (q2, q1) left, (q3, q4) right
+HIP = [COORDINATES.index("xH"), COORDINATES.index("zH")]
+LEGS = tuple((COORDINATES.index(thigh), COORDINATES.index(shin)) for thigh, shin in (("q2", "q1"), ("q3", "q4")))
+
+
 def knee_circles(model: BipedModel, X: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """The RK knee's rolling circles at Xe, ((centre [m], radius [m]), …): per leg the
     thigh's, C2 = hip + (l2 − r2)·e(q_thigh) of radius r2, and the shin's,
     C1 = C2 + (r1 + r2)·e(γ) of radius r1 (:func:`models.kinematics.leg_chain`); none for CK."""
     if model.knee != "RK":
         return []
-    p, hip, out = model.params, np.asarray(X[7:9], float), []
+    p, hip, out = model.params, np.asarray(X, float)[HIP], []
     e = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
-    for thigh, shin in ((2, 1), (3, 4)):
+    for thigh, shin in LEGS:
         c2 = hip + (p.l2 - p.r2) * e(X[thigh])
         c1 = c2 + (p.r1 + p.r2) * e(bar_angle(p, X[thigh], X[shin]))
         out += [(c2, float(p.r2)), (c1, float(p.r1))]

@@ -42,16 +42,18 @@ import numpy as np
 
 from biped.replay.control import Gains, Reference, Terms
 from gaits.contacts import FORCE_SIZE
+from models import COORDINATES, JOINTS
 from models.kinematics import SIDES
 
 #: absolute segment angles q0 … q6 (the tracked coordinates S·X)
-TRACKED = tuple(range(7))
+TRACKED = tuple(i for i, name in enumerate(COORDINATES) if name.startswith("q"))
+NQ, NU = len(COORDINATES), len(JOINTS)  # coordinates of Xe (9), motors (6)
 COP_MARGIN = 0.01  # the centre of pressure kept this far inside the heel and the toe [m]
 EPS_X = 1e-8  # weight of |Ẍ − Ẍ_ref|² [1/(rad/s²)²], against 1 for the tracking
 EPS_G = 1e-8  # weight of |Γ − Γ_ref|² [1/(N·m)²]
 EPS_F = 1e-9  # weight of |λ − λ_ref|² [1/N²]
 #: the QP's unknowns z = (Ẍ, Γ, λ): slices of Ẍ and Γ, λ from WRENCH on
-ACC, TORQUE, WRENCH = slice(0, 9), slice(9, 15), 15
+ACC, TORQUE, WRENCH = slice(0, NQ), slice(NQ, NQ + NU), NQ + NU
 V_SEARCH = 0.1  # landing search: the swing ankle's downward speed past the plan's landing [m/s]
 W_SEARCH = 10.0  # ... its weight, against 1 for each tracked angle [1]
 
@@ -90,7 +92,7 @@ class ComputedTorque:
     def __init__(self, torque_bound: float | None, mu: float) -> None:
         self.torque_bound, self.mu = torque_bound, mu
         self.fallbacks = 0
-        self.S = np.eye(9)[list(TRACKED)]  # the tracked coordinates S·X
+        self.S = np.eye(NQ)[list(TRACKED)]  # the tracked coordinates S·X
         self.last: dict = {}
         self._solvers: dict[tuple[int, int], ca.Function] = {}
 
@@ -109,7 +111,7 @@ class ComputedTorque:
         dyn = terms.dynamics(X, dX)
         feet = [(s, contacts[s]) for s in SIDES if contacts.get(s, "none") != "none"]
         sizes = [FORCE_SIZE[m] for _, m in feet]
-        Ac = np.vstack([dyn[f][0] for f in feet]) if feet else np.zeros((0, 9))
+        Ac = np.vstack([dyn[f][0] for f in feet]) if feet else np.zeros((0, NQ))
         drift = np.concatenate([dyn[f][1] for f in feet]) if feet else np.zeros(0)
         w, z = gains.omega, gains.zeta
         target = self.S @ (ref.ddX + w * w * (ref.X - X) + damp * 2 * z * w * (ref.dX - dX))
@@ -119,9 +121,9 @@ class ComputedTorque:
             H[ACC, ACC] += W_SEARCH * np.outer(Jz, Jz)
             g[ACC] -= W_SEARCH * Jz * az
         n = len(g)
-        eq = np.zeros((9 + len(drift), n))  # D·Ẍ − B·Γ − Acᵀ·λ = −(H + Q);  Ac·Ẍ = −dAc/dt·Ẋ
-        eq[:9, ACC], eq[:9, TORQUE], eq[:9, WRENCH:] = dyn["D"], -dyn["B"], -Ac.T
-        eq[9:, ACC] = Ac
+        eq = np.zeros((NQ + len(drift), n))  # D·Ẍ − B·Γ − Acᵀ·λ = −(H + Q);  Ac·Ẍ = −dAc/dt·Ẋ
+        eq[:NQ, ACC], eq[:NQ, TORQUE], eq[:NQ, WRENCH:] = dyn["D"], -dyn["B"], -Ac.T
+        eq[NQ:, ACC] = Ac
         W = np.zeros((sum(3 + 2 * (m == "flat") for _, m in feet), n))  # W·z ≥ 0
         row, col = 0, WRENCH
         for (side, mode), size in zip(feet, sizes):
@@ -141,9 +143,9 @@ class ComputedTorque:
         lam_ref = np.concatenate([ref.F[s][:FORCE_SIZE[m]] for s, m in feet] or [np.zeros(0)])
         n = WRENCH + len(lam_ref)
         H, g = np.zeros((n, n)), np.zeros(n)
-        H[ACC, ACC] = self.S.T @ self.S + EPS_X * np.eye(9)
+        H[ACC, ACC] = self.S.T @ self.S + EPS_X * np.eye(NQ)
         g[ACC] = -self.S.T @ target - EPS_X * ref.ddX
-        H[TORQUE, TORQUE] = EPS_G * np.eye(6)
+        H[TORQUE, TORQUE] = EPS_G * np.eye(NU)
         g[TORQUE] = -EPS_G * ref.G
         H[WRENCH:, WRENCH:] = EPS_F * np.eye(len(lam_ref))
         g[WRENCH:] = -EPS_F * lam_ref

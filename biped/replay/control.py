@@ -36,6 +36,7 @@ RATE_LIMITS = (0.0, 2.0)  # clip of the measured phase rate r = ẋH / ẋH_plan
 #: velocity feedback off after a touchdown [s]: two contact time constants
 #: (models.mjcf.CONTACT_SOLREF); the joint rates settle to their post-impact values in 1.2 ms
 IMPACT_WINDOW = 2e-3
+NQ = len(COORDINATES)  # coordinates of Xe (9)
 
 
 @dataclass(frozen=True)
@@ -86,11 +87,11 @@ class Terms:
     """Constant maps and the model's terms in one numeric call (plan frame)."""
 
     def __init__(self, model: BipedModel) -> None:
-        X, dX = ca.SX.sym("X", 9), ca.SX.sym("dX", 9)
-        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(9)))
+        X, dX = ca.SX.sym("X", NQ), ca.SX.sym("dX", NQ)
+        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(NQ)))
         self.P = np.array(relabel_matrix())
         self.R = self.T @ self.P @ np.linalg.pinv(self.T)  # θ(P·X) = R·θ(X): joints reversed
-        B0 = np.array(model.B(np.zeros(9)))
+        B0 = np.array(model.B(np.zeros(NQ)))
         self.G = B0.T @ np.linalg.pinv(self.T)  # φ = G·θ (constant: φ linear in X)
         self.contacts = [(side, mode) for side in SIDES for mode in CONTACT_MODES]
         self.point_names = [f"{n}_{side}" for side in SIDES for n in ("ankle", "heel", "toe")]

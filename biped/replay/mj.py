@@ -17,7 +17,7 @@ from functools import cached_property
 import mujoco
 import numpy as np
 
-from models import RobotParams
+from models import COORDINATES, RobotParams
 from models.kinematics import JOINTS, SIDES
 from models.mjcf import joint_layout, mjcf_xml, motor_layout
 
@@ -57,7 +57,7 @@ class MjBiped:
     @cached_property
     def J(self) -> np.ndarray:
         """∂qpos/∂Xe (nq × 9); row of each joint at its ``jnt_qposadr`` (= dof address here)."""
-        J = np.zeros((self.model.nq, 9))
+        J = np.zeros((self.model.nq, len(COORDINATES)))
         for j in self.joints:
             J[self.model.joint(j.name).qposadr[0]] = j.row()
         return J

@@ -36,7 +36,7 @@ from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd
 from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
-from models import COORDINATES, BipedModel, RobotParams
+from models import COORDINATES, JOINTS, BipedModel, RobotParams
 from models.mjcf import MU
 
 INDEXES = ("phase", "time")  # what indexes the reference: the hip's progress, or the time
@@ -149,11 +149,11 @@ class Walk:
     t_step: float = 0.0  # when the current step began [s]
     fell_at: float | None = None
     fall_reason: str | None = None
-    worst_error: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [rad]
+    worst_error: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # plan frame [rad]
     current_error: float = 0.0  # worst joint error of the current step [rad]
-    peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [N·m]
-    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(6))  # before the clip [N·m]
-    clipped: np.ndarray = field(default_factory=lambda: np.zeros(6, int))  # control steps per motor
+    peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # plan frame [N·m]
+    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # before the clip [N·m]
+    clipped: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS), int))  # control steps per motor
     clipped_steps: int = 0  # control steps with any motor at the bound
     control_steps: int = 0
     fallbacks: int = 0  # computed torque: control steps its QP had no solution (clipped instead)
