@@ -39,7 +39,10 @@ LANDSCAPE = ("r1", "r2")
 
 @dataclass(frozen=True, kw_only=True)
 class Codesign:
-    """What ``biped codesign`` solves (its options, validated)."""
+    """What ``biped codesign`` solves (its options, validated); constructed by keyword.
+    ``free``: the design fields; ``bounds``: the --bounds given [SI] (others: defaults);
+    ``params``: the base robot, ``RobotParams.as_dict()``; ``grid``: landscape points per
+    radius."""
 
     knee: str
     free: tuple[str, ...]

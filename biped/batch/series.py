@@ -18,7 +18,19 @@ from models import JOINTS
 @dataclass(frozen=True, kw_only=True)
 class Series:
     """One model over a list of speeds, under one or more criteria of one NLP family
-    (torque and joint-torque share a solver)."""
+    (torque and joint-torque share a solver); constructed by keyword.
+
+    Attributes
+    ----------
+    knee : 'CK' or 'RK'
+    criteria : the costs solved (``gaits.definitions.COSTS``)
+    gait : a built-in gait's name or a gait file
+    speeds : [m/s]
+    step : step length d [m]
+    params : the robot, ``RobotParams.as_dict()`` [SI]
+    intervals : mesh intervals per step; None: ``gaits.solve.default_intervals`` per speed
+    out : the batch's folder (trajectories under ``out/trajectories``)
+    """
 
     knee: str
     criteria: tuple[str, ...]
@@ -26,7 +38,7 @@ class Series:
     speeds: tuple[float, ...]
     step: float
     params: dict
-    intervals: int | None  # mesh intervals per step; None: gaits.solve.default_intervals per speed
+    intervals: int | None
     out: str
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
