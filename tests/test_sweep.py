@@ -1,4 +1,4 @@
-"""biped sweep through one parametric solver (biped/sweep.py): each row's cost equals a cold
+"""biped sweep through one parametric solver (biped/batch/sweep.py): each row's cost equals a cold
 `biped solve --params` of the numeric robot at that value, on the same small mesh; the
 warm start is what the sweep says it is; a swept mass changes the total mass; bad input."""
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 import pytest
 
 from biped.cli import main
-from biped.compare import Series
-from biped.sweep import parametric_solver, solve_along
+from biped.batch.series import Series
+from biped.batch.sweep import parametric_solver, solve_along
 from models import RobotParams
 
 N = 12  # mesh intervals: small; the cold solves use the same
@@ -55,8 +55,8 @@ def test_sweep_costs_equal_cold_solves_at_each_value(capsys, tmp_path, knee, par
 def test_warm_start_carries_the_multipliers():
     """Along the sweep, the previous optimum's multipliers reach Ipopt (same NLP, same mesh):
     fewer iterations than from the primal point alone, to the same optimum."""
-    s = Series("RK", ("torque",), "ss", (0.75,), 0.5, RobotParams.default().as_dict(), N, "", "r1", None,
-               values=(0.05, 0.06))
+    s = Series(knee="RK", criteria=("torque",), gait="ss", speeds=(0.75,), step=0.5,
+               params=RobotParams.default().as_dict(), intervals=N, out="", param="r1", values=(0.05, 0.06))
     solver = parametric_solver(s)
     (_, _, first), (start, at, warm) = solve_along(solver, [(("r1", v),) for v in s.values], 0.75, 0.5)
     assert start == "previous value" and warm.success

@@ -17,8 +17,8 @@ The replay walks several steps by seeing the robot, at every instant, through th
   step time after the last touchdown, switches the stance leg and counts a step;
 - **the plan's contact set** at the phase s (``Plan.contacts_at``): the contacts whose
   Jacobians and admissible wrenches the computed-torque law uses;
-- the control laws, the reference's velocity and the impact window: ``biped.replay_control``;
-  the touchdown measurements: ``biped.replay_impacts``; the report: ``biped.replay_report``.
+- the control laws, the reference's velocity and the impact window: ``biped.replay.control``;
+  the touchdown measurements: ``biped.replay.impacts``; the report: ``biped.replay.report``.
 
 Every motor is clipped at the torque bound; the replay counts the control steps that hit it.
 """
@@ -31,12 +31,12 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from biped.mj import SOLES, MjBiped
-from biped.replay_control import (IMPACT_WINDOW, Gains, Terms, damping_weight, make_law,
-                                  phase_rate, reference)
-from biped.replay_impacts import ImpactProbe
+from biped.replay.computed_torque import ComputedTorque
+from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
+from biped.replay.impacts import ImpactProbe
+from biped.replay.mj import SOLES, MjBiped
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
-from models import COORDINATES, BipedModel, RobotParams
+from models import COORDINATES, JOINTS, BipedModel, RobotParams
 from models.kinematics import other_side
 from models.mjcf import MU
 
@@ -52,7 +52,7 @@ RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
 
 @dataclass(frozen=True)
 class Controller:
-    """The replay's controller settings (``biped.replay_control`` describes each part).
+    """The replay's controller settings (``biped.replay.control`` describes each part).
 
     Attributes
     ----------
@@ -150,11 +150,11 @@ class Walk:
     t_step: float = 0.0  # when the current step began [s]
     fell_at: float | None = None
     fall_reason: str | None = None
-    worst_error: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [rad]
+    worst_error: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # plan frame [rad]
     current_error: float = 0.0  # worst joint error of the current step [rad]
-    peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan frame [N·m]
-    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(6))  # before the clip [N·m]
-    clipped: np.ndarray = field(default_factory=lambda: np.zeros(6, int))  # control steps per motor
+    peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # plan frame [N·m]
+    peak_demand: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS)))  # before the clip [N·m]
+    clipped: np.ndarray = field(default_factory=lambda: np.zeros(len(JOINTS), int))  # control steps per motor
     clipped_steps: int = 0  # control steps with any motor at the bound
     control_steps: int = 0
     fallbacks: int = 0  # computed torque: control steps its QP had no solution (clipped instead)
@@ -224,6 +224,13 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
     walk.current_error = 0.0
     walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
     walk.t_step = float(sim.data.time)
+
+
+def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..., np.ndarray]:
+    """The law named ``control`` (:data:`biped.replay.control.CONTROLS`), called as
+    ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]: :func:`pd_law`, or a new
+    :class:`ComputedTorque` (one per replay, it counts its fallbacks)."""
+    return pd_law if control == "pd" else ComputedTorque(torque_bound, mu)
 
 
 def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),

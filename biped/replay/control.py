@@ -16,13 +16,12 @@ Parts, each named where it is implemented:
 - ``pd``: Γ = Γ_ref + G⁻ᵀ·(Kp·(θ_ref − θ) + Kd·(θ̇_ref − θ̇)), with θ = T·X the joint angles
   and φ = G·θ the motor angles (RK knee motor: r1/(r1+r2)·θ), so the gains are joint stiffness
   and damping;
-- ``computed-torque`` (:class:`biped.replay_ct.ComputedTorque`): whole-body inverse
+- ``computed-torque`` (:class:`biped.replay.computed_torque.ComputedTorque`): whole-body inverse
   dynamics with the model's D, H, Q, B, the plan's contact set and forces, as a small QP.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -37,6 +36,7 @@ RATE_LIMITS = (0.0, 2.0)  # clip of the measured phase rate r = ẋH / ẋH_plan
 #: velocity feedback off after a touchdown [s]: two contact time constants
 #: (models.mjcf.CONTACT_SOLREF); the joint rates settle to their post-impact values in 1.2 ms
 IMPACT_WINDOW = 2e-3
+NQ = len(COORDINATES)  # coordinates of Xe (9)
 
 
 @dataclass(frozen=True)
@@ -87,11 +87,11 @@ class Terms:
     """Constant maps and the model's terms in one numeric call (plan frame)."""
 
     def __init__(self, model: BipedModel) -> None:
-        X, dX = ca.SX.sym("X", 9), ca.SX.sym("dX", 9)
-        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(9)))
+        X, dX = ca.SX.sym("X", NQ), ca.SX.sym("dX", NQ)
+        self.T = np.array(ca.Function("T", [X], [ca.jacobian(joint_angles(X), X)])(np.zeros(NQ)))
         self.P = np.array(relabel_matrix())
         self.R = self.T @ self.P @ np.linalg.pinv(self.T)  # θ(P·X) = R·θ(X): joints reversed
-        B0 = np.array(model.B(np.zeros(9)))
+        B0 = np.array(model.B(np.zeros(NQ)))
         self.G = B0.T @ np.linalg.pinv(self.T)  # φ = G·θ (constant: φ linear in X)
         self.contacts = [(side, mode) for side in SIDES for mode in CONTACT_MODES]
         self.point_names = [f"{n}_{side}" for side in SIDES for n in ("ankle", "heel", "toe")]
@@ -147,12 +147,3 @@ def pd_law(terms: Terms, ref: Reference, X: np.ndarray, dX: np.ndarray, contacts
     ``contacts`` unused."""
     fb = gains.kp * (terms.T @ (ref.X - X)) + damp * gains.kd * (terms.T @ (ref.dX - dX))
     return ref.G + np.linalg.solve(terms.G.T, fb)
-
-
-def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..., np.ndarray]:
-    """The law named ``control`` (:data:`CONTROLS`), called as
-    ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]; a new one per replay."""
-    if control == "pd":
-        return pd_law
-    from biped.replay_ct import ComputedTorque
-    return ComputedTorque(torque_bound, mu)
