@@ -66,6 +66,8 @@ def test_compare_exits_with_the_worst_code_and_names_each_row(compared):
     for r in rows:  # each trajectory's JSON carries its own verdict, as biped solve's does
         data = json.loads((compared["out"] / r["csv"].replace(".csv", ".json")).read_text())
         assert data["verified"] is False and data["verification"]["failures"]
+        # the command that asked for the row, not the process's (pytest's here, a worker's in a pool)
+        assert data["provenance"]["command"][:3] == ["biped", "compare", "--speeds"]
 
 
 def test_compare_progress_counts_solves(compared):

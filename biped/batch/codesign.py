@@ -56,6 +56,8 @@ class Codesign:
     refine: str = "auto"
     landscape_speed: float = 0.75  # [m/s]
     grid: int = 5
+    #: the command line recorded in each row's provenance (the CLI's own; empty: this process's)
+    command: tuple[str, ...] = ()
 
     @property
     def design(self) -> Design:
@@ -99,7 +101,8 @@ def solve_series(task: Codesign, knee: str, cost: str, design: Design | None,
         extra = {"criterion": cost, "start_kind": start, **checked.json()}
         if design is not None:
             extra["design"] = design_report(design, checked.solution)
-        paths = write_outputs(checked.solution, out, f"{knee}_{tag}_{cost}_v{v:g}", extra=extra)
+        paths = write_outputs(checked.solution, out, f"{knee}_{tag}_{cost}_v{v:g}", extra=extra,
+                              command=task.command or None)
         rows.append(_row(checked, v, start, str(paths["csv"].relative_to(task.out))))
     return rows
 

@@ -45,6 +45,8 @@ class Series:
     constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
     refine: str = "auto"  # mesh refinement of a row that fails its verification (gaits.refine)
     values: tuple[float, ...] = ()  # a sweep's values of param, one parametric solver (biped.batch.sweep)
+    #: the command line recorded in each row's provenance (the CLI's own; empty: this process's)
+    command: tuple[str, ...] = ()
 
     def label(self, criterion: str) -> str:
         tag = f"_{self.param}{self.value:g}" if self.param else ""
@@ -103,6 +105,6 @@ def verified_row(s: Series, criterion: str, v: float, start: str, solver: GaitSo
     row_verification, json_verification = verification_fields(checked)
     paths = write_outputs(sol, out, f"{s.label(criterion)}_{sol.gait.name}_v{v:g}",
                           extra={"criterion": criterion, "start_kind": start, **(extra or {}),
-                                 **json_verification})
+                                 **json_verification}, command=s.command or None)
     return summary_row(s, criterion, sol, start, str(paths["csv"].relative_to(s.out)), row_verification)
 

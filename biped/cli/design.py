@@ -124,4 +124,5 @@ def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
     return Codesign(knee=args.knee, free=free, bounds=tuple(bounds.items()), speeds=speeds, step=args.step,
                     gait=args.gait, params=params.as_dict(), intervals=args.intervals, out=out,
                     constraints=(("clearance", args.clearance),), refine=args.refine,
-                    landscape_speed=args.landscape_speed, grid=args.grid)
+                    landscape_speed=args.landscape_speed, grid=args.grid,
+                    command=tuple(args.command_line))
