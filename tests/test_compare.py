@@ -286,3 +286,21 @@ def test_sweep_writes_rows_and_figure(tmp_path, capsys):
     assert [(r["param"], float(r["value"])) for r in rows] == [("m3", 40.0), ("m3", 50.0)]
     assert float(rows[1]["cost"]) > float(rows[0]["cost"])  # a heavier trunk costs more torque
     assert (tmp_path / "sweep_m3.png").stat().st_size > 10_000
+
+
+def test_a_frozen_solution_thaws_to_the_same_solution():
+    """What crosses between processes is the whole solution but what the receiver rebuilds:
+    a field added to GaitSolution and forgotten in Frozen fails here, not in a pool."""
+    import dataclasses
+
+    from biped.batch.executor import Frozen
+    from gaits import GAITS, GaitSolution, GaitSolver
+    rebuilt = {"model", "gait", "builder"}
+    assert {f.name for f in dataclasses.fields(Frozen)} | rebuilt == {f.name for f in dataclasses.fields(GaitSolution)}
+    solver = GaitSolver(BipedModel("CK", RobotParams.default()), GAITS["ss"], intervals=8)
+    sol = solver.solve(0.75, 0.5)
+    back = Frozen.of(sol).thaw(solver)
+    for f in dataclasses.fields(GaitSolution):
+        assert getattr(back, f.name) == getattr(sol, f.name) or getattr(back, f.name) is getattr(sol, f.name), f.name
+    back.attempts.append({})
+    assert len(sol.attempts) == len(back.attempts) - 1  # the thawed lists are the receiver's own

@@ -13,7 +13,7 @@ import multiprocessing
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from tqdm import tqdm
 
@@ -27,10 +27,11 @@ from models import BipedModel, RobotParams
 from ocp.problem import Result
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Frozen:
-    """A :class:`GaitSolution` without its model and builder, to pass between processes
-    (the receiving process thaws it with its own solver of the same series and mesh)."""
+    """A :class:`GaitSolution` without its model, gait and builder, to pass between processes
+    (the receiving process thaws it with its own solver of the same series and mesh); the
+    fields are the solution's own, by name."""
 
     task: StepTask
     method: str
@@ -42,13 +43,12 @@ class Frozen:
 
     @classmethod
     def of(cls, sol: GaitSolution) -> "Frozen":
-        return cls(sol.task, sol.method, sol.result, sol.attempts, sol.events, sol.alternatives,
-                   sol.coarse_optima)
+        return cls(**{f.name: getattr(sol, f.name) for f in fields(cls)})
 
     def thaw(self, solver: GaitSolver) -> GaitSolution:
-        return GaitSolution(solver.model, solver.gait, self.task, self.method, self.result, solver.builder,
-                            list(self.attempts), list(self.events), list(self.alternatives),
-                            list(self.coarse_optima))
+        kept = {f.name: getattr(self, f.name) for f in fields(self)}
+        return GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
+                            **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
 
 
 _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and mesh reuses its NLPs
