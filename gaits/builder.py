@@ -28,6 +28,7 @@ from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
+from ocp.names import function_name
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
@@ -177,7 +178,7 @@ class GaitBuilder:
         out = {}
         for spec in self.gait.phases:
             ch = self.chart(spec)
-            fn = ca.Function(f"state_map_{spec.name}", [ch.y, ch.v, ch.a],
+            fn = ca.Function(f"state_map_{function_name(spec.name)}", [ch.y, ch.v, ch.a],
                              ch.state_map(ch.y, ch.v, ch.a, *inputs), ["y", "v", "a"], ["X", "dX", "ddX"])
             out[spec.name] = (ch.coords, fn)
         return out
@@ -355,8 +356,9 @@ class GaitBuilder:
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - generalized
         cons += self._joint_constraints(X, args) + self._design_rules(spec, args)
         L, terms = self.running_cost(ch)
-        dyn = ca.Function(f"dyn_{spec.name}", args, [res])
-        cost = ca.Function(f"L_{spec.name}", args, [L])
+        ident = function_name(spec.name)
+        dyn = ca.Function(f"dyn_{ident}", args, [res])
+        cost = ca.Function(f"L_{ident}", args, [L])
         duration = spec.time_share if spec.duration is None else spec.duration
         bounds = {}
         tau = np.inf if c.torque_bound is None else c.torque_bound
@@ -370,7 +372,7 @@ class GaitBuilder:
         mesh = graded_mesh(spec, intervals) if widths is None else tuple(float(w) for w in widths)
         phase = Phase(spec.name, ch.ny, self.nu, f.numel(), dyn, cost, intervals, duration, tuple(cons),
                       bounds, mesh, self.static_names)
-        return phase, ca.Function(f"terms_{spec.name}", args, [terms])
+        return phase, ca.Function(f"terms_{ident}", args, [terms])
 
     # --------------------------------------------------------- transitions
     def transition(self, name: str, before: PhaseSpec, after: PhaseSpec) -> Transition:
@@ -392,7 +394,7 @@ class GaitBuilder:
         idx = list(cb.coords)
         res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
         args = [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm, *self.theta]
-        return Transition(name, ca.Function(name, args, [res]), static=self.static_names)
+        return Transition(name, ca.Function(function_name(name), args, [res]), static=self.static_names)
 
     def _touchdown(self, imp: Impact, Xm: ca.SX) -> ca.SX:
         """What becomes fixed at the impact, at X⁻: a new contact at its anchor (the right
@@ -435,5 +437,5 @@ class GaitBuilder:
             cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm, self.prm, *self.theta) @ dXm]),
                                    -np.inf, 0.0))
         eqs = [self._touchdown(imp, Xm), yp - Xp[list(cb.coords)], momentum]
-        return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
+        return Transition(name, ca.Function(function_name(name), args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
                           self.static_names)

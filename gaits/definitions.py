@@ -16,6 +16,7 @@ import casadi as ca
 
 from gaits.contacts import ContactError, ContactSet, Impact, classify
 from models.params import FRICTION_COEFFICIENT
+from ocp.names import function_name
 
 COSTS = ("torque", "energy", "joint-torque")
 
@@ -197,6 +198,7 @@ class Gait:
         names = [p.name for p in self.phases]
         if len(set(names)) != len(names):
             raise GaitError(f"{self.name}: phase names must be unique, got {names}")
+        self._internal_names_distinct()
         if self.phases[0].contact_L == "none":
             raise GaitError(f"{self.phases[0].name}: the left foot is the stance foot of the first phase")
         for i in range(len(self.phases)):
@@ -208,16 +210,38 @@ class Gait:
         fixed = sum(p.time_share for p in self.phases if p.duration is None)
         if all(p.duration is None for p in self.phases) and abs(fixed - 1) > 1e-12:
             raise GaitError(f"{self.name}: fixed time shares must add up to 1")
+        self._durations_can_fill_the_step(fixed)
 
-    def _left_stays_until_it_leaves(self) -> None:
-        """Within a step a foot that left the ground does not come back (only the right
-        foot's closing landing does, relabeled), and the right foot, once off, swings to it."""
-        for side in ("L", "R"):
-            air = [getattr(p, f"contact_{side}") == "none" for p in self.phases]
-            for k in range(1, len(air)):
-                if air[k - 1] and not air[k]:
-                    raise GaitError(f"{self.phases[k].name}: foot {side} touches down again within the "
-                                    "step; only the right foot's landing, which closes it, is allowed")
+    def _internal_names_distinct(self) -> None:
+        """Two phase names that give the same internal Function name
+        (:func:`ocp.names.function_name`: ``heel-off`` and ``heel off`` both give ``heel_off``)
+        are refused by name."""
+        seen: dict[str, str] = {}
+        for p in self.phases:
+            ident = function_name(p.name)
+            if ident in seen:
+                raise GaitError(f"{self.name}: phase names {seen[ident]!r} and {p.name!r} both give the "
+                                f"internal name {ident!r}; rename one")
+            seen[ident] = p.name
+
+    def _durations_can_fill_the_step(self, fixed: float) -> None:
+        """The phases' durations τ_k (fractions of the step time) must add up to 1, so with
+        free bounds [lo_k, hi_k] and fixed shares s_j a step exists only if
+
+            Σ lo_k + Σ s_j ≤ 1 ≤ Σ hi_k + Σ s_j;
+
+        otherwise the gait is refused here, naming the phases and the sums, before any solve."""
+        free = [p for p in self.phases if p.duration is not None]
+        if not free:
+            return
+        fixed_txt = f" + fixed shares {fixed:.4g}" if fixed else ""
+        lower = sum(p.duration[0] for p in free) + fixed
+        upper = sum(p.duration[1] for p in free) + fixed
+        for word, k, total, wrong in (("lower", 0, lower, lower > 1 + 1e-12), ("upper", 1, upper, upper < 1 - 1e-12)):
+            if wrong:
+                terms = " + ".join(f"{p.name} {p.duration[k]:.4g}" for p in free)
+                raise GaitError(f"{self.name}: the phase durations cannot fill the step time: {word} bounds "
+                                f"{terms}{fixed_txt} = {total:.4g} {'>' if k == 0 else '<'} 1")
 
     def transition_name(self, i: int) -> str:
         n = len(self.phases)

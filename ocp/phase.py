@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ocp.names import function_name
+
 PATH_WHERE = ("all", "after_start", "nodes", "start", "end", "middle")
 
 
@@ -198,5 +200,5 @@ class Transition:
     def continuous(name: str, ny: int, n_params: int = 0) -> "Transition":
         ym, vm, yp, vp = (ca.SX.sym(s, ny) for s in ("ym", "vm", "yp", "vp"))
         lam, p = ca.SX.sym("lam", 0), ca.SX.sym("p", n_params)
-        fn = ca.Function(name, [ym, vm, yp, vp, lam, p], [ca.vertcat(yp - ym, vp - vm)])
+        fn = ca.Function(function_name(name), [ym, vm, yp, vp, lam, p], [ca.vertcat(yp - ym, vp - vm)])
         return Transition(name, fn, 0)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ocp.assembly import Block, BlockNLP
 from ocp.ipopt import DEFAULT_IPOPT, interruptible
+from ocp.names import function_name
 from ocp.phase import Phase, Transition, call, check_static_names
 from ocp.solution import Guess, Multipliers, PhaseGuess, PhaseResult, Result  # noqa: F401 (re-exported)
 from ocp.static import DURATIONS, StaticLayout, StaticVariable
@@ -77,7 +78,7 @@ class _Rows:
         g = ca.vertcat(*self.g)
         droppable = np.arange(z.numel()) >= z.numel() - n_static
         z, index = _drop_unused(z, index, droppable, [g])
-        fn = ca.Function(name, [z, w, p], [g, 0])
+        fn = ca.Function(function_name(name), [z, w, p], [g, 0])
         n = index.shape[1]
         data = np.zeros(0) if data is None else np.asarray(data, float)
         lb, ub = self.bounds()
@@ -211,7 +212,7 @@ class MultiPhaseProblem:
             terms = tr.quadrature(h, T[0], T[1:-1], T[-1])
         else:
             terms = ca.SX.zeros(1)
-        fn = ca.Function(f"interval_{ph.name}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm, *th],
+        fn = ca.Function(f"interval_{function_name(ph.name)}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm, *th],
                          [ca.vertcat(*rows.g), cost, terms])
         return fn, *rows.bounds()
 
@@ -246,8 +247,8 @@ class MultiPhaseProblem:
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
         data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
         z, index = _drop_unused(z, index, droppable, [g, cost, terms])
-        block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
-        return block, (ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data)
+        block = Block(ca.Function(f"intervals_{function_name(ph.name)}", [z, w, p], [g, cost]), index, data, lbg, ubg)
+        return block, (ca.Function(f"terms_{function_name(ph.name)}", [z, w, p], [terms]), index, data)
 
     def _node_blocks(self, i: int, layout: list, p: ca.SX) -> list[Block]:
         """Blocks of phase ``i``'s last node and of its constraints imposed at one node.
