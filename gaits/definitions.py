@@ -243,6 +243,16 @@ class Gait:
                 raise GaitError(f"{self.name}: the phase durations cannot fill the step time: {word} bounds "
                                 f"{terms}{fixed_txt} = {total:.4g} {'>' if k == 0 else '<'} 1")
 
+    def _left_stays_until_it_leaves(self) -> None:
+        """Within a step a foot that left the ground does not come back (only the right
+        foot's closing landing does, relabeled), and the right foot, once off, swings to it."""
+        for side in ("L", "R"):
+            air = [getattr(p, f"contact_{side}") == "none" for p in self.phases]
+            for k in range(1, len(air)):
+                if air[k - 1] and not air[k]:
+                    raise GaitError(f"{self.phases[k].name}: foot {side} touches down again within the "
+                                    "step; only the right foot's landing, which closes it, is allowed")
+
     def transition_name(self, i: int) -> str:
         n = len(self.phases)
         return f"{self.phases[i].name}_to_{self.phases[(i + 1) % n].name}"
