@@ -339,6 +339,18 @@ class GaitBuilder:
         return [Constraint(name, ca.Function(f"design_{k}", args, [expr]), lo, hi, where="start")
                 for k, (name, expr, lo, hi) in enumerate(self.design.rules(self.model.params))]
 
+    def _takeoff(self, spec: PhaseSpec, f: ca.SX, args: list) -> list[Constraint]:
+        """Fz = 0 at the end of a phase for each foot that leaves the ground continuously
+        into a flight phase (a take-off): the contact releases when its normal force has
+        come down to zero (with friction and the CoP held, the whole wrench is then zero)."""
+        k = self.gait.phases.index(spec)
+        after = self.gait.phases[(k + 1) % len(self.gait.phases)].contacts
+        if self.gait.impact(k) is not None or not after.flight:
+            return []
+        forces = dict(zip(SIDES, spec.contacts.split_forces(f)))
+        return [Constraint(f"takeoff_normal_{side}", ca.Function(f"takeoff_{side}", args, [forces[side][1]]),
+                           0.0, 0.0, where="end") for side in spec.contacts.grounded]
+
     def phase(self, spec: PhaseSpec, intervals: int,
               widths: tuple[float, ...] | None = None) -> tuple[Phase, ca.Function]:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function.
@@ -354,7 +366,7 @@ class GaitBuilder:
         args = [ch.y, ch.v, ch.a, self.u, f, self.prm, *self.theta]
         generalized, cons = self._contact_constraints(spec, X, f, args)
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - generalized
-        cons += self._joint_constraints(X, args) + self._design_rules(spec, args)
+        cons += self._joint_constraints(X, args) + self._design_rules(spec, args) + self._takeoff(spec, f, args)
         L, terms = self.running_cost(ch)
         ident = function_name(spec.name)
         dyn = ca.Function(f"dyn_{ident}", args, [res])

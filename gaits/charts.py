@@ -16,7 +16,9 @@ acceleration at every point of every transcription, midpoints included:
   close the chain from the two ankles and shins (:func:`models.kinematics.closed_chain_thighs`);
   the hip is the left ankle minus the left leg.
 
-Both are unconstrained in y: no closure constraint is imposed anywhere, so none twice.
+* flight (both feet in the air): X(y) = y, all nine coordinates free, no contact.
+
+All are unconstrained in y: no closure constraint is imposed anywhere, so none twice.
 """
 from __future__ import annotations
 
@@ -63,6 +65,8 @@ class Chart:
 
 def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX) -> ca.SX:
     """X(y) [rad, m] of a contact set, for the step length ``step`` [m] (see the module)."""
+    if contacts.flight:  # no contact: X(y) = y
+        return y
     p, q = model.params, [ca.SX(0)] * 7
     for k, i in enumerate(contacts.coordinates):
         q[i] = y[k]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.kinematics import other_side
+from models.kinematics import COORDINATES, other_side
 
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
@@ -56,8 +56,6 @@ class ContactSet:
         for side in SIDES:
             if self.mode(side) not in MODES:
                 raise ContactError(f"contact_{side} must be one of {MODES}, got {self.mode(side)!r}")
-        if self.L == "none" and self.R == "none":
-            raise ContactError("both feet in the air (flight) is not supported")
 
     def mode(self, side: str) -> str:
         return getattr(self, side)
@@ -70,6 +68,11 @@ class ContactSet:
     @property
     def double(self) -> bool:
         return len(self.grounded) == 2
+
+    @property
+    def flight(self) -> bool:
+        """Both feet in the air: no contact force, all nine coordinates free."""
+        return not self.grounded
 
     @property
     def force_sizes(self) -> tuple[int, int]:
@@ -99,8 +102,10 @@ class ContactSet:
 
         Single support: every segment angle but a flat stance foot's (its angle is 0).
         Double support: the angles of the feet not flat, both shins and the trunk; the
-        thighs close the chain.
+        thighs close the chain.  Flight: all of X, the seven angles and the hip (xH, zH).
         """
+        if self.flight:
+            return tuple(range(len(COORDINATES)))
         if self.double:
             feet = [FOOT[s] for s in SIDES if self.mode(s) != "flat"]
             return tuple(sorted(feet + [SHIN["L"], SHIN["R"], TRUNK]))

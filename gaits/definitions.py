@@ -336,7 +336,18 @@ HEEL_TOE = Gait(
     seed="ss",
 )
 
-GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS, HEEL_TOE)}
+#: A running step: the left foot's flat stance, its take-off (continuous, its normal force
+#: down to zero), a flight with both feet in the air, and the right foot's flat landing.
+RUN = Gait(
+    name="run",
+    description="flat-foot stance, take-off, flight (both feet in the air), flat-foot landing of the "
+                "other foot",
+    phases=(PhaseSpec("stance", "flat", "none", share=0.6, duration=(0.2, 0.9), end_grading=0.5),
+            PhaseSpec("flight", "none", "none", share=0.4, duration=(0.1, 0.8), end_grading=0.5)),
+    transitions=(TransitionSpec("continuous"), TransitionSpec("impact")),
+)
+
+GAITS: dict[str, Gait] = {g.name: g for g in (SS, DS_SS, HEEL_TOE, RUN)}
 
 
 def with_constraints(gait: Gait, **settings) -> Gait:

@@ -64,6 +64,9 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
         t = (t0 + share * s) * T  # time within the step
         hip = np.column_stack([-d / 2 + task.speed * t, np.full(n, z_hip)])
         ankle_L = np.tile([0.0, p.hp], (n, 1))
+        if spec.contact_L == "none":  # after a take-off: rising in place, up to the lift at the step's end
+            take_off = starts[gait.swing_phases(k, "L")[0]]
+            ankle_L[:, 1] += shape.lift * np.clip((t / T - take_off) / max(1 - take_off, 1e-9), 0, 1)
         if spec.contact_R != "none":  # the rear foot, on the ground behind
             ankle_R = np.tile([-d, p.hp], (n, 1))
         else:  # swing from behind to the landing point, lifted in between
@@ -73,14 +76,14 @@ def kinematic_guess(builder: GaitBuilder, task: StepTask, shape: GuessShape, n: 
                                        p.hp + shape.lift * np.sin(np.pi * swing)])
         q2, q1 = leg_ik(hip, ankle_L, p.l2, p.l1)
         q3, q4 = leg_ik(hip, ankle_R, p.l2, p.l1)
-        q = np.column_stack([np.zeros(n), q1, q2, q3, q4, np.zeros(n), np.full(n, shape.lean)])
+        X = np.column_stack([np.zeros(n), q1, q2, q3, q4, np.zeros(n), np.full(n, shape.lean), hip])
         dt = share * T / (n - 1)
-        v = np.gradient(q, dt, axis=0)
+        v = np.gradient(X, dt, axis=0)
         a = np.gradient(v, dt, axis=0)
         f = weight_shares(builder, spec, n)
         u = np.zeros((n, builder.nu))
-        sel = list(builder.chart(spec).coords)  # q holds X[0:7]
-        phases.append(PhaseGuess(s, dict(y=q[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
+        sel = list(builder.chart(spec).coords)
+        phases.append(PhaseGuess(s, dict(y=X[:, sel], v=v[:, sel], a=a[:, sel], u=u, f=f), share * T))
     lambdas = []
     for i in range(len(gait.phases)):
         imp = gait.impact(i)

@@ -213,7 +213,10 @@ class BipedModel:
         return [kind.sym("p", self._p.numel())] if self._p.numel() else []
 
     def _stacked_jacobian(self, contacts: tuple[tuple[str, str], ...], args: list):
-        """Ac = [Ac_1; Ac_2; …] of the held contacts ((side, mode), …), at ``args`` = [X(, p)]."""
+        """Ac = [Ac_1; Ac_2; …] of the held contacts ((side, mode), …), at ``args`` = [X(, p)];
+        0 × nq with no contact (flight: D·Ẍ + H + Q = B·Γ alone)."""
+        if not contacts:
+            return type(args[0]).zeros(0, self.nq)
         return ca.vertcat(*[self.contact_jacobian(side, mode)(*args) for side, mode in contacts])
 
     def forward_dynamics(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:

@@ -147,8 +147,14 @@ def test_classify_names_what_touches_down_and_what_leaves():
     assert classify("t", ContactSet("flat", "toe"), ContactSet("toe", "none"), "continuous", False) is None
     with pytest.raises(ContactError, match="t: foot R goes none → flat, which needs an impact"):
         classify("t", ContactSet("flat", "none"), ContactSet("flat", "flat"), "continuous", False)
-    with pytest.raises(ContactError, match="flight"):
-        ContactSet("none", "none")
+    # flight: both feet in the air; a take-off is continuous, a landing from flight an impact
+    # of the landing foot alone (nothing else leaves)
+    assert ContactSet("none", "none").flight and ContactSet("none", "none").coordinates == tuple(range(9))
+    assert classify("t", ContactSet("toe", "none"), ContactSet("none", "none"), "continuous", False) is None
+    imp = classify("t", ContactSet("none", "none"), ContactSet("none", "heel"), "impact", closing=True)
+    assert (imp.side, imp.mode, imp.other_mode, imp.landing, imp.leaving) == ("R", "heel", None, ("heel",), ())
+    with pytest.raises(ContactError, match="t: foot R goes none → flat, which needs an impact"):
+        classify("t", ContactSet("none", "none"), ContactSet("none", "flat"), "continuous", True)
 
 
 def test_gait_files_round_trip_and_bad_keys_are_named(tmp_path):

@@ -229,8 +229,13 @@ def test_why_ds_ss_lands_softly(solutions, knee):
     # a foot that left does not come back within the step
     ((("ds", "flat", "toe"), ("ss", "toe", "none"), ("ds2", "toe", "toe")),
      ("continuous", "impact", "impact"), "touches down again"),
-    # flight is not supported
-    ((("fly", "none", "none"),), ("impact",), "flight"),
+    # a step starts on the left foot, not in flight
+    ((("fly", "none", "none"),), ("impact",), "stance foot of the first phase"),
+    # a foot that takes off and lands again within the step
+    ((("st", "flat", "none"), ("fly", "none", "none"), ("st2", "flat", "none")),
+     ("continuous", "impact", "impact"), "fly_to_st2: the step must end|touches down again"),
+    # two feet landing at once after a flight
+    ((("ds", "flat", "flat"), ("fly", "none", "none")), ("continuous", "impact"), "exactly one foot"),
     # the step ends with an impact
     ((("ds", "flat", "flat"), ("ss", "flat", "none")), ("continuous", "continuous"), "must end with an impact"),
     ((("a", "flat", "none"), ("a", "toe", "none")), ("continuous", "impact"), "unique"),

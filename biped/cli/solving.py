@@ -38,7 +38,7 @@ def cmd_gaits(args: argparse.Namespace) -> int:
             dur = f"free in {ph.duration}" if ph.duration else f"fixed {ph.time_share:g}"
             imp = gait.impact(i)
             after = "continuous" if imp is None else \
-                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {other_side(imp.side)} leaves")
+                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode or not imp.leaving else f", {other_side(imp.side)} leaves")
             print(f"  {ph.name:>6}  L {ph.contact_L:<5} R {ph.contact_R:<5} duration {dur:<22} then {after}")
     return 0
 
