@@ -32,6 +32,7 @@ import numpy as np
 from gaits.builder import GaitBuilder, StepTask
 from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
+from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
@@ -46,7 +47,7 @@ from ocp.transcription import lagrange_basis, lagrange_weights, make_transcripti
 #: the interpolant may cross a bound by its interpolation error, measured at most 5e-4 on
 #: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
-              "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
+              "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3, **FLIGHT_THRESHOLDS}
 #: Layout of a simulated state x = (X, Ẋ) and of the closed loop's reference (X, Ẋ, Γ).
 NQ, NU = BipedModel.nq, BipedModel.nu
 POSITION, VELOCITY, TORQUE = slice(0, NQ), slice(NQ, 2 * NQ), slice(2 * NQ, 2 * NQ + NU)
@@ -249,6 +250,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
         dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
+    for name, value in flight_figures(model, tr).items():  # free fall: no force, a parabola, H_G constant
+        rep.check(name, value, lim[name])
     for k, v in sorted({**margins, **impact_margins}.items()):
         rep.check(f"margin_{k}", v, lim["between_margin" if k.startswith("between_") else "margin"],
                   below=False)

@@ -132,6 +132,34 @@ class BipedModel:
     def _potential(self) -> ca.SX:
         return sum(m * self.params.g * c[1] for m, c in self._masses())
 
+    def _bodies(self) -> list[tuple]:
+        """(mass [kg], COM [m], inertia about the COM [kg·m²], index of the body's angle in X)
+        of the seven bodies: the order of :meth:`_masses` (trunk; foot, shin, thigh of each leg)."""
+        p, (trunk, *legs) = self.params, self._masses()
+        inertias = ((p.I0, 0), (p.I1, 1), (p.I2, 2), (p.I0, 5), (p.I1, 4), (p.I2, 3))
+        return [(*trunk, p.I3, TRUNK)] + [(m, c, inertia, i) for (m, c), (inertia, i) in zip(legs, inertias)]
+
+    @cached_property
+    def centroidal(self) -> ca.Function:
+        """(X, dX, ddX) → (G, dG, ddG, H_G): the centre of mass G = Σ m_b·c_b / M [m], its
+        velocity and acceleration [m/s, m/s²], and the angular momentum about it [kg·m²/s],
+
+            H_G = Σ_b m_b·((c_b − G) × (ċ_b − Ġ)) + I_b·q̇_b,   a × b = a_x·b_z − a_z·b_x,
+
+        counterclockwise positive (as the segment angles).  In flight the only external force
+        is gravity, through G: G̈ = (0, −g) and H_G is constant.
+        """
+        X, dX, ddX = self._X, self._dX, ca.SX.sym("ddX", self.nq)
+        G = self._points["com"]
+        dG = ca.jtimes(G, X, dX)
+        ddG = ca.jtimes(G, X, ddX) + ca.jtimes(dG, X, dX)
+        H = 0
+        for m, c, inertia, i in self._bodies():
+            r, v = c - G, ca.jtimes(c, X, dX) - dG
+            H += m * (r[0] * v[1] - r[1] * v[0]) + inertia * dX[i]
+        return self._function("centroidal", [X, dX, ddX], ["X", "dX", "ddX"], [G, dG, ddG, H],
+                              ["G", "dG", "ddG", "H_G"])
+
     @cached_property
     def energy(self) -> ca.Function:
         """(X, dX) → (T, V, E) kinetic, potential and total energy [J]."""

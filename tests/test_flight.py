@@ -1,0 +1,163 @@
+"""Flight phases from the physics of free fall (issue 21, items 1 and 4).
+
+The centre of mass and the angular momentum about it are written here from the segment
+table (CK legs), not taken from the model: with both feet in the air the only external
+force is gravity through G, so G follows a parabola (ẍ_G = 0, z̈_G = −g) and H_G is
+constant; the contact forces are zero.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from conftest import random_state
+
+from gaits.builder import GaitBuilder
+from gaits.definitions import GAITS
+from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
+from gaits.refine import solve_verified
+from gaits.solve import gait_solver, solve_gait
+from gaits.trajectory import Trajectory
+from gaits.verify import verify_solution
+from models import BipedModel
+
+
+def bodies_here(p, X) -> list[tuple[float, np.ndarray, float, float]]:
+    """(mass, COM, inertia, angle) of the seven bodies of a CK robot at X = [q0…q6, xH, zH]:
+    segment angles from the vertical, counterclockwise; legs hang from the hip."""
+    down = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
+    hip, out = np.array(X[7:9], float), [(p.m3, np.array(X[7:9]) + p.s3 * np.array([-np.sin(X[6]), np.cos(X[6])]),
+                                          p.I3, X[6])]
+    for foot, shin, thigh in ((0, 1, 2), (5, 4, 3)):
+        knee = hip + p.l2 * down(X[thigh])
+        ankle = knee + p.l1 * down(X[shin])
+        c, s = np.cos(X[foot]), np.sin(X[foot])
+        out += [(p.m2, hip + p.s2 * down(X[thigh]), p.I2, X[thigh]),
+                (p.m1, knee + p.s1 * down(X[shin]), p.I1, X[shin]),
+                (p.m0, ankle + np.array([c * p.sx + s * p.sz, s * p.sx - c * p.sz]), p.I0, X[foot])]
+    return out
+
+
+def com_here(p, X) -> np.ndarray:
+    """G = Σ m_b·c_b / Σ m_b [m]."""
+    b = bodies_here(p, X)
+    return sum(m * c for m, c, _, _ in b) / sum(m for m, _, _, _ in b)
+
+
+def com_acceleration_here(p, X, dX, ddX, h=1e-4) -> np.ndarray:
+    """G̈ [m/s²] along the path X(t) = X + t·Ẋ + t²/2·Ẍ, by the five-point central second
+    difference (error O(h⁴): the swinging legs turn at tens of rad/s)."""
+    at = lambda t: com_here(p, X + t * dX + t * t / 2 * ddX)  # noqa: E731
+    return (-at(2 * h) + 16 * at(h) - 30 * at(0.0) + 16 * at(-h) - at(-2 * h)) / (12 * h**2)
+
+
+def angular_momentum_here(p, X, dX, h=1e-6) -> float:
+    """H_G = Σ m_b·(c_b − G) × (ċ_b − Ġ) + I_b·q̇_b [kg·m²/s], the velocities by central
+    differences along Ẋ."""
+    plus, minus, now = bodies_here(p, X + h * dX), bodies_here(p, X - h * dX), bodies_here(p, X)
+    G, dG = com_here(p, X), (com_here(p, X + h * dX) - com_here(p, X - h * dX)) / (2 * h)
+    H = 0.0
+    for (m, c, inertia, _), (_, cp, _, qp), (_, cm, _, qm) in zip(now, plus, minus):
+        r, v = c - G, (cp - cm) / (2 * h) - dG
+        H += m * (r[0] * v[1] - r[1] * v[0]) + inertia * (qp - qm) / (2 * h)
+    return H
+
+
+@pytest.fixture(scope="module")
+def ck():
+    return BipedModel("CK")
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_model_centroidal_matches_the_definition_here(ck, seed):
+    rng = np.random.default_rng(seed)
+    X, dX = random_state(rng)
+    ddX = rng.normal(size=9)
+    G, dG, ddG, H = (np.array(v).ravel() for v in ck.centroidal(X, dX, ddX))
+    np.testing.assert_allclose(G, com_here(ck.params, X), atol=1e-12)
+    np.testing.assert_allclose(ddG, com_acceleration_here(ck.params, X, dX, ddX), atol=1e-5)
+    assert abs(H[0] - angular_momentum_here(ck.params, X, dX)) < 1e-7
+
+
+def test_free_fall_with_torques_is_a_parabola_with_constant_angular_momentum(ck):
+    """The model's dynamics with no contact, integrated with any motor torques: the COM
+    written here falls on a parabola and H_G written here stays constant."""
+    X0, dX0 = random_state(np.random.default_rng(3))
+    fwd, x, t = ck.forward_dynamics(()), ca.MX.sym("x", 18), ca.MX.sym("t")
+    torque = ca.vertcat(30 * ca.sin(7 * t), -20, 15 * ca.cos(5 * t), 10, -25 * t, 5)
+    ode = {"x": x, "t": t, "ode": ca.vertcat(x[9:], fwd(x[:9], x[9:], torque)[0])}
+    times = np.linspace(0, 0.3, 7)
+    sim = ca.integrator("fall", "cvodes", ode, 0.0, times[1:], {"abstol": 1e-12, "reltol": 1e-12})
+    xs = np.c_[np.r_[X0, dX0], np.array(sim(x0=np.r_[X0, dX0])["xf"])]
+    G0, v0 = com_here(ck.params, X0), (com_here(ck.params, X0 + 1e-6 * dX0) - com_here(ck.params, X0 - 1e-6 * dX0)) / 2e-6
+    g = ck.params.g
+    for k, tk in enumerate(times):
+        np.testing.assert_allclose(com_here(ck.params, xs[:9, k]), G0 + v0 * tk + [0, -g * tk**2 / 2], atol=1e-7)
+        assert abs(angular_momentum_here(ck.params, xs[:9, k], xs[9:, k])
+                   - angular_momentum_here(ck.params, X0, dX0)) < 1e-6
+
+
+def _run(model, intervals=40):
+    return solve_gait(model, GAITS["run"], speed=2.5, step=0.5, intervals=intervals)
+
+
+@pytest.fixture(scope="module")
+def run_ck(ck):
+    """run at 2.5 m/s as ``biped solve`` gives it: solved, verified, refined where it fails."""
+    return solve_verified(gait_solver(ck, GAITS["run"]), 2.5, 0.5)
+
+
+def _free_fall_errors(p, tr: Trajectory) -> tuple[float, float, float]:
+    """Largest |F|, |G̈ − (0, −g)| and spread of H_G over the flight rows, all written here."""
+    air = (np.asarray(tr.contact_L) == "none") & (np.asarray(tr.contact_R) == "none")
+    rows = np.flatnonzero(air)
+    acc = max(np.abs(com_acceleration_here(p, tr.X[k], tr.dX[k], tr.ddX[k]) - [0, -p.g]).max() for k in rows)
+    H = [angular_momentum_here(p, tr.X[k], tr.dX[k]) for k in rows]
+    return float(np.abs(np.c_[tr.FL[rows], tr.FR[rows]]).max()), float(acc), float(np.ptp(H))
+
+
+@pytest.mark.slow
+def test_run_solves_verifies_and_its_flight_is_free_fall(ck, run_ck):
+    sol = run_ck.solution
+    assert sol.success and run_ck.verified
+    tr = Trajectory.from_solution(sol.trajectory)
+    force, acc, spread = _free_fall_errors(ck.params, tr)
+    assert force == 0.0 and acc < 1e-5 and spread < FLIGHT_THRESHOLDS["flight_angular_momentum"]
+    stance = np.flatnonzero(np.asarray(tr.phase) == "stance")
+    assert abs(tr.FL[stance[-1], 1]) < 1e-6  # the take-off releases at zero normal force
+    flight = np.flatnonzero(np.asarray(tr.phase) == "flight")
+    mid = flight[len(flight) // 2]
+    for side in "LR":  # both feet clear of the ground in mid-flight (the clearance of each foot)
+        for point in ("heel", "toe"):
+            assert float(ck.point(f"{point}_{side}")(tr.X[mid])[1]) >= 0.01 - 1e-6
+
+
+def _broken(monkeypatch, extra) -> None:
+    """The builder with ``extra(builder, X)`` added to the generalized contact forces of a
+    flight phase: a break of the physics on purpose."""
+    original = GaitBuilder._contact_constraints
+
+    def patched(self, spec, X, f, args):
+        generalized, cons = original(self, spec, X, f, args)
+        return (generalized + extra(self, X) if spec.contacts.flight else generalized), cons
+
+    monkeypatch.setattr(GaitBuilder, "_contact_constraints", patched)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("break_", ["no gravity in flight", "a contact force in flight"])
+def test_flight_checks_catch_broken_physics(ck, monkeypatch, break_):
+    """Solved with broken flight dynamics, the optimum is found but the flight checks (of
+    ``biped verify`` and written here) refuse it."""
+    if break_ == "no gravity in flight":
+        _broken(monkeypatch, lambda b, X: b.m.Q(X))  # cancels Q in D·Ẍ + H + Q = B·Γ + …
+    else:  # the left foot pushed up by half the weight while in the air
+        _broken(monkeypatch, lambda b, X: b.m.contact_jacobian("L", "heel")(X).T @ ca.vertcat(0, b.weight / 2))
+    sol = _run(ck)
+    assert sol.success, "the broken problem should still solve (so that verification is what catches it)"
+    tr = Trajectory.from_solution(sol.trajectory)
+    figures = flight_figures(ck, tr)
+    assert figures["flight_com_acceleration"] > 1.0
+    assert any(f.startswith("flight_com_acceleration") for f in verify_solution(sol).failures)
+    _, acc, _ = _free_fall_errors(ck.params, tr)
+    assert acc > 1.0
