@@ -342,7 +342,7 @@ RUN = Gait(
     name="run",
     description="flat-foot stance, take-off, flight (both feet in the air), flat-foot landing of the "
                 "other foot",
-    phases=(PhaseSpec("stance", "flat", "none", share=0.6, duration=(0.2, 0.9), end_grading=0.5),
+    phases=(PhaseSpec("stance", "flat", "none", share=0.6, duration=(0.1, 0.9), end_grading=0.5),
             PhaseSpec("flight", "none", "none", share=0.4, duration=(0.1, 0.8), end_grading=0.5)),
     transitions=(TransitionSpec("continuous"), TransitionSpec("impact")),
 )

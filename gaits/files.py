@@ -5,7 +5,7 @@ Schema (every length a fraction of the step time, every key checked by name)::
     name = "flat-heel-off"                 # required
     description = "…"                      # optional
     [[phases]]                             # one table per phase, in time order
-    name = "ss"                            # required, unique
+    name = "ss"                            # required, unique; any characters (heel-off, toe off …)
     contact_L = "flat"                     # none | flat | heel | toe
     contact_R = "none"
     duration = [0.2, 0.9]                  # optional: a free duration within these bounds

@@ -161,3 +161,38 @@ def test_flight_checks_catch_broken_physics(ck, monkeypatch, break_):
     assert any(f.startswith("flight_com_acceleration") for f in verify_solution(sol).failures)
     _, acc, _ = _free_fall_errors(ck.params, tr)
     assert acc > 1.0
+
+
+def test_biped_gaits_lists_run(capsys):
+    from biped.cli import main
+    assert main(["gaits"]) == 0
+    out = capsys.readouterr().out
+    assert "run: " in out and "flight  L none  R none" in out and "impact: R lands flat\n" in out
+
+
+@pytest.mark.slow
+def test_biped_solve_run_csv_satisfies_the_report_dynamics(tmp_path):
+    """``biped solve --gait run``: exit 0, verified, flight rows with zero contact force, and
+    every row satisfies the report's equations of motion (tests/test_report_oracles.py, not
+    the model's code) with the CSV's own torques and contact forces:
+    D·Ẍ + H + Q − B·Γ − Σ Acᵀ·F = 0."""
+    from conftest import solve_cli
+    from test_report_oracles import report_Ac, report_B, report_D_CK, report_H_CK, report_Q_CK
+
+    code, data, _ = solve_cli(tmp_path, "run", "--gait", "run", "--speed", "2.5")
+    assert code == 0 and data["verified"] and data["ipopt_status"] == "Solve_Succeeded"
+    tr = Trajectory.from_csv(tmp_path / data["csv"])
+    p = BipedModel("CK").params
+    flight = (np.asarray(tr.contact_L) == "none") & (np.asarray(tr.contact_R) == "none")
+    assert flight.sum() > 10 and np.all(tr.FL[flight] == 0) and np.all(tr.FR[flight] == 0)
+    worst = 0.0
+    for k in range(len(tr.t)):
+        X, dX = tr.X[k], tr.dX[k]
+        r = report_D_CK(X, p) @ tr.ddX[k] + report_H_CK(X, dX, p) + report_Q_CK(X, p) - report_B("CK", p) @ tr.G[k]
+        for side, F in (("L", tr.FL[k]), ("R", tr.FR[k])):
+            mode = str(tr.contact_L[k] if side == "L" else tr.contact_R[k])
+            if mode != "none":
+                Ac = report_Ac("CK", side, mode, X, p)
+                r = r - Ac.T @ F[:Ac.shape[0]]
+        worst = max(worst, float(np.abs(r).max()))
+    assert worst < 1e-5  # N, N·m: against contact forces of about 2000 N
