@@ -47,7 +47,7 @@ from ocp.transcription import lagrange_basis, lagrange_weights, make_transcripti
 #: the interpolant may cross a bound by its interpolation error, measured at most 5e-4 on
 #: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
-              "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3, **FLIGHT_THRESHOLDS}
+              "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
 #: Layout of a simulated state x = (X, Ẋ) and of the closed loop's reference (X, Ẋ, Γ).
 NQ, NU = BipedModel.nq, BipedModel.nu
 POSITION, VELOCITY, TORQUE = slice(0, NQ), slice(NQ, 2 * NQ), slice(2 * NQ, 2 * NQ + NU)
@@ -214,7 +214,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     through which the transcription's own interpolant of y gives the states between the
     points (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
     """
-    lim = dict(THRESHOLDS, **(thresholds or {}))
+    lim = dict(THRESHOLDS, **FLIGHT_THRESHOLDS, **(thresholds or {}))  # flight's: gaits/flight.py
     scheme, ver, rep = make_transcription(method), verifier(model), Report()
     figures = dict(local_error=0.0, open_loop_phase_drift=0.0, midpoint_residual=0.0)
     drift, worst_cl, between, x_end = 0.0, 0.0, [], None
