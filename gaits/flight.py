@@ -27,10 +27,10 @@ if TYPE_CHECKING:
 
 #: Thresholds of the flight checks in ``biped verify`` (units above), beside
 #: :data:`gaits.verify.THRESHOLDS`.  The rows satisfy the dynamics at the collocation points
-#: to Ipopt's tolerance, so G̈ is exact there (measured ≤ 7e-13 m/s² on run); H_G between the
-#: rows changes by the scheme's integration error, which the local error bounds (measured on
-#: verified runs (|H_G| = 2.02 kg·m²/s on CK at 2.5 m/s): 5e-4 … 1.7e-3 at a 0.5 m step, 6.8e-3 at a free
-#: step of 0.9 m, where the local error is near its 1e-4 threshold).
+#: to Ipopt's tolerance, so G̈ is exact there (measured ≤ 7e-13 m/s² on run).  H_G changes
+#: between the rows by the scheme's integration error, which the local error bounds; measured
+#: on verified runs (|H_G| = 2.02 kg·m²/s on CK at 2.5 m/s): 5e-4 … 1.7e-3 at a 0.5 m step,
+#: 6.8e-3 at a free step of 0.9 m, where the local error is near its 1e-4 threshold.
 FLIGHT_THRESHOLDS = {"flight_force": 1e-9, "flight_com_acceleration": 1e-6, "flight_angular_momentum": 1e-2}
 
 
