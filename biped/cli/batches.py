@@ -9,6 +9,7 @@ which every other command would pay.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -37,11 +38,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                        (("clearance", args.clearance),), args.refine)
-    rows = executor.run_all(series, args.workers, args.dask)
+    rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)}) and {len(figs)} figures")
     return report_rows(rows)
+
+
+def with_command(series: list, args: argparse.Namespace) -> list:
+    """The series with this command line recorded in every row's provenance (a pool or Dask
+    worker's own ``sys.argv`` is not the command that asked for the row)."""
+    return [dataclasses.replace(s, command=tuple(args.command_line)) for s in series]
 
 
 def tally(rows: list[dict]) -> str:
@@ -104,7 +111,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     series = sweep.sweep_series(knees, args.param, args.values, args.gait, args.speed, args.step, base,
                                 args.intervals, out, (("clearance", args.clearance),), args.refine)
-    rows = executor.run_all(series, args.workers, args.dask)
+    rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
     param_sweep(summary.read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)})")
