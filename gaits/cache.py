@@ -13,6 +13,7 @@ from pathlib import Path
 
 from gaits.version import VERSION
 from ocp.assembly import disk_cache_configured, use_disk_cache
+from ocp.diskcache import parse_size
 
 #: Environment variable naming the folder of the cache of built derivatives ('none': no disk
 #: cache); by default $XDG_CACHE_HOME/biped-gaits, else ~/.cache/biped-gaits.
@@ -21,6 +22,16 @@ CACHE_ENV = "BIPED_CACHE_DIR"
 #: by default they are compiled to C in the background once per cache entry and used by the
 #: processes that follow (:mod:`ocp.compiled`; without a C compiler, never).
 COMPILE_ENV = "BIPED_COMPILE"
+#: Environment variable of the cache's size cap: ``500M``, ``2G``, a number of bytes, or
+#: ``none`` (no cap); past it the least recently used entries are evicted (:mod:`ocp.diskcache`).
+CAP_ENV = "BIPED_CACHE_MAX"
+#: [bytes] the default cap: half of what an hour of ordinary use left without a cap (1.0 GB,
+#: issue 22); an entry (derivatives and library) weighs 0.1 to 90 MB.
+DEFAULT_CAP = 500 * 10**6
+
+
+class CacheSettingError(ValueError):
+    """An environment variable of the cache holds a value that means nothing."""
 
 
 def cache_directory() -> Path | None:
@@ -37,10 +48,21 @@ def compile_enabled() -> bool:
     return os.environ.get(COMPILE_ENV, "on").strip().lower() not in ("off", "0", "none", "no")
 
 
+def cache_cap() -> int | None:
+    """The cache's size cap [bytes] (:data:`CAP_ENV`, default :data:`DEFAULT_CAP`), None for none."""
+    given = os.environ.get(CAP_ENV)
+    if given is None or not given.strip():
+        return DEFAULT_CAP
+    try:
+        return parse_size(given)
+    except ValueError as exc:
+        raise CacheSettingError(f"{CAP_ENV}: {exc}") from None
+
+
 def configure_cache() -> None:
     """The disk cache of this process from the environment (:func:`cache_directory`,
-    :func:`compile_enabled`), its keys salted with the package version."""
-    use_disk_cache(cache_directory(), salt=f"biped-gaits {VERSION}", compile=compile_enabled())
+    :func:`compile_enabled`, :func:`cache_cap`), its keys salted with the package version."""
+    use_disk_cache(cache_directory(), salt=f"biped-gaits {VERSION}", compile=compile_enabled(), cap=cache_cap())
 
 
 def ensure_cache_configured() -> None:

@@ -26,7 +26,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ocp import compiled, entries
+from ocp import compiled, diskcache, entries
 from ocp.entries import CACHE_FORMAT, BlockDerivatives, read_entry, write_entry
 
 __all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "disk_cache_configured",
@@ -74,16 +74,19 @@ class Block:
 _CACHE: dict[str, BlockDerivatives] = {}
 #: per serialized block function: its entry's digest, until its compiled library is loaded
 _UNCOMPILED: dict[str, str] = {}
-_DISK: dict = {"dir": None, "salt": "", "compile": False, "configured": False}
+_DISK: dict = {"dir": None, "salt": "", "compile": False, "configured": False, "cap": None}
 #: The code that builds the derivatives and writes the entries is part of every entry's key.
 _SOURCE = hashlib.sha256(Path(__file__).read_bytes() + Path(entries.__file__).read_bytes()).hexdigest()
 
 
-def use_disk_cache(directory: str | Path | None, salt: str = "", compile: bool = False) -> None:
+def use_disk_cache(directory: str | Path | None, salt: str = "", compile: bool = False,
+                   cap: int | None = None) -> None:
     """Persist the block derivatives between processes under ``directory`` (None: only in
     this process).  ``salt`` (e.g. the caller's package version) enters every key.
     ``compile``: also compile them to C in the background, once per entry, and use the
-    compiled ones once they exist (:mod:`ocp.compiled`).
+    compiled ones once they exist (:mod:`ocp.compiled`).  ``cap`` [bytes]: after every
+    entry or library written, the least recently used entries are evicted until the folder
+    holds at most ``cap`` bytes (:func:`ocp.diskcache.evict`; None: no cap).
 
     An entry is the CasADi serialization of the derivatives, keyed by the SHA-256 of the
     serialized block function (which holds every constant of its expressions: model
@@ -95,6 +98,7 @@ def use_disk_cache(directory: str | Path | None, salt: str = "", compile: bool =
     _DISK["dir"] = None if directory is None else Path(directory)
     _DISK["salt"] = salt
     _DISK["compile"] = bool(compile)
+    _DISK["cap"] = cap
     _DISK["configured"] = True
 
 
@@ -137,7 +141,7 @@ def _compiled(key: str, d: BlockDerivatives) -> BlockDerivatives:
     loaded = compiled.load(folder, digest, parts)
     if loaded is None:
         if entries.entry_path(folder, digest).exists():  # the compile reads the entry
-            compiled.schedule(folder, digest)
+            compiled.schedule(folder, digest, _DISK["cap"])
         return d
     del _UNCOMPILED[key]
     return dataclasses.replace(d, **loaded)
@@ -166,12 +170,18 @@ def _digest(key: str) -> str | None:
 
 
 def _load(digest: str) -> BlockDerivatives | None:
-    """The entry ``digest``, or None when it is absent, unreadable, corrupted or another's."""
-    return read_entry(_DISK["dir"], digest)
+    """The entry ``digest``, or None when it is absent, unreadable, corrupted or another's;
+    a hit is marked used now (the least recently used entries are the ones evicted)."""
+    d = read_entry(_DISK["dir"], digest)
+    if d is not None:
+        diskcache.touch(_DISK["dir"], digest)
+    return d
 
 
 def _store(digest: str, d: BlockDerivatives) -> None:
+    """Write the entry, then evict down to the cap (:func:`ocp.diskcache.evict`)."""
     write_entry(_DISK["dir"], digest, d)
+    diskcache.evict(_DISK["dir"], _DISK["cap"])
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:

@@ -36,6 +36,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ocp import diskcache
 from ocp.entries import read_entry
 
 #: Compiler flags: -O0 keeps the compile near 2 s for the biped's largest Hessian (18 k
@@ -57,7 +58,7 @@ COMPILED = ("grad", "jac", "hess")
 DEFER_IN_MAIN = True
 
 _SCHEDULED: set[str] = set()  # the compiles this process started or left for its exit
-_PENDING: list[tuple[Path, str]] = []  # (folder, digest) to compile at this process's exit
+_PENDING: list[tuple[Path, str, int | None]] = []  # (folder, digest, cap) to compile at this process's exit
 
 
 def compiler() -> str | None:
@@ -110,10 +111,11 @@ def _agrees(ext: ca.Function, vm: ca.Function) -> bool:
     return True
 
 
-def schedule(folder: Path, digest: str) -> bool:
+def schedule(folder: Path, digest: str, cap: int | None = None) -> bool:
     """Start the background compile of the entry ``digest`` unless one runs already or
     there is no compiler; returns whether one was started (or, see :data:`DEFER_IN_MAIN`,
-    left for this process's exit)."""
+    left for this process's exit).  ``cap`` [bytes]: the compile evicts down to it once its
+    library is written (:func:`ocp.diskcache.evict`; None: no cap)."""
     cc = compiler()
     if cc is None or digest in _SCHEDULED or Path(f"{library(folder, digest)}.failed").exists():
         return False
@@ -121,26 +123,27 @@ def schedule(folder: Path, digest: str) -> bool:
         if not _PENDING:
             atexit.register(launch_pending)
         _SCHEDULED.add(digest)
-        _PENDING.append((folder, digest))
+        _PENDING.append((folder, digest, cap))
         return True
-    return _launch(folder, digest, cc)
+    return _launch(folder, digest, cc, cap)
 
 
 def launch_pending() -> None:
     """Start the compiles this process left for its exit (:data:`DEFER_IN_MAIN`)."""
     cc = compiler()
     while _PENDING and cc is not None:
-        _launch(*_PENDING.pop(0), cc)
+        folder, digest, cap = _PENDING.pop(0)
+        _launch(folder, digest, cc, cap)
 
 
-def _launch(folder: Path, digest: str, cc: str) -> bool:
+def _launch(folder: Path, digest: str, cc: str, cap: int | None = None) -> bool:
     """Take the entry's lock and start its compile in a detached process."""
     lock = Path(f"{library(folder, digest)}.lock")
     if not _take(lock):
         return False
     _SCHEDULED.add(digest)
     try:
-        subprocess.Popen([sys.executable, "-m", "ocp.compiled", str(folder), digest, cc],
+        subprocess.Popen([sys.executable, "-m", "ocp.compiled", str(folder), digest, cc, str(cap)],
                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                          start_new_session=True, cwd=str(Path(__file__).resolve().parents[1]))
     except OSError:
@@ -203,9 +206,9 @@ def compile_now(folder: Path, digest: str, cc: str) -> Path | None:
     return compile_entry(Path(folder), digest, {part: getattr(d, part) for part in COMPILED}, cc)
 
 
-def _main(folder: str, digest: str, cc: str) -> None:
+def _main(folder: str, digest: str, cc: str, cap: str = "None") -> None:
     """The background compile; a failure leaves ``DIGEST.so.failed`` (no retry by later
-    processes) and no library."""
+    processes) and no library.  Then the cache is evicted down to ``cap`` [bytes] ('None': no cap)."""
     lock = Path(f"{library(Path(folder), digest)}.lock")
     try:
         os.nice(19)  # in the background: the solves that started it come first
@@ -213,8 +216,11 @@ def _main(folder: str, digest: str, cc: str) -> None:
     except Exception as exc:  # noqa: BLE001 -- recorded for the user, the VM is used instead
         Path(f"{library(Path(folder), digest)}.failed").write_text(f"{type(exc).__name__}: {exc}\n")
     finally:
-        lock.unlink(missing_ok=True)
+        try:  # before the lock goes: whoever waits for the compile sees the cache under its cap
+            diskcache.evict(Path(folder), None if cap == "None" else int(cap))
+        finally:
+            lock.unlink(missing_ok=True)
 
 
 if __name__ == "__main__":
-    _main(*sys.argv[1:4])
+    _main(*sys.argv[1:5])

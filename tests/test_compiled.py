@@ -112,7 +112,7 @@ def test_a_main_process_compiles_at_its_exit(disk, monkeypatch):
     A.block_derivatives(_block())
     (entry,) = disk.glob("*.casadi")
     time.sleep(0.5)
-    assert not list(disk.glob("*.so*")) and C._PENDING == [(disk, entry.stem)]
+    assert not list(disk.glob("*.so*")) and C._PENDING == [(disk, entry.stem, None)]
     C.launch_pending()  # what the exit does
     _wait(C.library(disk, entry.stem))
     assert C.library(disk, entry.stem).exists() and not C._PENDING
@@ -132,6 +132,24 @@ def test_a_held_lock_means_one_compile(disk):
     assert C.schedule(disk, entry.stem)
     _wait(C.library(disk, entry.stem))
     assert C.library(disk, entry.stem).exists()
+
+
+def test_the_background_compile_evicts_down_to_the_cap(disk, monkeypatch):
+    """The library is written after the entry: its compile evicts the least recently used
+    entries so that the cache stays under the cap with it."""
+    stale = disk / f"{'0' * 64}.casadi"
+    stale.write_bytes(b"x" * 50_000)
+    os.utime(stale, (time.time() - 100, time.time() - 100))
+    A.block_derivatives(_block())  # no cap in this process: the stale entry stays
+    (entry,) = (e for e in disk.glob("*.casadi") if e != stale)
+    _wait(C.library(disk, entry.stem))
+    assert stale.exists()
+    size = entry.stat().st_size + C.library(disk, entry.stem).stat().st_size
+    C.library(disk, entry.stem).unlink()
+    C._SCHEDULED.clear()
+    assert C.schedule(disk, entry.stem, cap=size + 1000)  # room for the entry and its library only
+    _wait(C.library(disk, entry.stem))
+    assert not stale.exists() and C.library(disk, entry.stem).exists() and entry.exists()
 
 
 @pytest.mark.slow  # compiles the RK blocks: about 5 s

@@ -9,13 +9,14 @@ import sys
 
 from biped.cli import batches, exitcodes, solving, tools
 from biped.cli.common import Parser, UsageError
+from gaits.cache import CacheSettingError
 from gaits.definitions import GaitError
 from models import ParameterError
 
 #: Each command's parser, added by a function next to the command, in the order of ``--help``.
 COMMANDS = (solving.add_gaits, solving.add_summary, solving.add_solve, solving.add_verify, solving.add_export,
             tools.add_replay, batches.add_compare, batches.add_sweep, batches.add_codesign, tools.add_plot,
-            tools.add_resample)
+            tools.add_resample, tools.add_cache)
 #: Optional dependencies: a command that needs a missing one exits 2 with one line.
 OPTIONAL = ("mujoco",)
 
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in DRAWING:
             select_backend()
         return args.func(args)
-    except (UsageError, ParameterError, GaitError, ConnectionError) as exc:
+    except (UsageError, ParameterError, GaitError, ConnectionError, CacheSettingError) as exc:
         print(f"biped: error: {exc}", file=sys.stderr)
         return exitcodes.BAD_INPUT
     except ImportError as exc:  # a missing optional dependency (biped.replay says which)

@@ -1,6 +1,7 @@
 """The commands that read one solved gait: ``plot`` (its figures), ``resample`` (a
 controller's references from it) and ``replay`` (walked in MuJoCo), each with the function
-that adds its parser.
+that adds its parser; and ``cache`` (what the disk cache of derivatives holds: the folder and
+cap of :mod:`gaits.cache`, the entries and eviction of :mod:`ocp.diskcache`).
 
 The figures are imported inside the commands that draw them (0.6 s of matplotlib and PIL,
 :mod:`biped.cli.batches`), and the replay inside ``replay``: mujoco is optional, and
@@ -15,9 +16,11 @@ from pathlib import Path
 from biped.cli import exitcodes
 from biped.cli.args import positive_float, step_count
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
+from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
 from gaits.trajectory import InputFileError, Trajectory
 from models import BipedModel
+from ocp.diskcache import clear, usage
 
 RESAMPLE_HELP = """\
 Writes DIR/NAME.csv, one row per sample at t = j/RATE < STEPS·T, columns:
@@ -137,3 +140,37 @@ def add_replay(sub) -> None:
     s.add_argument("--name", help="report file stem (default RESULT_replay)")
     s.add_argument("--gif", action="store_true", help="also draw the MuJoCo states as DIR/NAME.gif")
     s.set_defaults(func=cmd_replay)
+
+
+def megabytes(size: int | None) -> str:
+    """A size [bytes] in MB (10⁶ bytes), 'none' for no cap."""
+    return "none" if size is None else f"{size / 1e6:.1f} MB"
+
+
+def cmd_cache(args: argparse.Namespace) -> int:
+    """``info``: the folder, its size, entries and cap; ``clear``: remove every entry."""
+    try:
+        cap = cache_cap()
+    except CacheSettingError as exc:
+        raise UsageError(str(exc)) from None
+    folder = cache_directory()
+    if folder is None:
+        print(f"no disk cache ({CACHE_ENV} is off)")
+        return 0
+    if args.action == "clear":
+        removed = clear(folder)
+        print(f"  removed {len(removed)} entries from {folder}")
+    u = usage(folder)
+    print(f"folder:    {u.folder}{'' if u.folder.is_dir() else ' (not created yet)'}")
+    print(f"size:      {megabytes(u.size)}")
+    print(f"entries:   {u.entries} ({u.libraries} compiled)")
+    print(f"cap:       {megabytes(cap)} (set by {CAP_ENV}; least recently used entries are evicted past it)")
+    return 0
+
+
+def add_cache(sub) -> None:
+    s = sub.add_parser("cache", help="the disk cache of derivatives: its folder, size, entries and cap, "
+                       "or empty it")
+    s.add_argument("action", choices=("info", "clear"),
+                   help="info: show the folder, size, entries and cap; clear: remove every entry")
+    s.set_defaults(func=cmd_cache)
