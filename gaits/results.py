@@ -90,14 +90,15 @@ def ipopt_version() -> str:
 
 
 def write_outputs(sol: GaitSolution, out_dir: Path, name: str, extra: dict | None = None,
-                  command: Sequence[str] | None = None) -> dict[str, Path]:
-    """Write NAME.json and NAME.csv (NAME.failed.csv for a failed solve), atomically;
-    ``command`` goes to the JSON's provenance (:func:`summary`).
+                  command: Sequence[str] | None = None, failed: bool = False) -> dict[str, Path]:
+    """Write NAME.json and NAME.csv (NAME.failed.csv for a failed solve, or when ``failed``:
+    say, a point kept when the time budget ran out), atomically; ``command`` goes to the
+    JSON's provenance (:func:`summary`).
 
     A failure never overwrites an earlier good NAME.csv.
     """
     out_dir = Path(out_dir)
-    csv_path = out_dir / (f"{name}.csv" if sol.success else f"{name}.failed.csv")
+    csv_path = out_dir / (f"{name}.csv" if sol.success and not failed else f"{name}.failed.csv")
     json_path = out_dir / f"{name}.json"
     atomic_write_text(csv_path, csv_text(sol))
     data = summary(sol, extra, command)

@@ -159,6 +159,10 @@ class GaitSolver:
             self._solvers[skey] = self._problems[key].solver(options)
         return self._problems[key], self._solvers[skey]
 
+    def owns(self, problem: MultiPhaseProblem) -> bool:
+        """Whether ``problem`` is one of this solver's NLPs (not, say, its seed gait's)."""
+        return any(problem is mine for mine in self._problems.values())
+
     def solve_on(self, mesh: Mesh, speed: float, step: float, guess: Guess,
                  cost: str | None = None, ipopt: dict | None = None, robot: tuple = ()) -> GaitSolution:
         """One solve on ``mesh`` from ``guess`` (interpolated onto it), e.g. a refined mesh

@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
+from ocp import budget
 from ocp.assembly import Block, BlockNLP
 from ocp.ipopt import DEFAULT_IPOPT, interruptible
 from ocp.phase import Phase, Transition, call, check_static_names
@@ -134,6 +135,7 @@ class MultiPhaseProblem:
         if self._period_fn.n_in() != 1 + len(self.period_static):
             raise ValueError(f"period: must take p and the static vectors {list(period_static)}")
         self._check_static()
+        self._callbacks: list[budget.IterationCallback] = []
         self._build()
 
     def _durations(self) -> StaticVariable:
@@ -386,9 +388,14 @@ class MultiPhaseProblem:
 
     # ----------------------------------------------------------------- solve
     def solver(self, options: dict | None = None) -> ca.Function:
+        """An Ipopt solver of this NLP with ``options``; inside :func:`ocp.budget.monitored`
+        it counts its iterations and stops past the budget."""
         opts = dict(DEFAULT_IPOPT)
         opts.update(self._nlp.derivatives())
         opts.update(options or {})
+        if budget.active() is not None:  # kept alive with the problem: Ipopt calls it
+            self._callbacks.append(budget.IterationCallback(self.n_variables, self.n_constraints, self._nlp.n_p))
+            opts["iteration_callback"] = self._callbacks[-1]
         nlp = {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
         return ca.nlpsol("nlp", "ipopt", nlp, opts)
 
@@ -404,6 +411,9 @@ class MultiPhaseProblem:
         mult = guess.multipliers
         warm = dict(lam_x0=mult.lam_x, lam_g0=mult.lam_g) \
             if mult is not None and mult.mesh == self.mesh_signature else {}
+        monitor = budget.active()
+        if monitor is not None:
+            monitor.begin(f"{guess.label}, {sum(ph.intervals for ph in self.phases)} intervals")
         t0 = time.perf_counter()
         with interruptible():
             sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm)
@@ -413,6 +423,8 @@ class MultiPhaseProblem:
                            elapsed, guess.label)
         res.multipliers = Multipliers(np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel(),
                                       self.mesh_signature)
+        if monitor is not None:
+            monitor.record(self, res)  # raises BudgetExceeded when the budget stopped it
         return res
 
     @property

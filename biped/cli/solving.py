@@ -14,6 +14,7 @@ from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
+from gaits.budget import best_so_far, budget_report
 from gaits.results import guess_from_csv, write_outputs
 from gaits.builder import GaitBuilder
 from gaits.definitions import COSTS, GAITS
@@ -27,6 +28,7 @@ from models import KNEES, BipedModel, ParameterError
 from models.kinematics import other_side
 from models.mjcf import mjcf_xml
 from fileio import atomic_write_text
+from ocp.budget import BudgetExceeded, describe, monitored
 from ocp.transcription import TRANSCRIPTIONS
 
 
@@ -81,7 +83,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     solver = design_solver(args.knee, params, design, gait, args.cost, args.method, intervals)
     name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
     # a design's solutions are on the optimal robot and step: verified and refined as any
-    done = solve_verified(solver, args.speed, step, warm, mode=args.refine, refine_tol=args.refine_tol)
+    progress = ProgressLine(args.max_time)
+    with monitored(args.max_time, report=progress):
+        try:
+            done = solve_verified(solver, args.speed, step, warm, mode=args.refine, refine_tol=args.refine_tol)
+        except BudgetExceeded as exc:
+            progress.close()
+            return out_of_time(args, best_so_far(solver, exc, args.speed, step, args.cost), exc, out, name,
+                               time.perf_counter() - t_start)
+    progress.close()
     if len(done.history) > 1:
         print_history(done)
     extra = done.json()  # a failed solve is not verified
@@ -92,6 +102,47 @@ def cmd_solve(args: argparse.Namespace) -> int:
     print_solve(args, done, extra)
     print(f"  wrote {paths['csv']} and {paths['json']}")
     return solve_code(done, extra)
+
+
+class ProgressLine:
+    """The running attempt and its Ipopt iteration, rewritten in place on a terminal's
+    stderr (nothing when stderr is not a terminal), erased when the solve ends."""
+
+    def __init__(self, max_time: float | None, stream=None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.on, self.width = self.stream.isatty(), 0
+        self.budget = "" if max_time is None else f" of {max_time:g}"
+
+    def line(self, attempt: str, iteration: int, seconds: float) -> str:
+        return f"  {seconds:.1f}{self.budget} s  {attempt}: iteration {iteration}"
+
+    def __call__(self, attempt: str, iteration: int, seconds: float) -> None:
+        if self.on:
+            text = self.line(attempt, iteration, seconds)
+            self.stream.write("\r" + text.ljust(self.width))
+            self.stream.flush()
+            self.width = len(text)
+
+    def close(self) -> None:
+        if self.on and self.width:
+            self.stream.write("\r" + " " * self.width + "\r")
+            self.stream.flush()
+            self.width = 0
+
+
+def out_of_time(args: argparse.Namespace, sol, exc: BudgetExceeded, out: Path, name: str, seconds: float) -> int:
+    """``--max-time`` ran out: write the best point so far as NAME.failed.csv (and NAME.json),
+    say so in one line, exit 1."""
+    where = "no point of this gait yet (nothing written)"
+    if sol is not None:
+        extra = {"verified": False, "budget_exceeded": budget_report(exc, sol), "wall_time": seconds}
+        paths = write_outputs(sol, out, name, extra=extra, command=args.command_line, failed=True)
+        r = sol.result
+        where = (f"the best point so far ({r.label}, {sum(r.intervals)} intervals, {r.status}, "
+                 f"cost {r.cost:.6g}) is in {paths['csv']}")
+    print(f"biped: --max-time {args.max_time:g} s ran out {describe(exc.monitor, exc.result)}; {where}",
+          file=sys.stderr)
+    return exitcodes.SOLVE_FAILED
 
 
 def print_solve(args: argparse.Namespace, done: Verified, extra: dict) -> None:
@@ -158,6 +209,9 @@ def add_solve(sub) -> None:
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")
+    s.add_argument("--max-time", type=positive_float("--max-time"), metavar="S",
+                   help="wall-time budget of the solve, refinement included [s] (default none): past it, "
+                        "exit 1 with the best point so far in NAME.failed.csv")
     s.add_argument("--out", default="results", help="output folder")
     s.add_argument("--name", help="output file stem (default KNEE_GAIT_vSPEED)")
     s.set_defaults(func=cmd_solve)
