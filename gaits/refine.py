@@ -37,14 +37,15 @@ from gaits.solve import MAX_INTERVALS, NEAR_START, GaitSolver
 from ocp.mesh import mesh_size, result_mesh, split_mesh
 from gaits.verify import THRESHOLDS, Report, verify_solution
 from ocp.problem import Guess
+from ocp.transcription import TRANSCRIPTIONS
 
 MODES = ("auto", "uniform", "none")
 MAX_ROUNDS = 4
-#: The local error of an interval of width h shrinks as h**ORDER (Hermite–Simpson: a
-#: fourth-order method, local error O(h⁵); trapezoidal O(h³)); an interval is split into
-#: the fewest pieces that bring its error below the threshold by that estimate, at least
-#: 2 and at most MAX_PIECES.
-ORDER = {"hermite-simpson": 5, "trapezoidal": 3}
+#: The local error of an interval of width h shrinks as h**ORDER, the method's order plus
+#: one (Hermite–Simpson: a fourth-order method, local error O(h⁵); trapezoidal O(h³);
+#: Radau with s points O(h^2s)); an interval is split into the fewest pieces that bring its
+#: error below the threshold by that estimate, at least 2 and at most MAX_PIECES.
+ORDER = {name: cls().order + 1 for name, cls in TRANSCRIPTIONS.items()}
 MAX_PIECES = 4
 
 

@@ -148,7 +148,7 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
     residual between its points; returns the configurations between the points
     (X, contacts, t) on the transcription's interpolant, two per interval, and the local
     error of each interval [rad or m]."""
-    ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
+    ni, taus, cols = scheme.n_inner, scheme.control_tau, list(scheme.control_points)  # Γ's, ÿ's points
     contacts = _contacts(tr, rows[0])
     sim, fwd = ver.interval_simulator(contacts, taus), ver.accelerations(contacts)
     coords, state_map = list(coordinate_map[0]), coordinate_map[1]
@@ -157,7 +157,7 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
     x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
     for a, b in zip(nodes[:-1], nodes[1:]):
         h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
-        pu = np.r_[U.ravel(order="F"), h]
+        pu = np.r_[U[:, cols].ravel(order="F"), h]
         xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
         errors.append(np.abs(xf[POSITION] - tr.X[b]).max())
         figures["local_error"] = max(figures["local_error"], errors[-1])
@@ -173,8 +173,8 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
             w = lagrange_weights(taus, s)
             ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
                                            list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
-            Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
-            ddX_model = np.array(fwd(Xs, dXs, U @ w)[0]).ravel()
+            Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A[cols].T @ w))
+            ddX_model = np.array(fwd(Xs, dXs, U[:, cols] @ w)[0]).ravel()
             residual = np.abs(np.array(model.D(Xs)) @ (ddX_interp - ddX_model)).max()
             figures["midpoint_residual"] = max(figures["midpoint_residual"], residual)
             between.append((Xs, contact, tr.t[a] + s * h))

@@ -191,7 +191,7 @@ class MultiPhaseProblem:
         prm = ca.SX.sym("p", self.n_params)
         sizes = {v.name: v.size for v in self.static}
         th = [ca.SX.sym(name, sizes[name]) for name in ph.static]
-        st = tr.inner_states(h, *p0[:3], *p1[:3])
+        st = tr.inner_states(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
         times = [s0] + [s0 + t * ws for t in tr.inner_tau]
         p1 = p1 + [prm]
@@ -203,6 +203,8 @@ class MultiPhaseProblem:
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
                     rows.add(c(pt, times[k], tau, th), *c.bounds())
+        for d in tr.start_rows(p0[3], [inner[1][:, j] for j in range(ni)], p1[3]):
+            rows.add(d, 0.0, 0.0)  # held at the phase's first node only (_interval_block)
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
                 rows.add(c(pts[0], s0, tau, th), *c.bounds())
@@ -246,6 +248,8 @@ class MultiPhaseProblem:
         if n_as:  # the first interval's node 0 is the phase start: free these rows
             r0 = lbg.shape[0] - n_as
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
+        r0, n_st = lbg.shape[0] - n_as - self.tr.start_conditions * ph.nu, self.tr.start_conditions * ph.nu
+        lbg[r0:r0 + n_st, 1:], ubg[r0:r0 + n_st, 1:] = -np.inf, np.inf  # the start rows: first interval only
         data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
         z, index = _drop_unused(z, index, droppable, [g, cost, terms])
         block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
@@ -443,7 +447,7 @@ class MultiPhaseProblem:
         N, h, edges, s_inner = ph.intervals, T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
         y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
         y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
-        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
+        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1, [inner["a"][:, j::ni] for j in range(ni)])
         cols = {kind: [] for kind in KINDS}
         s, is_node = [], []
         for kk in range(N + 1):
