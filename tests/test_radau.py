@@ -119,3 +119,21 @@ def test_the_solution_and_its_interpolant_follow_the_exact_optimum(name):
 
 def test_every_transcription_is_listed():
     assert set(RADAU) <= set(TRANSCRIPTIONS)
+
+
+@pytest.mark.slow  # four biped solves: about 10 s
+def test_the_biped_verification_converges_at_the_radau_order(models):
+    """CK ss on 12 and 24 intervals: the re-simulation (CVODES on the scheme's own torque
+    polynomial through its Radau points) shrinks by far more than Hermite–Simpson's h⁵
+    would, and stays below Hermite–Simpson's on the same mesh."""
+    from gaits.definitions import get_gait
+    from gaits.solve import GaitSolver
+    from gaits.verify import verify_solution
+    err = {}
+    for method in ("radau3", "hermite-simpson"):
+        for n in (12, 24):
+            sol = GaitSolver(models["CK"], get_gait("ss"), method=method, intervals=n).solve(0.75, 0.5)
+            assert sol.success, (method, n, sol.result.status)
+            err[method, n] = verify_solution(sol, closed_loop=False).figures["local_error"]
+    assert err["radau3", 24] < err["radau3", 12] / 2**5, err  # local error O(h⁶)
+    assert err["radau3", 24] < err["hermite-simpson", 24] / 4, err
