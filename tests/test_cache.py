@@ -22,6 +22,7 @@ def disk(tmp_path, monkeypatch):
     monkeypatch.setattr(A, "_CACHE", {})
     monkeypatch.setitem(A._DISK, "dir", tmp_path)
     monkeypatch.setitem(A._DISK, "salt", "test")
+    monkeypatch.setitem(A._DISK, "cap", None)  # no cap unless a test sets one
     builds, build = [], A._build
 
     def counting(fn):

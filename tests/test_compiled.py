@@ -23,7 +23,7 @@ def disk(tmp_path, monkeypatch):
     monkeypatch.setattr(C, "_SCHEDULED", set())
     monkeypatch.setattr(C, "DEFER_IN_MAIN", False)  # compiles start at once (as in a worker)
     monkeypatch.setattr(A, "_CACHE", {})
-    for key, value in (("dir", tmp_path), ("salt", "test"), ("compile", True)):
+    for key, value in (("dir", tmp_path), ("salt", "test"), ("compile", True), ("cap", None)):
         monkeypatch.setitem(A._DISK, key, value)
     return tmp_path
 
