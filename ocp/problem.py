@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
+from ocp import budget
 from ocp.assembly import Block, BlockNLP
 from ocp.ipopt import DEFAULT_IPOPT, interruptible
 from ocp.names import function_name
@@ -135,6 +136,7 @@ class MultiPhaseProblem:
         if self._period_fn.n_in() != 1 + len(self.period_static):
             raise ValueError(f"period: must take p and the static vectors {list(period_static)}")
         self._check_static()
+        self._callbacks: list[budget.IterationCallback] = []
         self._build()
 
     def _durations(self) -> StaticVariable:
@@ -190,7 +192,7 @@ class MultiPhaseProblem:
         prm = ca.SX.sym("p", self.n_params)
         sizes = {v.name: v.size for v in self.static}
         th = [ca.SX.sym(name, sizes[name]) for name in ph.static]
-        st = tr.inner_states(h, *p0[:3], *p1[:3])
+        st = tr.inner_states(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
         times = [s0] + [s0 + t * ws for t in tr.inner_tau]
         p1 = p1 + [prm]
@@ -202,6 +204,8 @@ class MultiPhaseProblem:
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
                     rows.add(c(pt, times[k], tau, th), *c.bounds())
+        for d in tr.start_rows(p0[3], [inner[1][:, j] for j in range(ni)], p1[3]):
+            rows.add(d, 0.0, 0.0)  # held at the phase's first node only (_interval_block)
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
                 rows.add(c(pts[0], s0, tau, th), *c.bounds())
@@ -245,6 +249,8 @@ class MultiPhaseProblem:
         if n_as:  # the first interval's node 0 is the phase start: free these rows
             r0 = lbg.shape[0] - n_as
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
+        r0, n_st = lbg.shape[0] - n_as - self.tr.start_conditions * ph.nu, self.tr.start_conditions * ph.nu
+        lbg[r0:r0 + n_st, 1:], ubg[r0:r0 + n_st, 1:] = -np.inf, np.inf  # the start rows: first interval only
         data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
         z, index = _drop_unused(z, index, droppable, [g, cost, terms])
         block = Block(ca.Function(f"intervals_{function_name(ph.name)}", [z, w, p], [g, cost]), index, data, lbg, ubg)
@@ -387,9 +393,14 @@ class MultiPhaseProblem:
 
     # ----------------------------------------------------------------- solve
     def solver(self, options: dict | None = None) -> ca.Function:
+        """An Ipopt solver of this NLP with ``options``; inside :func:`ocp.budget.monitored`
+        it counts its iterations and stops past the budget."""
         opts = dict(DEFAULT_IPOPT)
         opts.update(self._nlp.derivatives())
         opts.update(options or {})
+        if budget.active() is not None:  # kept alive with the problem: Ipopt calls it
+            self._callbacks.append(budget.IterationCallback(self.n_variables, self.n_constraints, self._nlp.n_p))
+            opts["iteration_callback"] = self._callbacks[-1]
         nlp = {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
         return ca.nlpsol("nlp", "ipopt", nlp, opts)
 
@@ -405,6 +416,9 @@ class MultiPhaseProblem:
         mult = guess.multipliers
         warm = dict(lam_x0=mult.lam_x, lam_g0=mult.lam_g) \
             if mult is not None and mult.mesh == self.mesh_signature else {}
+        monitor = budget.active()
+        if monitor is not None:
+            monitor.begin(f"{guess.label}, {sum(ph.intervals for ph in self.phases)} intervals")
         t0 = time.perf_counter()
         with interruptible():
             sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm)
@@ -414,6 +428,8 @@ class MultiPhaseProblem:
                            elapsed, guess.label)
         res.multipliers = Multipliers(np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel(),
                                       self.mesh_signature)
+        if monitor is not None:
+            monitor.record(self, res)  # raises BudgetExceeded when the budget stopped it
         return res
 
     @property
@@ -432,7 +448,7 @@ class MultiPhaseProblem:
         N, h, edges, s_inner = ph.intervals, T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
         y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
         y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
-        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
+        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1, [inner["a"][:, j::ni] for j in range(ni)])
         cols = {kind: [] for kind in KINDS}
         s, is_node = [], []
         for kk in range(N + 1):
