@@ -119,15 +119,28 @@ class ContactSet:
         return f"L {self.L}, R {self.R}"
 
 
+#: Index k of each foot's footprint in the step's frame (the right foot lands on k = +1).
+FOOTPRINT = {"L": 0, "R": -1}
+
+
 def footprint(side: str, step: float) -> float:
-    """x [m] of a foot's footprint in the step's frame: 0 for the left, −d for the right."""
-    return 0.0 if side == "L" else -step
+    """x [m] of a foot's footprint in the step's frame on level ground: 0 for the left, −d
+    for the right (:data:`FOOTPRINT`; :meth:`gaits.ground.Ground.footprint` on others)."""
+    return FOOTPRINT[side] * step
 
 
-def anchor(params, side: str, mode: str, x0: float) -> tuple[float, float]:
-    """Where the contact point of a foot in ``mode`` lies, its footprint at x₀ [m]."""
-    return {"flat": (x0, params.hp), "heel": (x0 - params.lp, 0.0),
-            "toe": (x0 + params.Lp - params.lp, 0.0)}[mode]
+def anchor(params, side: str, mode: str, x0: float, z0: float = 0.0, angle: float = 0.0) -> tuple:
+    """Where the contact point of a foot in ``mode`` lies, its footprint at (x₀, z₀) [m] on
+    ground inclined by ``angle`` α [rad] (tangent t = (cos α, sin α), normal n = (−sin α,
+    cos α)): the ankle at footprint + hp·n (flat), the heel at footprint − lp·t, the toe at
+    footprint + (Lp − lp)·t.  Level ground (α = 0, z₀ = 0) gives the module's anchors."""
+    if not angle:
+        return {"flat": (x0, z0 + params.hp), "heel": (x0 - params.lp, z0),
+                "toe": (x0 + params.Lp - params.lp, z0)}[mode]
+    c, s = np.cos(angle), np.sin(angle)
+    along = {"flat": 0.0, "heel": -params.lp, "toe": params.Lp - params.lp}[mode]
+    up = params.hp if mode == "flat" else 0.0
+    return (x0 + along * c - up * s, z0 + along * s + up * c)
 
 
 #: Continuous changes of one foot: nothing touches down (points may leave, at zero speed).

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from gaits.contacts import ContactError, ContactSet, Impact, classify
+from gaits.ground import LEVEL, Ground
 from models.params import FRICTION_COEFFICIENT
 
 COSTS = ("torque", "energy", "joint-torque")
@@ -188,6 +189,8 @@ class Gait:
     #: a built-in gait whose optimum seeds this one (homotopy) instead of the kinematic
     #: starts: its rows are cut into this gait's phases (:func:`gaits.guess.guess_from_rows`)
     seed: str | None = None
+    #: the ground the step walks on (:mod:`gaits.ground`): level by default
+    ground: Ground = LEVEL
 
     def __post_init__(self) -> None:
         if len(self.transitions) != len(self.phases):
@@ -236,7 +239,8 @@ class Gait:
         return {"name": self.name, "description": self.description,
                 "phases": [dataclasses.asdict(p) for p in self.phases],
                 "transitions": [dataclasses.asdict(t) for t in self.transitions],
-                "constraints": self.constraints.as_dict(), "seed": self.seed}
+                "constraints": self.constraints.as_dict(), "seed": self.seed,
+                "terrain": self.ground.as_dict()}
 
     def swing_phases(self, index: int, side: str = "R") -> tuple[int, ...]:
         """Indices of the phases of the swing of foot ``side`` that phase ``index`` is in:
@@ -309,6 +313,11 @@ def with_constraints(gait: Gait, **settings) -> Gait:
     """``gait`` with some :class:`Constraints` fields changed (validated)."""
     return dataclasses.replace(gait, constraints=Constraints.from_dict({**gait.constraints.as_dict(),
                                                                         **settings}))
+
+
+def with_ground(gait: Gait, ground: Ground) -> Gait:
+    """``gait`` walked on ``ground`` (a slope or stairs)."""
+    return dataclasses.replace(gait, ground=ground)
 
 
 def get_gait(name: str) -> Gait:

@@ -19,6 +19,9 @@ Schema (every length a fraction of the step time, every key checked by name)::
     clearance = 0.015
     seed = "ss"                            # optional, before the tables: a built-in gait whose
                                            # optimum seeds this one instead of the kinematic starts
+    [terrain]                              # optional (gaits.ground): level by default
+    slope = 5.0                            # [deg], uphill positive; or
+    stair = 0.10                           # [m] rise per footprint, negative down
 
 The left foot is the stance foot of the first phase, its footprint at the origin; the step
 length d is the distance between consecutive footprints.  What touches down and what
@@ -31,13 +34,14 @@ import sys
 from pathlib import Path
 
 from gaits.definitions import GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec, with_constraints
+from gaits.ground import GroundError, ground_from_dict
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-TOP = {"name", "description", "phases", "transitions", "constraints", "seed"}
+TOP = {"name", "description", "phases", "transitions", "constraints", "seed", "terrain"}
 
 
 def _fields(cls) -> set[str]:
@@ -94,7 +98,12 @@ def gait_from_dict(data: dict, source: str = "gait") -> Gait:
     seed = data.get("seed")
     if seed is not None and seed not in GAITS:
         raise GaitError(f"{source}: seed: must be one of {', '.join(GAITS)}, got {seed!r}")
-    return Gait(str(data["name"]), str(data.get("description", "")), phases, transitions, constraints, seed)
+    try:
+        ground = ground_from_dict(data.get("terrain", {}))
+    except GroundError as exc:
+        raise GaitError(f"{source}: terrain: {exc}") from None
+    return Gait(str(data["name"]), str(data.get("description", "")), phases, transitions, constraints, seed,
+                ground)
 
 
 def load_gait(path: str | Path) -> Gait:
