@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from gaits.charts import Chart, make_chart
-from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
+from gaits.contacts import FOOT, SIDES, ContactSet, Impact, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
@@ -167,7 +167,7 @@ class GaitBuilder:
         """The chart of a phase's contact set (built once per contact set)."""
         cs = spec.contacts
         if cs not in self._charts:
-            self._charts[cs] = make_chart(self.m, cs, [self.prm, *self.theta], self.step)
+            self._charts[cs] = make_chart(self.m, cs, [self.prm, *self.theta], self.step, self.gait.ground)
         return self._charts[cs]
 
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
@@ -214,7 +214,7 @@ class GaitBuilder:
         """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M);
         unilateral and friction only on a heel or toe force F = (Fx, Fz)."""
         c, p = self.gait.constraints, self.model.params
-        Fx, Fz = F[0], F[1]
+        Fx, Fz = self.gait.ground.frame(F)  # along and across the ground
         out = []
         if c.unilateral:
             out.append(Constraint(f"{name}_normal", ca.Function(f"{name}_normal", args, [Fz]), 0.0))
@@ -275,10 +275,10 @@ class GaitBuilder:
         return ca.sum1(terms), terms
 
     def _vertical_rates(self, points: tuple[str, ...]) -> ca.Function:
-        """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
-        velocities [m/s]."""
+        """X → the rows n·∂p/∂X of the named points, so that rows·Ẋ are their velocities
+        [m/s] along the ground's normal n (vertical on level ground and stairs)."""
         Xs = ca.SX.sym("Xs", self.model.nq)
-        rows = [ca.jacobian(self.m.point(n)(Xs)[1], Xs) for n in points]
+        rows = [ca.jacobian(self.gait.ground.across(self.m.point(n)(Xs)), Xs) for n in points]
         return ca.Function("vertical_rates", [Xs, self.prm, *self.theta], [ca.vertcat(*rows)])
 
     def _swing_clearance(self, spec: PhaseSpec, side: str, args: list, heights: ca.SX) -> Constraint:
@@ -306,7 +306,8 @@ class GaitBuilder:
             if F.numel():
                 generalized += m.contact_jacobian(side, mode)(X).T @ F
                 cons += self._wrench_constraints(f"F_{side}", F, args)
-            heights = ca.vertcat(*[m.point(f"{n}_{side}")(X)[1] for n in cs.off_ground(side)])
+            heights = self.gait.ground.heights(self.model.params, self.step, m.point(f"heel_{side}")(X),
+                                               m.point(f"toe_{side}")(X), cs.off_ground(side))
             if c.ground and heights.numel():
                 cons.append(Constraint(f"ground_{side}", ca.Function(f"ground_{side}", args, [heights]), 0.0))
             if mode == "none" and c.clearance is not None:  # h ≥ h_min(σ) over the whole swing
@@ -397,14 +398,15 @@ class GaitBuilder:
     def _touchdown(self, imp: Impact, Xm: ca.SX) -> ca.SX:
         """What becomes fixed at the impact, at X⁻: a new contact at its anchor (the right
         foot's at the front footprint, +d, with its angle 0 if flat), or the foot angle of a
-        heel or toe stance that comes down flat."""
+        heel or toe stance that comes down flat; on a slope, angle 0 is the ground's α."""
+        ground = self.gait.ground
+        tilt = Xm[FOOT[imp.side]] - ground.angle
         if not imp.new_contact:
-            return Xm[FOOT[imp.side]]
+            return tilt
         m, p = self.m, self.model.params
-        x0 = self.step if imp.closing else 0.0
-        target = ca.vertcat(*anchor(p, imp.side, imp.mode, x0))
+        target = ca.vertcat(*ground.anchor(p, imp.side, imp.mode, 1 if imp.closing else 0, self.step))
         res = m.contact_point(imp.side, imp.mode)(Xm) - target
-        return ca.vertcat(res, Xm[FOOT[imp.side]]) if imp.mode == "flat" else res
+        return ca.vertcat(res, tilt) if imp.mode == "flat" else res
 
     def _impact(self, name: str, imp: Impact, ca_: Chart, cb: Chart) -> Transition:
         """D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Σ_{contacts after} Acᵀ·Λ, with Ẋ⁺ = [P·]Ẋ_b(y⁺, ẏ⁺) (P, the

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from gaits.contacts import SIDES, ContactSet, anchor, footprint
+from gaits.contacts import FOOT, FOOTPRINT, SIDES, ContactSet
+from gaits.ground import LEVEL, Ground
 from models import BipedModel
 from models.kinematics import closed_chain_thighs, leg_offset
 
@@ -61,9 +62,14 @@ class Chart:
         return len(self.coords)
 
 
-def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX) -> ca.SX:
-    """X(y) [rad, m] of a contact set, for the step length ``step`` [m] (see the module)."""
+def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX,
+                  ground: Ground = LEVEL) -> ca.SX:
+    """X(y) [rad, m] of a contact set, for the step length ``step`` [m] on ``ground`` (see
+    the module; a flat foot lies at the ground's angle α)."""
     p, q = model.params, [ca.SX(0)] * 7
+    for side in contacts.grounded:
+        if contacts.mode(side) == "flat":
+            q[FOOT[side]] = ca.SX(ground.angle)
     for k, i in enumerate(contacts.coordinates):
         q[i] = y[k]
 
@@ -71,7 +77,7 @@ def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX
         return ca.vertcat(*q, 0, 0)
 
     def anchored(side: str) -> ca.SX:
-        return ca.vertcat(*anchor(p, side, contacts.mode(side), footprint(side, step)))
+        return ca.vertcat(*ground.anchor(p, side, contacts.mode(side), FOOTPRINT[side], step))
 
     if not contacts.double:
         (side,) = contacts.grounded
@@ -86,14 +92,15 @@ def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX
     return ca.vertcat(*q, ankles["L"] - leg_offset(p, model.knee, q[2], q[1]))
 
 
-def make_chart(model: BipedModel, contacts: ContactSet, inputs: list, step: ca.SX) -> Chart:
+def make_chart(model: BipedModel, contacts: ContactSet, inputs: list, step: ca.SX,
+               ground: Ground = LEVEL) -> Chart:
     """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``inputs`` are the
     symbols [p, θ…] after (y, v, a) of the state map, ``step`` the step length as an
     expression of them.  ``model`` has numeric parameters, or is a
     :class:`gaits.design.BoundModel` whose symbols are among ``inputs``."""
     n = len(contacts.coordinates)
     y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
-    X = configuration(model, contacts, step, y)
+    X = configuration(model, contacts, step, y, ground)
     J = ca.jacobian(X, y)
     dX = J @ v
     ddX = J @ a + ca.jtimes(dX, y, v)
