@@ -8,21 +8,26 @@ impulses from the model's impact map applied to the pre-impact row.
 
 Margins [unit]
 --------------
-normal [N]        Fz of every foot on the ground
-friction [N]      μ·Fz − |Fx|
-cop [N·m]         (x_c − x_heel)·Fz and (x_toe − x_c)·Fz, x_c the point of the ground where
-                  the moment of the contact wrench vanishes
-ground [m]        height of every heel and toe not on the ground, at the rows and between
+normal [N]        F_n of every foot on the ground, F_n = n·F across the ground (n the
+                  terrain's normal, :class:`models.terrain.Terrain`; Fz on level ground)
+friction [N]      μ·F_n − |F_t|, F_t = t·F along the ground
+cop [N·m]         the contact wrench's moment about the heel, and minus it about the toe:
+                  (ξ_c − ξ_heel)·F_n and (ξ_toe − ξ_c)·F_n, ξ_c the point of the sole where
+                  the moment vanishes
+ground [m]        height of every heel and toe not on the ground above the terrain under it,
+                  along the normal, (z − z(x))·cos α, at the rows and between
 clearance [m]     h − h_min(σ) of the swing heel and toe, σ the fraction of the swing's
-                  duration (:meth:`Constraints.required_clearance`)
+                  duration (:meth:`Constraints.required_clearance`), and of the swing sole
+                  above each stair nosing it spans (the sole's height at the nosing's x
+                  minus the nosing's)
 between_*         the geometric margins on the transcription's interpolant between rows
 knee [rad]        knee flexion θ2, θ5
 ankle_range [rad] range − |θ1|, range − |θ6|
 joint_range [rad] range − |θi|
 torque [N·m]      bound − |Γi|
 reach [m²]        (REACH·2·l2)² − |w|², w the knee-to-knee vector of a closed double support
-touchdown [m/s]   −ż of each landing point just before an impact
-liftoff [m/s]     ż of each point of a foot that leaves at an impact, just after it
+touchdown [m/s]   −n·ṗ of each landing point just before an impact (−ż on level ground)
+liftoff [m/s]     n·ṗ of each point of a foot that leaves at an impact, just after it
 impulse_*         normal, friction and CoP of the impact impulses [N·s, N·m·s]
 """
 from __future__ import annotations
@@ -32,19 +37,21 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from gaits.contacts import FOOT, SIDES, ContactSet, anchor, other
+from gaits.contacts import FOOT, SIDES, ContactSet, other
 from gaits.definitions import Constraints, Gait
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap
+from models.terrain import Terrain
 
 if TYPE_CHECKING:
     from gaits.trajectory import Trajectory
 
 
-def vertical_rate(model: BipedModel, side: str, point: str, X: np.ndarray, dX: np.ndarray) -> float:
-    """Vertical velocity [m/s] of the heel or toe of foot ``side`` at (X, Ẋ): the z row of
-    its contact Jacobian times Ẋ."""
-    return float((np.array(model.contact_jacobian(side, point)(X)) @ dX)[1])
+def vertical_rate(model: BipedModel, side: str, point: str, X: np.ndarray, dX: np.ndarray,
+                  normal: tuple[float, float] = (0.0, 1.0)) -> float:
+    """Velocity [m/s] of the heel or toe of foot ``side`` at (X, Ẋ) along ``normal`` (the
+    ground's; vertical by default): n·(Jc·Ẋ), Jc its contact Jacobian."""
+    return float(np.dot(normal, (np.array(model.contact_jacobian(side, point)(X)) @ dX)[:2]))
 
 
 def points(model: BipedModel, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -53,36 +60,64 @@ def points(model: BipedModel, X: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: np.ndarray,
-                   F: np.ndarray) -> dict[str, float]:
-    """Normal, friction and (flat foot) CoP margins of a contact force or impulse F.
+                   F: np.ndarray, terrain: Terrain = Terrain()) -> dict[str, float]:
+    """Normal, friction and (flat foot) CoP margins of a contact force or impulse F, in the
+    frame of ``terrain`` under the foot's contact point: n its normal, t = (n_z, −n_x).
 
-    For a flat foot F = (Fx, Fz, M) acts at the ankle a, M about it; the moment about a
-    ground point (x_c, 0) is M + (a_x − x_c)·Fz − a_z·Fx, which vanishes at
-    x_c = a_x + (M − a_z·Fx)/Fz; the margins are (x_c − x_heel)·Fz and (x_toe − x_c)·Fz.
+    For a flat foot F = (Fx, Fz, M) acts at the ankle a, M about it; its moment about a
+    point r is M_r = M + (a − r) × F, (u × F = u_x·Fz − u_z·Fx).  Along the sole,
+    r = heel + ξ·t, M_r = M_heel − ξ·F_n, so the CoP ξ_c = M_heel/F_n and the margins are
+    ξ_c·F_n = M_heel and (ξ_toe − ξ_c)·F_n = −M_toe (on level ground, (x_c − x_heel)·Fz
+    and (x_toe − x_c)·Fz).
     """
-    Fx, Fz = float(F[0]), float(F[1])
-    out, pts = {}, points(model, X)
+    pts = points(model, X)
+    where = pts[f"ankle_{side}"] if mode == "flat" else pts[f"{mode}_{side}"]
+    n = np.array(terrain.normal(float(where[0])))
+    Ft, Fn = float(np.dot((n[1], -n[0]), F[:2])), float(np.dot(n, F[:2]))
+    out = {}
     if c.unilateral:
-        out["normal"] = Fz
+        out["normal"] = Fn
     if c.friction:
-        out["friction"] = c.mu * Fz - abs(Fx)
+        out["friction"] = c.mu * Fn - abs(Ft)
     if c.cop and mode == "flat":
         a = pts[f"ankle_{side}"]
-        moment = float(F[2]) - a[1] * Fx  # (x_c − a_x)·Fz
-        heel, toe = pts[f"heel_{side}"][0], pts[f"toe_{side}"][0]
-        out["cop"] = min((a[0] - heel) * Fz + moment, (toe - a[0]) * Fz - moment)
+
+        def moment(r: np.ndarray) -> float:
+            u = a - r
+            return float(F[2]) + u[0] * float(F[1]) - u[1] * float(F[0])
+        out["cop"] = min(moment(pts[f"heel_{side}"]), -moment(pts[f"toe_{side}"]))
+    return out
+
+
+def terrain_height(terrain: Terrain, point: np.ndarray) -> float:
+    """Distance [m] of a point above the terrain under it, along the tread's normal:
+    (z − z(x))·cos α."""
+    return (float(point[1]) - terrain.height(float(point[0]))) * np.cos(terrain.slope)
+
+
+def nosing_heights(terrain: Terrain, heel: np.ndarray, toe: np.ndarray) -> list[float]:
+    """Height [m] of a sole above each stair nosing (x_i, z_i) that it spans: the segment
+    heel–toe's height at x_i, z_heel + (z_toe − z_heel)·(x_i − x_heel)/(x_toe − x_heel),
+    minus z_i (none when no nosing lies between the heel's and the toe's x)."""
+    lo, hi = sorted((float(heel[0]), float(toe[0])))
+    out = []
+    for x, z in terrain.nosings():
+        if lo <= x <= hi and hi > lo:
+            out.append(float(heel[1] + (toe[1] - heel[1]) * (x - heel[0]) / (toe[0] - heel[0])) - z)
     return out
 
 
 def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact: dict[str, str],
-                      swing_fraction: dict[str, float]) -> dict[str, float]:
+                      swing_fraction: dict[str, float], terrain: Terrain = Terrain()) -> dict[str, float]:
     """Margins of the constraints on one configuration X with contacts {side: mode}; a foot
-    in the air is at ``swing_fraction[side]`` of its swing."""
+    in the air is at ``swing_fraction[side]`` of its swing; heights are above ``terrain``."""
     out: dict[str, float] = {}
     pts, cs = points(model, X), ContactSet(contact["L"], contact["R"])
     for side in SIDES:
         mode = contact[side]
-        heights = [pts[f"{n}_{side}"][1] for n in cs.off_ground(side)]
+        heights = [terrain_height(terrain, pts[f"{n}_{side}"]) for n in cs.off_ground(side)]
+        if mode == "none":  # a swinging sole over a nosing
+            heights += nosing_heights(terrain, pts[f"heel_{side}"], pts[f"toe_{side}"])
         if c.ground and heights:
             out["ground"] = min(heights)
         if mode == "none" and c.clearance is not None:
@@ -131,28 +166,36 @@ def swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
     return out
 
 
+def step_terrain(model: BipedModel, gait: Gait, step: float) -> Terrain:
+    """The terrain of a step of length ``step`` [m] of ``gait`` (its :class:`Ground`'s)."""
+    return gait.ground.terrain(model.params, step)
+
+
 def point_margins(model: BipedModel, gait: Gait, tr: Trajectory,
-                  between: list[tuple[np.ndarray, dict[str, str], float]]) -> list[dict[str, float]]:
+                  between: list[tuple[np.ndarray, dict[str, str], float]],
+                  step: float | None = None) -> list[dict[str, float]]:
     """The geometric margins at each configuration ``between`` the rows of ``tr`` ((X,
-    contacts, t) triples on the interpolant), a swinging foot placed in its swing by t."""
+    contacts, t) triples on the interpolant), a swinging foot placed in its swing by t, on
+    the terrain of a step of length ``step`` [m] (default the rows')."""
+    terrain = step_terrain(model, gait, tr.step if step is None else step)
     windows = {side: swing_windows(tr, side) for side in SIDES}
-    return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t))
+    return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t), terrain)
             for X, contact, t in between]
 
 
 def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
-                between: list[dict[str, float]] = ()) -> dict[str, float]:
+                between: list[dict[str, float]] = (), step: float | None = None) -> dict[str, float]:
     """Worst margin of each imposed path constraint over the rows of ``tr``, and of the
     geometric ones over the points between them (:func:`point_margins`), as ``between_*``."""
-    c, out = gait.constraints, {}
+    c, out, terrain = gait.constraints, {}, step_terrain(model, gait, tr.step if step is None else step)
     windows = {side: swing_windows(tr, side) for side in SIDES}
     for k in range(len(tr.t)):
         contact = {"L": str(tr.contact_L[k]), "R": str(tr.contact_R[k])}
         sigma = swing_fraction(windows, tr.t[k])
-        _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma))
+        _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma, terrain))
         for side, F in (("L", tr.FL[k]), ("R", tr.FR[k])):
             if contact[side] != "none":
-                _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F))
+                _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F, terrain))
         if c.torque_bound is not None:
             _merge(out, {"torque": c.torque_bound - np.abs(tr.G[k]).max()})
     for margins in between:
@@ -171,7 +214,8 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
     stance that comes down flat).
     """
     c, p, margins, errors = gait.constraints, model.params, {}, {}
-    P = np.array(model.relabel())
+    P, terrain = np.array(model.relabel()), step_terrain(model, gait, step)
+    normal = terrain.normal(0.0)
     for i, rows in enumerate(phase_rows):
         imp = gait.impact(i)
         if imp is None:
@@ -181,22 +225,22 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
         dXp, lam_side, lam_other = (np.array(v).ravel() for v in
                                     model.impact_map(imp.side, imp.mode, imp.other_mode)(Xm, dXm))
         _merge(errors, {"impact_velocity": float(np.abs((P @ dXp if imp.closing else dXp) - tr.dX[b]).max())})
-        foot_angle = Xm[FOOT[imp.side]]
+        foot_angle = Xm[FOOT[imp.side]] - terrain.slope
         if imp.new_contact:
-            target = anchor(p, imp.side, imp.mode, step if imp.closing else 0.0)
+            target = gait.ground.anchor(p, imp.side, imp.mode, 1 if imp.closing else 0, step)
             pos = np.array(model.contact_point(imp.side, imp.mode)(Xm)).ravel() - target
             miss = np.r_[pos, [foot_angle] if imp.mode == "flat" else []]
         else:
             miss = np.array([foot_angle])
         _merge(errors, {"touchdown_position": float(np.abs(miss).max())})
-        _merge(margins, wrench_margins(model, c, imp.side, imp.mode, Xm, lam_side), "impulse_")
+        _merge(margins, wrench_margins(model, c, imp.side, imp.mode, Xm, lam_side, terrain), "impulse_")
         if imp.other_mode is not None:
-            _merge(margins, wrench_margins(model, c, other(imp.side), imp.other_mode, Xm, lam_other),
+            _merge(margins, wrench_margins(model, c, other(imp.side), imp.other_mode, Xm, lam_other, terrain),
                    "impulse_")
         if imp.leaving and c.liftoff_up:
-            rates = [vertical_rate(model, other(imp.side), n, Xm, dXp) for n in imp.leaving]
+            rates = [vertical_rate(model, other(imp.side), n, Xm, dXp, normal) for n in imp.leaving]
             _merge(margins, {"liftoff": min(rates)})
         if c.landing_down:
-            _merge(margins, {"touchdown": min(-vertical_rate(model, imp.side, n, Xm, dXm)
+            _merge(margins, {"touchdown": min(-vertical_rate(model, imp.side, n, Xm, dXm, normal)
                                                for n in imp.landing)})
     return margins, errors

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
-from gaits.contacts import FOOT, anchor, footprint
+from gaits.contacts import FOOT, FOOTPRINT
 from gaits.definitions import Gait
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
@@ -186,15 +186,16 @@ def _worst_by_interval(margins: list[dict[str, float]]) -> np.ndarray:
     return np.array([min(m.values(), default=np.inf) for m in margins]).reshape(-1, 2).min(axis=1)
 
 
-def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
-    """Largest |p_c − anchor| [m] (and a flat foot's angle [rad]) and |Ac·Ẋ| [m/s, rad/s] of
-    the contacts that hold, over rows (anchors: :func:`gaits.contacts.anchor`)."""
-    p, drift = model.params, 0.0
+def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float, gait: Gait) -> float:
+    """Largest |p_c − anchor| [m] (and a flat foot's angle against the ground's [rad]) and
+    |Ac·Ẋ| [m/s, rad/s] of the contacts that hold, over rows (anchors on the gait's ground:
+    :meth:`gaits.ground.Ground.anchor`)."""
+    p, drift, ground = model.params, 0.0, gait.ground
     for k in rows:
         for side, mode in _contacts(tr, k):
             pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel() \
-                - anchor(p, side, mode, footprint(side, step))
-            tilt = [tr.X[k][FOOT[side]]] if mode == "flat" else []
+                - ground.anchor(p, side, mode, FOOTPRINT[side], step)
+            tilt = [tr.X[k][FOOT[side]] - ground.angle] if mode == "flat" else []
             vel = np.array(model.contact_jacobian(side, mode)(tr.X[k])) @ tr.dX[k]
             drift = max(drift, np.abs(np.r_[pos, tilt]).max(), np.abs(vel).max())
     return drift
@@ -221,11 +222,11 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     for i, rows in enumerate(phase_rows):
         inside, errors = _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
                                           figures)
-        inside_margins = point_margins(model, gait, tr, inside)
+        inside_margins = point_margins(model, gait, tr, inside, step)
         between += inside_margins
         rep.local_errors.append(errors)
         rep.between_margins.append(_worst_by_interval(inside_margins))
-        drift = max(drift, _contact_drift(model, tr, rows, step))
+        drift = max(drift, _contact_drift(model, tr, rows, step, gait))
         if closed_loop:  # phases chained: each starts where the simulated previous one ended
             fwd = ver.accelerations(_contacts(tr, rows[0]))
             err, x_end = _closed_loop(ver, fwd, tr, rows, x_end if rows[0] else None)
@@ -234,7 +235,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
             if imp is not None and not imp.closing:  # an impact within the step: the model's map
                 dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]
                 x_end = np.r_[x_end[POSITION], np.array(dXp).ravel()]
-    margins = row_margins(model, gait, tr, between)
+    margins = row_margins(model, gait, tr, between, step)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
     rep.check("local_error", figures["local_error"], lim["local_error"])
     rep.check("contact_drift", max([drift, impact_errors.get("touchdown_position", 0.0)]),
