@@ -6,7 +6,9 @@ import argparse
 import math
 import sys
 
-from gaits.definitions import GAITS, Constraints
+from biped.cli.common import UsageError
+from gaits.definitions import GAITS, Constraints, Gait, with_ground
+from gaits.ground import Ground, GroundError
 from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
 
 
@@ -111,3 +113,50 @@ def add_gait_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--gait", default="ss", metavar="NAME|FILE.toml",
                    help=f"a built-in gait ({', '.join(GAITS)}; `biped gaits` lists them) or a gait file")
 
+
+# ------------------------------------------------ the ground (issue 20; gaits.ground)
+def finite_float(name: str):
+    """Parse a finite number for option ``name``."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name}: expected a finite number, got {text!r}")
+        return value
+    return parse
+
+
+def add_terrain_options(s: argparse.ArgumentParser) -> None:
+    """``--slope DEG`` and ``--stair H`` (default: the gait's ground, level)."""
+    s.add_argument("--slope", type=finite_float("--slope"), default=None, metavar="DEG",
+                   help="walk on a slope inclined by DEG degrees, uphill positive, |DEG| < 45 "
+                        "(default: level, or the gait file's [terrain])")
+    s.add_argument("--stair", type=finite_float("--stair"), default=None, metavar="H",
+                   help="walk on stairs, each footprint H [m] above the previous one (negative: down); "
+                        "the treads are as long as the step, each riser midway between the rear toe "
+                        "and the front heel")
+
+
+def gait_on_terrain(args: argparse.Namespace, gait: Gait, params, step: float | None) -> Gait:
+    """``gait`` on the ground of ``--slope``/``--stair`` (if given), checked against the
+    robot (a stair within the leg's reach) and the step length ``step`` [m] (a foot fits on
+    its tread; None: a free step, checked when its terrain is built)."""
+    slope, stair = getattr(args, "slope", None), getattr(args, "stair", None)
+    try:
+        ground = gait.ground if slope is None and stair is None else Ground(slope or 0.0, stair or 0.0)
+        if slope is not None and stair is not None:
+            raise GroundError("--slope and --stair: a slope with stairs is not supported, give one")
+        ground.check_reach(params)
+        if step is not None:
+            ground.terrain(params, step)
+    except GroundError as exc:
+        raise UsageError(str(exc)) from None
+    return gait if ground == gait.ground else with_ground(gait, ground)
+
+
+def terrain_suffix(gait: Gait) -> str:
+    """A file-stem suffix naming the gait's ground: '' level, '_slope10', '_stair0.1'."""
+    g = gait.ground
+    return "" if g.is_level else f"_slope{g.slope:g}" if g.slope else f"_stair{g.stair:g}"

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, optional_bound,
-                            positive_float)
+from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
+                            gait_on_terrain, optional_bound, positive_float, terrain_suffix)
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
@@ -72,6 +72,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
     gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = gait_on_terrain(args, gait, params, None if design and design.step else step)
     out = check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -79,7 +80,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--warm-start: {exc}") from None
     intervals = args.intervals or default_intervals(args.speed, design.mesh_step(step) if design else step)
     solver = design_solver(args.knee, params, design, gait, args.cost, args.method, intervals)
-    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
+    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}{terrain_suffix(gait)}"
     # a design's solutions are on the optimal robot and step: verified and refined as any
     done = solve_verified(solver, args.speed, step, warm, mode=args.refine, refine_tol=args.refine_tol)
     if len(done.history) > 1:
@@ -155,6 +156,7 @@ def add_solve(sub) -> None:
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
                    help="relative cost change that stops --refine uniform (default 0.005)")
     add_clearance_option(s)
+    add_terrain_options(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")
