@@ -14,7 +14,7 @@ import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
 from gaits.cache import ensure_cache_configured
-from gaits.definitions import GAITS, Gait
+from gaits.definitions import GAITS, Gait, with_ground
 from gaits.design import Design, DesignSolver, concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
@@ -266,8 +266,9 @@ class GaitSolver:
     @cached_property
     def _seed_solver(self) -> "GaitSolver":
         """The solver of the seed gait on the same model and mesh, built once (a speed sweep
-        of a seeded gait reuses its NLPs)."""
-        return GaitSolver(self.model, GAITS[self.gait.seed], self.cost, self.method, self.intervals,
+        of a seeded gait reuses its NLPs), on this gait's ground."""
+        seed = with_ground(GAITS[self.gait.seed], self.gait.ground)
+        return GaitSolver(self.model, seed, self.cost, self.method, self.intervals,
                           ipopt=self.ipopt, design=self.builder.design)
 
     def _coarse_candidates(self, task: StepTask, attempts: list, events: list) -> list[Result]:
