@@ -10,7 +10,7 @@ from pathlib import Path
 
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
-                            gait_on_terrain, optional_bound, positive_float, terrain_suffix)
+                            bounded_int, gait_on_terrain, optional_bound, positive_float, terrain_suffix)
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
@@ -218,7 +218,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         params = load_params(args.params)
     except ParameterError as exc:
         raise UsageError(f"--params: {exc}") from None
-    text = mjcf_xml(params, args.knee)
+    ground = gait_on_terrain(args, GAITS["ss"], params, args.step).ground
+    text = mjcf_xml(params, args.knee, terrain=ground.terrain(params, args.step, count=args.treads + 1))
     path = check_out_dir(Path(args.out)) / f"{name}.xml"
     atomic_write_text(path, text)
     print(f"wrote {path}")
@@ -231,4 +232,9 @@ def add_export(sub) -> None:
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="output file stem (default biped_KNEE)")
+    add_terrain_options(s)
+    s.add_argument("--step", type=positive_float("--step"), default=0.5,
+                   help="step length [m]: the run of a --stair's treads (default 0.5)")
+    s.add_argument("--treads", type=bounded_int("--treads", 1, 1000), default=12,
+                   help="--stair: treads ahead of the first footprint (default 12)")
     s.set_defaults(func=cmd_export)
