@@ -1,0 +1,307 @@
+"""Slopes and stairs (issue 20): the ground of the task in every constraint.
+
+The gaits' contacts, clearances and nosings are checked against the model's own points
+(``BipedModel.points``) and the ground's one description (``models.terrain.Terrain``: its
+height z(x), its normal, its nosings), never against the builder's expressions.
+"""
+from __future__ import annotations
+
+import json
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from biped.cli import exitcodes, main
+from gaits.charts import make_chart
+from gaits.contacts import FOOT, FOOTPRINT, ContactSet
+from gaits.definitions import GAITS, with_ground
+from gaits.files import gait_from_dict
+from gaits.ground import NOSING_RAMP, Ground, GroundError
+from gaits.solve import GaitSolver, trajectory
+from gaits.trajectory import Trajectory
+from models.terrain import Terrain
+from conftest import require
+
+TOL = 1e-6  # [m], Ipopt's constraint tolerance is far below
+GROUNDS = {"slope+5": Ground(slope=5.0), "slope-5": Ground(slope=-5.0), "slope+10": Ground(slope=10.0),
+           "slope-10": Ground(slope=-10.0), "stair+0.1": Ground(stair=0.1), "stair-0.1": Ground(stair=-0.1)}
+
+
+def pts(model, X) -> dict[str, np.ndarray]:
+    return {k: np.array(v).ravel() for k, v in model.points.call({"X": X}).items()}
+
+
+def height(terrain: Terrain, p: np.ndarray) -> float:
+    """Vertical height [m] of a point above the terrain under it (not along the normal)."""
+    return float(p[1]) - terrain.height(float(p[0]))
+
+
+def sole_over_nosings(terrain: Terrain, heel: np.ndarray, toe: np.ndarray) -> list[float]:
+    """Height [m] of the sole (the segment heel–toe) above each nosing it spans."""
+    out = []
+    for x, z in terrain.nosings():
+        if min(heel[0], toe[0]) <= x <= max(heel[0], toe[0]):
+            s = (x - heel[0]) / (toe[0] - heel[0])
+            out.append(heel[1] + s * (toe[1] - heel[1]) - z)
+    return out
+
+
+def swing_need(c, t: np.ndarray, air: np.ndarray) -> np.ndarray:
+    """h_min(σ) [m] at each row of a swing (σ its fraction of the swing's time), 0 elsewhere."""
+    need = np.zeros(len(t))
+    rows = np.flatnonzero(air)
+    if rows.size:
+        t0, t1 = t[rows[0]], t[rows[-1]]
+        need[rows] = [float(c.required_clearance((t[k] - t0) / (t1 - t0))) for k in rows]
+    return need
+
+
+def ground_checks(model, gait, tr: Trajectory, step: float) -> dict[str, float]:
+    """From the model's points: the worst contact error [m, rad] (points on the ground on
+    it, a flat foot at the ground's angle), the least height of the points off the ground
+    above the terrain, the least clearance of a swinging heel or toe over its need, and
+    the least height of a swinging sole above a nosing over its need."""
+    terrain = gait.ground.terrain(model.params, step)
+    c = gait.constraints
+    out = dict(contact=0.0, off_ground=np.inf, clearance=np.inf, nosing=np.inf, nosings_spanned=0)
+    need = {s: swing_need(c, tr.t, np.asarray(getattr(tr, f"contact_{s}")) == "none") for s in "LR"}
+    for k in range(len(tr.t)):
+        P = pts(model, tr.X[k])
+        for side in "LR":
+            mode = str(getattr(tr, f"contact_{side}")[k])
+            on = {"flat": ("heel", "toe"), "heel": ("heel",), "toe": ("toe",), "none": ()}[mode]
+            for n in on:
+                out["contact"] = max(out["contact"], abs(height(terrain, P[f"{n}_{side}"])))
+            if mode == "flat":
+                out["contact"] = max(out["contact"], abs(tr.X[k][FOOT[side]] - terrain.slope))
+            for n in {"heel", "toe"} - set(on):
+                out["off_ground"] = min(out["off_ground"], height(terrain, P[f"{n}_{side}"]))
+            if mode == "none":
+                for n in ("heel", "toe"):
+                    out["clearance"] = min(out["clearance"], height(terrain, P[f"{n}_{side}"]) - need[side][k])
+                spans = sole_over_nosings(terrain, P[f"heel_{side}"], P[f"toe_{side}"])
+                out["nosings_spanned"] += len(spans)
+                out["nosing"] = min([out["nosing"], *[h - need[side][k] for h in spans]])
+    return out
+
+
+# ------------------------------------------------------------------ the description
+def test_footprints_lie_on_the_terrain_a_step_apart_along_it(params):
+    d = 0.55
+    for g in GROUNDS.values():
+        t = g.terrain(params, d)
+        feet = [np.array(g.footprint(k, d)) for k in (-1, 0, 1)]
+        for f in feet:
+            assert abs(f[1] - t.height(f[0])) < 1e-12
+        if g.slope:  # along the ground: the distance between footprints
+            assert all(abs(np.linalg.norm(b - a) - d) < 1e-12 for a, b in zip(feet, feet[1:]))
+        else:  # stairs: a run of d and a rise of H per footprint
+            assert all(np.allclose(b - a, (d, g.stair)) for a, b in zip(feet, feet[1:]))
+
+
+def test_risers_sit_midway_between_rear_toe_and_front_heel(params):
+    d, g = 0.6, Ground(stair=0.12)
+    (x0, h0), (x1, h1) = g.terrain(params, d).risers
+    assert h0 == h1 == 0.12
+    rear_toe, front_heel = -d + params.Lp - params.lp, -params.lp
+    assert abs(x0 - 0.5 * (rear_toe + front_heel)) < 1e-12 and abs(x1 - x0 - d) < 1e-12
+    assert g.terrain(params, d).height(0.0) == 0.0
+
+
+@pytest.mark.parametrize("name", ["slope+10", "slope-5", "stair+0.1", "stair-0.1"])
+def test_charts_put_the_contacts_on_the_terrain(models, name):
+    """X(y) of every contact set, at random y: the model's contact points on Terrain's z(x),
+    a flat foot at the slope's angle (its heel and toe both on the ground)."""
+    g, rng, d = GROUNDS[name], np.random.default_rng(3), 0.5
+    t = g.terrain(models["CK"].params, d)
+    for knee, m in models.items():
+        for L, R in (("flat", "none"), ("heel", "none"), ("toe", "none"), ("flat", "flat"), ("heel", "toe")):
+            cs = ContactSet(L, R)
+            ch = make_chart(m, cs, [ca.SX.sym("p", 0)], ca.SX(d), g)
+            for _ in range(3):
+                y = rng.uniform(-0.3, 0.3, ch.ny)
+                X = np.array(ch.state_map(y, np.zeros(ch.ny), np.zeros(ch.ny), [])[0]).ravel()
+                P = pts(m, X)
+                for side in cs.grounded:
+                    on = {"flat": ("heel", "toe"), "heel": ("heel",), "toe": ("toe",)}[cs.mode(side)]
+                    for n in on:
+                        assert abs(height(t, P[f"{n}_{side}"])) < 1e-9, (knee, cs, side, n)
+                    k = FOOTPRINT[side]
+                    heel_x = P[f"heel_{side}"][0] if "heel" in on else None
+                    if heel_x is not None and g.stair:  # on footprint k's tread
+                        assert abs(P[f"heel_{side}"][1] - k * g.stair) < 1e-9
+
+
+def test_the_stair_profile_is_never_below_the_stairs_and_covers_a_spanned_nosing(params):
+    """Φ (the builder's least height of a foot on stairs) ≥ z(x) of Terrain under heel and
+    toe; a level foot at Φ + 1 mm that spans a nosing is above it (sampled densely)."""
+    d = 0.5
+    for H in (0.1, -0.15):
+        g = Ground(stair=H)
+        t = g.terrain(params, d)
+        heel, toe = ca.SX.sym("h", 2), ca.SX.sym("t", 2)
+        phi = ca.Function("phi", [heel, toe], [g.profile(params, d, heel, toe)])
+        for xh in np.linspace(-d - 0.2, d + 0.2, 2001):
+            xt = xh + float(params.Lp)
+            floor = float(phi([xh, 0], [xt, 0]))
+            assert floor >= t.height(xh) - 1e-12 and floor >= t.height(xt) - 1e-12
+            spans = sole_over_nosings(t, np.array([xh, floor + 1e-3]), np.array([xt, floor + 1e-3]))
+            assert all(h > 0 for h in spans), (H, xh)
+
+
+def test_the_verification_sees_a_sole_cutting_a_nosing(params):
+    """A level sole 5 cm above the lower tread and 1 cm below the upper one, spanning the
+    riser: its heel is above the tread under it, its toe is not; raised 2 cm both are, and a
+    sole tilted so that both ends clear their treads but its middle passes under the nosing
+    still fails (``gaits.margins``' nosing heights)."""
+    from gaits.margins import nosing_heights, terrain_height
+
+    t = Ground(stair=0.06).terrain(params, 0.5)
+    x, z = t.nosings()[1]  # z = 0.06 (rise) above tread 0
+    heel, toe = np.array([x - 0.1, z - 0.01]), np.array([x + 0.1, z - 0.01])
+    assert terrain_height(t, heel) > 0 > terrain_height(t, toe) and nosing_heights(t, heel, toe)[0] < 0
+    assert min(nosing_heights(t, heel + (0, 0.02), toe + (0, 0.02))) > 0
+    heel, toe = np.array([x - 0.01, z - 0.06 + 0.01]), np.array([x + 0.2, z + 0.01])  # a steep sole
+    mid = heel[1] + (toe[1] - heel[1]) * (x - heel[0]) / (toe[0] - heel[0])
+    assert terrain_height(t, heel) > 0 and terrain_height(t, toe) > 0 and mid < z
+    assert nosing_heights(t, heel, toe)[0] == pytest.approx(mid - z) and mid - z < 0
+
+
+def test_bad_ground_is_refused_naming_the_option(params):
+    with pytest.raises(GroundError, match="--slope"):
+        Ground(slope=45.0)
+    with pytest.raises(GroundError, match="--slope and --stair"):
+        Ground(slope=5.0, stair=0.1)
+    with pytest.raises(GroundError, match="--stair"):
+        Ground(stair=0.9).check_reach(params)
+    with pytest.raises(GroundError, match="--stair"):
+        Ground(stair=0.1).terrain(params, float(params.Lp))  # no room for a foot on a tread
+
+
+@pytest.mark.parametrize("argv, option", [(["--slope", "45"], "--slope"), (["--slope", "-50"], "--slope"),
+                                          (["--stair", "0.9"], "--stair"),
+                                          (["--slope", "5", "--stair", "0.1"], "--slope and --stair"),
+                                          (["--stair", "0.1", "--step", "0.2"], "--stair")])
+def test_the_cli_exits_2_naming_the_option(tmp_path, capsys, argv, option):
+    code = main(["solve", *argv, "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == exitcodes.BAD_INPUT and len(err) == 1 and option in err[0]
+
+
+def test_a_terrain_table_in_a_gait_file_round_trips():
+    g = with_ground(GAITS["ss"], Ground(stair=-0.1))
+    again = gait_from_dict(json.loads(json.dumps(g.as_dict())))
+    assert again == g and again.ground.stair == -0.1
+    with pytest.raises(ValueError, match="terrain"):
+        gait_from_dict({**g.as_dict(), "terrain": {"slop": 3}})
+
+
+# ------------------------------------------------------------------ solves, small mesh
+@pytest.fixture(scope="module")
+def small_solves(models):
+    out = {}
+    for name in ("slope+10", "stair+0.1", "stair-0.1"):
+        gait = with_ground(GAITS["ss"], GROUNDS[name])
+        sol = GaitSolver(models["CK"], gait, intervals=20).solve(0.75, 0.5)
+        out[name] = (models["CK"], gait, sol)
+    return out
+
+
+@pytest.mark.parametrize("name", ["slope+10", "stair+0.1", "stair-0.1"])
+def test_small_mesh_gaits_stand_on_and_clear_the_terrain(small_solves, name):
+    m, gait, sol = small_solves[name]
+    assert sol.success
+    checks = ground_checks(m, gait, Trajectory.from_solution(trajectory(sol)), 0.5)
+    assert checks["contact"] < 1e-9
+    assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
+    if GROUNDS[name].stair:  # the swinging sole does pass over the nosings
+        assert checks["nosings_spanned"] > 0
+
+
+def test_a_toe_through_the_nosing_fails_verify_naming_clearance(tmp_path, capsys):
+    """The +0.1 m stair gait solved and verified by the CLI; its CSV with the swing shin and
+    foot rotated, at the first row with the toe past the upper riser's nosing, so that the toe
+    passes 5 mm under the nosing, just past it: ``biped verify`` exits 3 naming the clearance
+    margin."""
+    assert main(["solve", "--stair", "0.1", "--out", str(tmp_path), "--name", "up"]) == exitcodes.OK
+    assert main(["verify", str(tmp_path / "up.csv")]) == exitcodes.OK
+    tr = Trajectory.from_csv(tmp_path / "up.csv")
+    m, terrain = tr.model(), tr.gait.ground.terrain(tr.model().params, tr.step)
+    (x_nose, z_nose) = terrain.nosings()[1]
+    k = next(k for k in range(len(tr.t)) if pts(m, tr.X[k])["toe_R"][0] > x_nose)  # the toe over it
+    X = tr.X[k].copy()
+    edits = sorted(((a, b) for a in np.linspace(-0.6, 0.6, 61) for b in np.linspace(-1.2, 1.2, 121)),
+                   key=lambda e: abs(e[0]) + abs(e[1]))
+    for shin, foot in edits:  # the least rotation of the swing shin (q4) and foot (q5) that puts
+        X[[4, 5]] = tr.X[k][[4, 5]] + (shin, foot)  # the toe 5 mm to 3 cm past the nosing, 5 mm under it
+        toe = pts(m, X)["toe_R"]
+        if x_nose + 0.005 < toe[0] < x_nose + 0.03 and toe[1] < z_nose - 0.005:
+            break
+    else:
+        pytest.fail("no edit puts the toe through the nosing")
+    lines = (tmp_path / "up.csv").read_text().splitlines()
+    header, row = lines[0].split(","), lines[1 + k].split(",")
+    row[header.index("q4")], row[header.index("q5")] = repr(float(X[4])), repr(float(X[5]))
+    lines[1 + k] = ",".join(row)
+    (tmp_path / "bad.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "bad.json").write_text((tmp_path / "up.json").read_text())
+    capsys.readouterr()
+    assert main(["verify", str(tmp_path / "bad.csv")]) == exitcodes.UNVERIFIED
+    assert "margin_clearance" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the full matrix
+@pytest.mark.slow
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("gait", ["ss", "heel-toe"])
+@pytest.mark.parametrize("name", list(GROUNDS))
+def test_solve_verifies_on_slopes_and_stairs(tmp_path, knee, gait, name):
+    """`biped solve` at 0.75 m/s exits 0 (optimal and verified) on ±5°, ±10° and ±0.1 m
+    stairs; its rows stand on the terrain and clear it (and the nosings), by the model's points."""
+    g = GROUNDS[name]
+    option = ["--slope", f"{g.slope:g}"] if g.slope else ["--stair", f"{g.stair:g}"]
+    assert main(["solve", "--knee", knee, "--gait", gait, *option, "--out", str(tmp_path), "--name", "r"]) == 0
+    data = json.loads((tmp_path / "r.json").read_text())
+    print(f"\n{knee} {gait} {name}: cost {data['cost']:.1f}, shares "
+          + ", ".join(f"{k} {v:.3f}" for k, v in data["cost_shares"].items()))
+    assert data["verification"]["passed"] and data["gait_definition"]["terrain"] == g.as_dict()
+    tr = Trajectory.from_csv(tmp_path / "r.csv")
+    assert tr.gait.ground == g
+    checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
+    assert checks["contact"] < 1e-9
+    assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
+
+
+# ------------------------------------------------------------------ MuJoCo
+@pytest.mark.parametrize("ground", [Ground(slope=10.0), Ground(slope=-5.0), Ground(stair=0.1), Ground(stair=-0.15)])
+def test_mujoco_builds_the_same_ground(params, ground):
+    """MuJoCo's floor of ``biped export``'s model, found by casting rays down onto it, is
+    Terrain's z(x) (between the risers)."""
+    mujoco = require("mujoco")
+    from models.mjcf import mjcf_xml
+
+    d = 0.5
+    terrain = ground.terrain(params, d, count=5)
+    model = mujoco.MjModel.from_xml_string(mjcf_xml(params, "CK", terrain=terrain))
+    data = mujoco.MjData(model)
+    data.qpos[model.joint("hip_x").qposadr[0]] = 100.0  # the robot out of the rays' way
+    mujoco.mj_forward(model, data)
+    risers = [x for x, _ in terrain.risers]
+    for x in np.linspace(-0.6, 2.0, 53):
+        if any(abs(x - r) < 1e-3 for r in risers):
+            continue
+        geom = np.zeros(1, np.int32)
+        dist = mujoco.mj_ray(model, data, np.array([x, 0.0, 3.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+        assert abs((3.0 - dist) - terrain.height(x)) < 1e-9, x
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("knee", ["CK", "RK"])
+@pytest.mark.parametrize("option", [["--slope", "10"], ["--stair", "0.1"]])
+def test_the_default_ss_gait_walks_10_steps_in_mujoco_on_the_terrain(tmp_path, knee, option):
+    require("mujoco")
+    assert main(["solve", "--knee", knee, *option, "--out", str(tmp_path), "--name", "g"]) == exitcodes.OK
+    assert main(["replay", str(tmp_path / "g.csv"), "--out", str(tmp_path), "--steps", "10"]) == exitcodes.OK
+    rep = json.loads((tmp_path / "g_replay.json").read_text())
+    assert rep["completed"] and rep["steps_completed"] >= 10 and not rep["fell"]
