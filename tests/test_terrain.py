@@ -7,6 +7,7 @@ height z(x), its normal, its nosings), never against the builder's expressions.
 from __future__ import annotations
 
 import json
+import math
 
 import casadi as ca
 import numpy as np
@@ -305,3 +306,8 @@ def test_the_default_ss_gait_walks_10_steps_in_mujoco_on_the_terrain(tmp_path, k
     assert main(["replay", str(tmp_path / "g.csv"), "--out", str(tmp_path), "--steps", "10"]) == exitcodes.OK
     rep = json.loads((tmp_path / "g_replay.json").read_text())
     assert rep["completed"] and rep["steps_completed"] >= 10 and not rep["fell"]
+    climbed = rep["stance_sole_z"]  # the last footprint's height: 10 treads, or 10 steps up the slope
+    if option[0] == "--stair":
+        assert climbed == pytest.approx(10 * float(option[1]), abs=0.01)
+    else:
+        assert climbed > 0.8 * 10 * 0.5 * math.sin(math.radians(float(option[1])))

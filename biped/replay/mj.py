@@ -19,7 +19,8 @@ import numpy as np
 
 from models import COORDINATES, RobotParams
 from models.kinematics import JOINTS, SIDES
-from models.mjcf import joint_layout, mjcf_xml, motor_layout
+from models.mjcf import FLOOR, joint_layout, mjcf_xml, motor_layout
+from models.terrain import Terrain
 
 #: geoms meant to touch the floor; any other robot geom on the floor is a fall
 SOLES = {side: f"sole_{side}" for side in SIDES}
@@ -43,11 +44,13 @@ class MjBiped:
     params : robot parameters
     knee : 'CK' or 'RK'
     torque_bound : |Γ| limit of every motor [N·m] (the actuators' ctrlrange); None: none
+    terrain : the ground (default level at z = 0)
     """
 
-    def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0) -> None:
+    def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0,
+                 terrain: Terrain = Terrain()) -> None:
         self.params, self.knee = params, knee
-        self.xml = mjcf_xml(params, knee, torque_bound)
+        self.xml = mjcf_xml(params, knee, torque_bound, terrain=terrain)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.joints = joint_layout(params, knee)
@@ -103,15 +106,16 @@ class MjBiped:
 
     # ---------------------------------------------------------- contact
     def floor_contacts(self) -> dict[str, float]:
-        """Normal force [N] on each robot geom touching the floor, summed over its contacts."""
+        """Normal force [N] on each robot geom touching the ground (the plane and a stepped
+        ground's boxes), summed over its contacts."""
         out: dict[str, float] = {}
-        floor = self.geom_id("floor")
+        ground = {i for i in range(self.model.ngeom) if self.model.geom(i).name.split("_")[0] == FLOOR}
         f = np.zeros(6)
         for i in range(self.data.ncon):
             c = self.data.contact[i]
-            if floor not in (c.geom1, c.geom2):
+            if not ground & {c.geom1, c.geom2}:
                 continue
-            other = c.geom2 if c.geom1 == floor else c.geom1
+            other = c.geom2 if c.geom1 in ground else c.geom1
             mujoco.mj_contactForce(self.model, self.data, i, f)
             name = self.model.geom(other).name
             out[name] = out.get(name, 0.0) + float(f[0])

@@ -19,11 +19,11 @@ ROLES = ("stance_ankle", "stance_knee", "stance_hip", "swing_hip", "swing_knee",
 
 def _progress(plan: Plan, walk: Walk) -> dict:
     """Hip progress per step against the plan's: hip x at the k-th touchdown, from the start,
-    minus k·d [m] (negative: behind the plan), and each step's length [m]."""
+    minus k·d [m] (horizontal: d·cos α on a slope; negative: behind the plan), and each step's length [m]."""
     x = np.array([plan.hip_x0, *walk.hip_x_at_touchdown])
     k = np.arange(1, len(x))
     return {"step_lengths": np.diff(x).tolist(),
-            "progress_vs_plan": (x[1:] - plan.hip_x0 - k * plan.step).tolist()}
+            "progress_vs_plan": (x[1:] - plan.hip_x0 - k * plan.run).tolist()}
 
 
 def _clipping(walk: Walk) -> dict:
@@ -52,10 +52,11 @@ def report(plan: Plan, walk: Walk, steps: int, ctrl: Controller, sim: MjBiped,
         "steps_requested": steps, "steps_completed": n, "completed": n >= steps,
         "fell": walk.fell_at is not None, "fell_at": walk.fell_at, "fall_reason": walk.fall_reason,
         "touchdown_times": walk.touchdowns, "hip_x_at_touchdown": walk.hip_x_at_touchdown,
+        "terrain": plan.ground.as_dict(), "stance_sole_z": walk.footprint_z,
         **_progress(plan, walk),
-        "distance": x_end - x0, "planned_distance": plan.step * n,
-        "mean_speed": mean_speed, "planned_speed": plan.speed,
-        "speed_ratio": mean_speed / plan.speed,
+        "distance": x_end - x0, "planned_distance": plan.run * n,
+        "mean_speed": mean_speed, "planned_speed": plan.speed * plan.run / plan.step,  # horizontal
+        "speed_ratio": mean_speed * plan.step / (plan.speed * plan.run),
         "worst_tracking_error": float(walk.worst_error.max()),
         "step_tracking_error": walk.step_error,
         "tracking_error": dict(zip(ROLES, walk.worst_error.tolist())),

@@ -35,10 +35,12 @@ from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
+from gaits.ground import LEVEL, Ground
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
 from models.kinematics import other_side
 from models.mjcf import MU
+from models.terrain import Terrain
 
 INDEXES = ("phase", "time")  # what indexes the reference: the hip's progress, or the time
 TOUCHDOWN_FORCE = 0.05  # swing sole normal force that counts as a landing [fraction of m·g]
@@ -90,6 +92,8 @@ class Plan:
     columns: dict[str, np.ndarray]  # (n, k) blocks: X, dX, ddX, G, FL, FR
     #: (n,) the plan's contact set of each row, {side: mode}, the row's own phase
     contacts: list[dict[str, str]] = field(default_factory=list)
+    #: the ground the step was solved on (the result's [terrain])
+    ground: Ground = LEVEL
 
     @classmethod
     def load(cls, csv_path: Path, json_path: Path) -> "Plan":
@@ -105,14 +109,23 @@ class Plan:
         keep = np.concatenate([[True], np.diff(tr.t) > 0])  # phase boundaries appear twice
         cols = {k: getattr(tr, k)[keep] for k in BLOCKS}
         xH = cols["X"][:, COORDINATES.index("xH")]
-        s = (xH - xH[0]) / tr.step
+        s = (xH - xH[0]) / tr.gait.ground.footprint(1, float(tr.step))[0]
         if np.any(np.diff(s) <= 0):
             raise InputFileError(f"{source}: the hip does not move forward at every row; "
                                  "the replay indexes the plan by the hip's progress")
         contacts = [{"L": str(a), "R": str(b)} for a, b in zip(tr.contact_L[keep], tr.contact_R[keep])]
         closing = tr.gait.impact(len(tr.gait.phases) - 1)
         return cls(tr.knee, tr.gait.name, tr.params or RobotParams.default(), float(tr.step),
-                   float(tr.speed), (closing.mode, closing.other_mode), s, cols, contacts)
+                   float(tr.speed), (closing.mode, closing.other_mode), s, cols, contacts, tr.gait.ground)
+
+    @property
+    def run(self) -> float:
+        """The hip's planned horizontal progress per step [m]: d, or d·cos α on a slope."""
+        return float(self.ground.footprint(1, self.step)[0])
+
+    def terrain(self, steps: int) -> Terrain:
+        """The ground of a replay of ``steps`` steps: the plan's, a riser ahead of each."""
+        return self.ground.terrain(self.params, self.step, count=steps + 2)
 
     @property
     def hip_x0(self) -> float:
@@ -144,6 +157,7 @@ class Walk:
 
     stance: str = "L"
     footprint: float = 0.0  # stance ankle x when it landed [m]
+    footprint_z: float = 0.0  # the stance sole's height when it landed [m]
     touchdowns: list[float] = field(default_factory=list)  # [s]
     hip_x_at_touchdown: list[float] = field(default_factory=list)  # [m]
     step_error: list[float] = field(default_factory=list)  # worst joint error of each step [rad]
@@ -193,7 +207,7 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
                   law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray) -> float:
     """Set the motors for the plan-frame state (X, Ẋ); returns the phase s."""
     if ctrl.index == "phase":
-        s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.step
+        s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.run
     else:
         s = (sim.data.time - walk.t_step) / plan.duration
     at = plan.at(s)
@@ -223,6 +237,7 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
     walk.step_error.append(walk.current_error)
     walk.current_error = 0.0
     walk.stance, walk.footprint = swing, float(sim.site(f"ankle_{swing}")[0])
+    walk.footprint_z = min(float(sim.site(f"{n}_{swing}")[1]) for n in ("heel", "toe"))
     walk.t_step = float(sim.data.time)
 
 
@@ -245,7 +260,7 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
     ctrl : the controller's settings
     record : called with the simulation every ``RECORD_EVERY`` (e.g. to draw frames)
     """
-    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound)
+    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound, plan.terrain(steps))
     terms, walk = Terms(BipedModel(plan.knee, plan.params)), Walk()
     law = make_law(ctrl.control, ctrl.torque_bound, MU)
     weight = float(plan.params.total_mass) * float(plan.params.g)
@@ -263,7 +278,7 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
         if record is not None and k % every == 0:
             record(sim)
         t, contacts = float(sim.data.time), sim.floor_contacts()
-        reason = _fall(contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]], low)
+        reason = _fall(contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]] - walk.footprint_z, low)
         if reason is None and t - walk.t_step > STALL_FACTOR * plan.duration:
             reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
         if reason is not None:
