@@ -23,6 +23,7 @@ from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
 from models import kinematics
 from models.kinematics import HIP, bar_angle
+from models.terrain import Terrain
 
 #: The GIFs' 16-colour quantizer: maximum coverage keeps the white background exact and
 #: took 0.9 s for a 121-frame GIF where median cut (Pillow's ADAPTIVE) took 1.4 s, 90 % of
@@ -124,6 +125,13 @@ def point_tracks(model: BipedModel, tr: Trajectory) -> dict[str, np.ndarray]:
     return {n: np.array([np.array(r[n]).ravel() for r in rows]) for n in model.points.name_out()}
 
 
+def step_terrain(model: BipedModel, tr: Trajectory) -> Terrain:
+    """The ground the rows were solved on (level when the rows do not say)."""
+    if tr.gait is None or tr.step is None:
+        return Terrain()
+    return tr.gait.ground.terrain(model.params, tr.step)
+
+
 def _phase_spans(ax, tr: Trajectory) -> None:
     s = step_fraction(tr)
     for i, rows in enumerate(tr.phase_rows()):
@@ -136,11 +144,14 @@ def _phase_spans(ax, tr: Trajectory) -> None:
 def foot_heights_figure(model: BipedModel, tr: Trajectory, title: str = "Foot heights") -> Figure:
     """Heel (solid) and toe (dotted) heights [mm] of both feet over the step, the phases
     shaded."""
-    pts, s = point_tracks(model, tr), step_fraction(tr)
+    pts, s, ground = point_tracks(model, tr), step_fraction(tr), step_terrain(model, tr)
+
+    def above(p: np.ndarray) -> np.ndarray:  # height above the terrain under each point [m]
+        return p[:, 1] - np.array([ground.height(x) for x in p[:, 0]])
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for ax, side in zip(axes, "LR"):
-        ax.plot(s, 1000 * pts[f"heel_{side}"][:, 1], color=LEG_COLORS[side], label="heel")
-        ax.plot(s, 1000 * pts[f"toe_{side}"][:, 1], color=LEG_COLORS[side], ls=":", label="toe")
+        ax.plot(s, 1000 * above(pts[f"heel_{side}"]), color=LEG_COLORS[side], label="heel")
+        ax.plot(s, 1000 * above(pts[f"toe_{side}"]), color=LEG_COLORS[side], ls=":", label="toe")
         ax.axhline(0, color="0.4", lw=0.8)
         _phase_spans(ax, tr)
         ax.set_title(f"{'left' if side == 'L' else 'right'} foot", fontsize=10, pad=14)
@@ -185,13 +196,14 @@ def _contact_marks(ax, model: BipedModel, tr: Trajectory) -> list[np.ndarray]:
     for i, rows in enumerate(tr.phase_rows()):
         k = rows[len(rows) // 2]
         pts = {n: np.array(v).ravel() for n, v in zip(model.points.name_out(), model.points(tr.X[k]))}
-        xs = []
+        xs, zs = [], []
         for side, modes in (("L", tr.contact_L), ("R", tr.contact_R)):
             xs += [pts[f"{part}_{side}"][0] for part in ON_GROUND[str(modes[k])]]
-        depth = -0.012 * (i + 1)
-        ax.plot(xs, np.full(len(xs), depth), "^", color=f"C{i % 10}", ms=6,
+            zs += [pts[f"{part}_{side}"][1] for part in ON_GROUND[str(modes[k])]]
+        depth = np.array(zs) - 0.012 * (i + 1)  # under the contact points (on the ground)
+        ax.plot(xs, depth, "^", color=f"C{i % 10}", ms=6,
                 label=f"{tr.phase[k]}: L {tr.contact_L[k]}, R {tr.contact_R[k]}")
-        marks.append(np.column_stack([xs, np.full(len(xs), depth)]))
+        marks.append(np.column_stack([xs, depth]))
     return marks
 
 
@@ -215,7 +227,9 @@ def chronophotography_figure(model: BipedModel, tr: Trajectory, frames: int = 12
     pts = np.vstack(drawn)
     pad = 0.03
     (x0, z0), (x1, z1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    ax.axhline(0, color="0.4", lw=1)
+    ground = step_terrain(model, tr)  # its profile, each riser drawn vertical
+    xs = np.sort(np.r_[np.linspace(x0, x1, 200), [x + e for x, _ in ground.risers for e in (-1e-9, 0)]])
+    ax.plot(xs, [ground.height(x) for x in xs], color="0.4", lw=1)
     ax.set_xlim(x0, x1)
     ax.set_ylim(z0, z1)
     ax.set_aspect("equal")
