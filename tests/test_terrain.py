@@ -311,3 +311,19 @@ def test_the_default_ss_gait_walks_10_steps_in_mujoco_on_the_terrain(tmp_path, k
         assert climbed == pytest.approx(10 * float(option[1]), abs=0.01)
     else:
         assert climbed > 0.8 * 10 * 0.5 * math.sin(math.radians(float(option[1])))
+
+
+def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):
+    """``--gait FILE.toml`` with a [terrain] table: the JSON records it, verify and the rows
+    read it back (a coarse solve: not verified, so exit 3 is fine; the ground is what counts)."""
+    text = ('name = "ss-up"\n[[phases]]\nname = "ss"\ncontact_L = "flat"\ncontact_R = "none"\n'
+            'end_grading = 0.5\n[[transitions]]\nkind = "impact"\n[terrain]\nslope = 3.0\n')
+    (tmp_path / "up.toml").write_text(text)
+    code = main(["solve", "--gait", str(tmp_path / "up.toml"), "--intervals", "16", "--refine", "none",
+                 "--out", str(tmp_path), "--name", "g"])
+    assert code in (exitcodes.OK, exitcodes.UNVERIFIED)
+    assert json.loads((tmp_path / "g.json").read_text())["gait_definition"]["terrain"] == {"slope": 3.0, "stair": 0.0}
+    tr = Trajectory.from_csv(tmp_path / "g.csv")
+    assert tr.gait.ground == Ground(slope=3.0)
+    checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
+    assert checks["contact"] < 1e-9 and checks["clearance"] > -TOL
