@@ -65,10 +65,10 @@ def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: n
     frame of ``terrain`` under the foot's contact point: n its normal, t = (n_z, −n_x).
 
     For a flat foot F = (Fx, Fz, M) acts at the ankle a, M about it; its moment about a
-    point r is M_r = M + (a − r) × F, (u × F = u_x·Fz − u_z·Fx).  Along the sole,
-    r = heel + ξ·t, M_r = M_heel − ξ·F_n, so the CoP ξ_c = M_heel/F_n and the margins are
-    ξ_c·F_n = M_heel and (ξ_toe − ξ_c)·F_n = −M_toe (on level ground, (x_c − x_heel)·Fz
-    and (x_toe − x_c)·Fz).
+    point r is M_r = M + (a − r) × F, (u × F = u_x·Fz − u_z·Fx).  Along the ground's line
+    under the ankle, r = g + s·t with g = (a_x, z(a_x)), M_r = M_g − s·F_n, so the CoP is at
+    s_c = M_g/F_n and the margins are (s_c − s_heel)·F_n and (s_toe − s_c)·F_n, s_p = t·(p − g)
+    (on level ground, (x_c − x_heel)·Fz and (x_toe − x_c)·Fz).
     """
     pts = points(model, X)
     where = pts[f"ankle_{side}"] if mode == "flat" else pts[f"{mode}_{side}"]
@@ -81,11 +81,11 @@ def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: n
         out["friction"] = c.mu * Fn - abs(Ft)
     if c.cop and mode == "flat":
         a = pts[f"ankle_{side}"]
-
-        def moment(r: np.ndarray) -> float:
-            u = a - r
-            return float(F[2]) + u[0] * float(F[1]) - u[1] * float(F[0])
-        out["cop"] = min(moment(pts[f"heel_{side}"]), -moment(pts[f"toe_{side}"]))
+        g, t = np.array([a[0], terrain.height(float(a[0]))]), np.array((n[1], -n[0]))
+        u = a - g
+        moment = float(F[2]) + u[0] * float(F[1]) - u[1] * float(F[0])  # M_g
+        s_heel, s_toe = (float(t @ (pts[f"{p}_{side}"] - g)) for p in ("heel", "toe"))
+        out["cop"] = min(moment - s_heel * Fn, s_toe * Fn - moment)
     return out
 
 
