@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, optional_bound,
-                            positive_float)
+from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
+                            bounded_int, gait_on_terrain, optional_bound, positive_float, terrain_suffix)
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
@@ -74,6 +74,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
     gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = gait_on_terrain(args, gait, params, None if design and design.step else step)
     out = check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -81,7 +82,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--warm-start: {exc}") from None
     intervals = args.intervals or default_intervals(args.speed, design.mesh_step(step) if design else step)
     solver = design_solver(args.knee, params, design, gait, args.cost, args.method, intervals)
-    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
+    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}{terrain_suffix(gait)}"
     # a design's solutions are on the optimal robot and step: verified and refined as any
     progress = ProgressLine(args.max_time)
     with monitored(args.max_time, report=progress):
@@ -206,6 +207,7 @@ def add_solve(sub) -> None:
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
                    help="relative cost change that stops --refine uniform (default 0.005)")
     add_clearance_option(s)
+    add_terrain_options(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")
@@ -270,7 +272,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         params = load_params(args.params)
     except ParameterError as exc:
         raise UsageError(f"--params: {exc}") from None
-    text = mjcf_xml(params, args.knee)
+    ground = gait_on_terrain(args, GAITS["ss"], params, args.step).ground
+    text = mjcf_xml(params, args.knee, terrain=ground.terrain(params, args.step, count=args.treads + 1))
     path = check_out_dir(Path(args.out)) / f"{name}.xml"
     atomic_write_text(path, text)
     print(f"wrote {path}")
@@ -283,4 +286,9 @@ def add_export(sub) -> None:
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="output file stem (default biped_KNEE)")
+    add_terrain_options(s)
+    s.add_argument("--step", type=positive_float("--step"), default=0.5,
+                   help="step length [m]: the run of a --stair's treads (default 0.5)")
+    s.add_argument("--treads", type=bounded_int("--treads", 1, 1000), default=12,
+                   help="--stair: treads ahead of the first footprint (default 12)")
     s.set_defaults(func=cmd_export)
