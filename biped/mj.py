@@ -20,6 +20,7 @@ import numpy as np
 from models import RobotParams
 from models.kinematics import JOINTS, SIDES
 from models.mjcf import joint_layout, mjcf_xml, motor_layout
+from models.terrain import Terrain
 
 #: geoms meant to touch the floor; any other robot geom on the floor is a fall
 SOLES = {side: f"sole_{side}" for side in SIDES}
@@ -43,11 +44,13 @@ class MjBiped:
     params : robot parameters
     knee : 'CK' or 'RK'
     torque_bound : |Γ| limit of every motor [N·m] (the actuators' ctrlrange); None: none
+    terrain : the ground (default flat)
     """
 
-    def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0) -> None:
-        self.params, self.knee = params, knee
-        self.xml = mjcf_xml(params, knee, torque_bound)
+    def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0,
+                 terrain: Terrain = Terrain()) -> None:
+        self.params, self.knee, self.terrain = params, knee, terrain
+        self.xml = mjcf_xml(params, knee, torque_bound, terrain=terrain)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.joints = joint_layout(params, knee)
@@ -102,16 +105,20 @@ class MjBiped:
         return self.J.T @ self.data.qfrc_actuator
 
     # ---------------------------------------------------------- contact
+    @cached_property
+    def ground(self) -> frozenset[int]:
+        """Geom ids of the ground (the only geoms with ``contype`` 1, ``models.mjcf``)."""
+        return frozenset(int(g) for g in np.flatnonzero(self.model.geom_contype == 1))
+
     def floor_contacts(self) -> dict[str, float]:
-        """Normal force [N] on each robot geom touching the floor, summed over its contacts."""
+        """Normal force [N] on each robot geom touching the ground, summed over its contacts."""
         out: dict[str, float] = {}
-        floor = self.geom_id("floor")
         f = np.zeros(6)
         for i in range(self.data.ncon):
             c = self.data.contact[i]
-            if floor not in (c.geom1, c.geom2):
+            if c.geom1 not in self.ground and c.geom2 not in self.ground:
                 continue
-            other = c.geom2 if c.geom1 == floor else c.geom1
+            other = c.geom2 if c.geom1 in self.ground else c.geom1
             mujoco.mj_contactForce(self.model, self.data, i, f)
             name = self.model.geom(other).name
             out[name] = out.get(name, 0.0) + float(f[0])

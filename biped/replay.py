@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Protocol
 
 import mujoco
 import numpy as np
@@ -44,7 +44,7 @@ TOUCHDOWN_FORCE = 0.05  # swing sole normal force that counts as a landing [frac
 TOUCHDOWN_MIN_PHASE = 0.5  # no landing is looked for before this phase
 TOUCHDOWN_MIN_STEP = 0.5  # ... nor with the swing ankle less than this many d ahead [1]
 TOUCHDOWN_MIN_TIME = 0.3  # ... nor sooner than this many planned step times [1]
-FALL_HEIGHT = 0.8  # fell when the hip drops below this fraction of the plan's lowest hip [1]
+FALL_HEIGHT = 0.6  # fell when the hip drops below this fraction of the plan's highest hip [1]
 STALL_FACTOR = 3.0  # a step taking this many planned step times has stalled [1]
 RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
 
@@ -225,47 +225,99 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
     walk.t_step = float(sim.data.time)
 
 
-def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
-             record: Callable[[MjBiped], None] | None = None
-             ) -> tuple[Walk, MjBiped, ImpactProbe]:
-    """Walk ``steps`` steps of ``plan`` in MuJoCo until they are done, it falls or stalls.
+class Hook(Protocol):
+    """Called around every MuJoCo step of :func:`advance` (e.g. a push, a Poincaré section)."""
 
-    Parameters
-    ----------
-    plan : the solved step
-    steps : number of touchdowns to reach
-    ctrl : the controller's settings
-    record : called with the simulation every ``RECORD_EVERY`` (e.g. to draw frames)
-    """
-    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound)
-    terms, walk = Terms(BipedModel(plan.knee, plan.params)), Walk()
-    law = make_law(ctrl.control, ctrl.torque_bound, MU)
+    def before(self, run: "Run") -> None:
+        """After the motors are set, before ``mj_step``."""
+
+    def after(self, run: "Run") -> bool:
+        """After ``mj_step`` and the fall check; True stops the replay."""
+
+
+@dataclass
+class Run:
+    """A replay in progress: the simulation, the controller and what has happened so far."""
+
+    plan: Plan
+    ctrl: Controller
+    sim: MjBiped
+    terms: Terms
+    walk: Walk
+    law: Callable[..., np.ndarray]
+    probe: ImpactProbe
+    weight: float  # m·g [N]
+    low: float  # the fall height [m]
+    k: int = 0  # MuJoCo steps taken
+    contacts: dict[str, float] = field(default_factory=dict)  # the ground's normal forces [N]
+
+
+def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = None) -> Run:
+    """A replay at the plan's first row (:func:`initial_state`), on ``sim`` (default: the
+    plan's robot on flat ground; give one to change the ground or the model in MuJoCo)."""
+    sim = sim or MjBiped(plan.params, plan.knee, ctrl.torque_bound)
+    terms = Terms(BipedModel(plan.knee, plan.params))
     weight = float(plan.params.total_mass) * float(plan.params.g)
     probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
-    low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].min())
+    low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].max())
+    return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU),
+               probe, weight, low, 0, sim.floor_contacts())
+
+
+def _failure(run: Run) -> str | None:
+    """Why the replay stops after a MuJoCo step (fell or stalled), or None."""
+    walk, sim = run.walk, run.sim
+    reason = _fall(run.contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]], run.low)
+    t = float(sim.data.time)
+    if reason is None and t - walk.t_step > STALL_FACTOR * run.plan.duration:
+        reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
+    return reason
+
+
+def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = None,
+            hooks: tuple[Hook, ...] = ()) -> Run:
+    """Walk until ``steps`` touchdowns in all, a fall or stall, or a hook's stop.
+
+    Parameters
+    ----------
+    run : the replay (:func:`start`), continued in place
+    steps : number of touchdowns to reach, counted from the replay's start
+    record : called with the simulation every ``RECORD_EVERY`` (e.g. to draw frames)
+    hooks : called around every MuJoCo step (:class:`Hook`)
+    """
+    sim, plan, terms, walk = run.sim, run.plan, run.terms, run.walk
     every = max(1, int(round(RECORD_EVERY / sim.model.opt.timestep)))
-    k, contacts = 0, sim.floor_contacts()
     while len(walk.touchdowns) < steps:
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
-        probe.update(sim, dX, contacts)
-        s = _control_step(sim, plan, terms, walk, ctrl, law, X, dX)
+        run.probe.update(sim, dX, run.contacts)
+        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX)
+        for hook in hooks:
+            hook.before(run)
         mujoco.mj_step(sim.model, sim.data)
-        k += 1
-        if record is not None and k % every == 0:
+        run.k += 1
+        if record is not None and run.k % every == 0:
             record(sim)
-        t, contacts = float(sim.data.time), sim.floor_contacts()
-        reason = _fall(contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]], low)
-        if reason is None and t - walk.t_step > STALL_FACTOR * plan.duration:
-            reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
+        run.contacts = sim.floor_contacts()
+        reason = _failure(run)
         if reason is not None:
-            walk.fell_at, walk.fall_reason = t, reason
+            walk.fell_at, walk.fall_reason = float(sim.data.time), reason
+        if any([hook.after(run) for hook in hooks]) or reason is not None:
             break
         swing = "R" if walk.stance == "L" else "L"
-        if _landed(sim, plan, walk, s, contacts.get(SOLES[swing], 0.0) / weight):
-            probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
-                            walk.stance, s)
+        if _landed(sim, plan, walk, s, run.contacts.get(SOLES[swing], 0.0) / run.weight):
+            run.probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
+                                walk.stance, s)
             _switch(sim, walk)
-    probe.close()
-    walk.fallbacks = getattr(law, "fallbacks", 0)
-    return walk, sim, probe
+    return run
+
+
+def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
+             record: Callable[[MjBiped], None] | None = None, sim: MjBiped | None = None,
+             hooks: tuple[Hook, ...] = ()) -> tuple[Walk, MjBiped, ImpactProbe]:
+    """Walk ``steps`` steps of ``plan`` in MuJoCo until they are done, it falls or stalls
+    (:func:`start`, then :func:`advance`; ``sim``, ``record``, ``hooks`` as there)."""
+    run = advance(start(plan, ctrl, sim), steps, record, hooks)
+    run.probe.close()
+    run.walk.fallbacks = getattr(run.law, "fallbacks", 0)
+    return run.walk, run.sim, run.probe

@@ -26,7 +26,8 @@ relative to its child: θ_hip = q6 − q_thigh, θ_knee = q_thigh − q_shin, θ
 i.e. minus the child's qpos, so every gear is −1; the RK knee motor drives the bar,
 φ = q_thigh − γ = −qpos(bar).
 
-Contacts: only the floor (``contype = 1, conaffinity = 0``) collides; every robot geom has
+Contacts: only the ground (``contype = 1, conaffinity = 0``: the plane ``floor`` and, on a
+stepped ``models.terrain.Terrain``, its boxes ``floor_1`` …) collides; every robot geom has
 ``contype = 0, conaffinity = 1``, so robot bodies never collide with each other. The soles
 (class ``sole``) are the intended contacts; the segment capsules (class ``body``) touch the floor
 only when the robot falls. Friction μ = 0.7 on every contact; the floor and the soles are stiff (``CONTACT_SOLREF``) so that
@@ -41,6 +42,7 @@ import numpy as np
 
 from models.kinematics import COORDINATES, JOINTS, KNEES, LEG_INDICES, SIDES
 from models.params import ParameterError, RobotParams
+from models.terrain import Terrain
 
 #: Rotation axis of every hinge: counter-clockwise in the (x, z) plane is about −y.
 HINGE_AXIS = "0 -1 0"
@@ -220,8 +222,31 @@ def _defaults(root: ET.Element) -> None:
                       **({"solref": CONTACT_SOLREF} if cls == "sole" else {}))
 
 
+#: name of the ground's plane; its boxes (a stepped ground) are FLOOR_1, FLOOR_2, …
+FLOOR = "floor"
+
+
+def _ground(world: ET.Element, terrain: Terrain) -> None:
+    """The ground of ``terrain``: a plane (tilted by the slope about −y, so that uphill is +x)
+    at the lowest tread, and one box per higher tread, its top the tread's height."""
+    if terrain.slope and terrain.risers:
+        raise ParameterError("terrain: a slope with risers is not supported")
+    attrs = dict(type="plane", size="0 0 0.1", contype="1", conaffinity="0",
+                 rgba="0.8 0.8 0.75 1", solref=CONTACT_SOLREF)
+    treads = terrain.treads()
+    low = min(z for _, _, z in treads)
+    placed = {"pos": _f(0, 0, low)} if low else {}
+    if terrain.slope:
+        placed["euler"] = _f(0, -terrain.slope, 0)
+    ET.SubElement(world, "geom", name=FLOOR, **placed, **attrs)
+    attrs.update(type="box", rgba="0.7 0.7 0.65 1")
+    for i, (a, b, z) in enumerate((t for t in treads if t[2] > low), start=1):
+        ET.SubElement(world, "geom", name=f"{FLOOR}_{i}", pos=_f(0.5 * (a + b), 0, 0.5 * (z + low)),
+                      size=_f(0.5 * (b - a), 1.0, 0.5 * (z - low)), **attrs)
+
+
 def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
-             name: str | None = None) -> str:
+             name: str | None = None, terrain: Terrain = Terrain()) -> str:
     """The MJCF text of the biped.
 
     Parameters
@@ -230,6 +255,7 @@ def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
     knee : 'CK' or 'RK'
     torque_bound : |Γ| limit of every motor, the actuators' ``ctrlrange`` [N·m]; None: none
     name : the model's name (default ``biped_<knee>``)
+    terrain : the ground (default flat at z = 0)
     """
     _check(params, knee)
     p = params
@@ -240,8 +266,7 @@ def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,
     _defaults(root)
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 -3 3", dir="0 1 -1")
-    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.1", contype="1",
-                  conaffinity="0", rgba="0.8 0.8 0.75 1", solref=CONTACT_SOLREF)
+    _ground(world, terrain)
     trunk = ET.SubElement(world, "body", name="trunk", pos="0 0 0")
     ET.SubElement(trunk, "joint", name="hip_x", type="slide", axis="1 0 0")
     ET.SubElement(trunk, "joint", name="hip_z", type="slide", axis="0 0 1")
