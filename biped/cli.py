@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 
 from biped import exitcodes
-from biped.cli_args import (add_clearance_option, add_intervals_option, bounded_int, optional_bound,
-                            positive_float, step_count, value_list, worker_count)
+from biped.cli_args import (add_clearance_option, add_disturbance_options, add_intervals_option,
+                            bounded_int, optional_bound, positive_float, step_count, value_list,
+                            worker_count)
 from gaits.definitions import COSTS, GAITS, GaitError, with_constraints
 from gaits.files import resolve_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
@@ -268,6 +269,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     try:
         from biped.replay import Controller, Plan, simulate
         from biped.replay_report import report, summary_lines, write_report
+        from biped.robustness.perturb import PushHook, disturbance, disturbance_fields, make_sim
     except ImportError as exc:
         raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
     from biped.io import InputFileError
@@ -283,11 +285,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = _check_out_dir(Path(args.out))
     ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
                       torque_bound=args.torque_bound)
+    dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
-                                record=None if frames is None else lambda s: frames.append(s.state()[0]))
+                                record=None if frames is None else lambda s: frames.append(s.state()[0]),
+                                sim=make_sim(plan, ctrl, dist), hooks=(PushHook(dist, plan.duration),))
     rep = report(plan, walk, args.steps, ctrl, sim, probe)
-    rep["result"] = str(csv_path)
+    rep["result"], rep["disturbance"] = str(csv_path), disturbance_fields(dist, plan)
     path = out / f"{name}.json"
     write_report(rep, path)
     print("\n".join(summary_lines(rep)))
@@ -399,6 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what indexes the reference: the hip's progress (default) or the time")
     s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
                    help="|torque| clip of every motor [N·m] (default 200)")
+    add_disturbance_options(s)
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="report file stem (default RESULT_replay)")
     s.add_argument("--gif", action="store_true", help="also draw the MuJoCo states as DIR/NAME.gif")
@@ -437,13 +442,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_codesign)
     from biped.cli_tools import add_parsers
     add_parsers(sub, positive_float, step_count)  # plot, resample
+    from biped.robustness_cli import add_parser
+    add_parser(sub, worker_count)
     for command in sub.choices.values():  # the exit codes in every command's --help
         command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter
     return parser
 
 
 #: Commands that draw figures; the command line draws them with Agg (files, no display).
-DRAWING = {"compare", "sweep", "codesign", "replay", "plot"}
+DRAWING = {"compare", "sweep", "codesign", "replay", "plot", "robustness"}
 
 
 def select_backend() -> None:

@@ -104,3 +104,49 @@ def add_clearance_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
                    metavar="M|none", help="least height of the swing heel and toe over the middle of the "
                    f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
+
+
+def push_spec(text: str) -> tuple[float, float]:
+    """Parse ``--push IMPULSE@FRACTION``: a finite impulse [N·s] (positive forward, negative
+    backward) and its start, a fraction of the push step in [0, 1)."""
+    impulse, at, fraction = text.partition("@")
+    try:
+        j, f = float(impulse), float(fraction)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--push: expected IMPULSE@FRACTION, e.g. 20@0.5, got {text!r}") from None
+    if not at or not (math.isfinite(j) and math.isfinite(f)):
+        raise argparse.ArgumentTypeError(f"--push: expected IMPULSE@FRACTION, e.g. 20@0.5, got {text!r}")
+    if not 0.0 <= f < 1.0:
+        raise argparse.ArgumentTypeError(f"--push: the fraction must be in [0, 1), got {fraction!r}")
+    return j, f
+
+
+def finite_float(name: str):
+    """Parse a finite number (any sign) for option ``name``."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name}: expected a finite number, got {text!r}")
+        return value
+    return parse
+
+
+def add_disturbance_options(s: argparse.ArgumentParser) -> None:
+    """``biped replay``'s disturbances (biped/robustness/perturb.py)."""
+    s.add_argument("--push", type=push_spec, action="append", default=[], metavar="J@F",
+                   help="push the trunk horizontally with impulse J [N·s] (positive forward) starting at "
+                        "fraction F in [0, 1) of step --push-step's planned time (repeatable)")
+    s.add_argument("--push-duration", type=positive_float("--push-duration"), default=0.1, metavar="S",
+                   help="how long each push lasts [s] (default 0.1; the force is J/S)")
+    s.add_argument("--push-step", type=bounded_int("--push-step", 1, 1000), default=3, metavar="K",
+                   help="the step pushed in (default 3: it starts at the 2nd touchdown)")
+    s.add_argument("--step-height", type=finite_float("--step-height"), default=0.0, metavar="H",
+                   help="an unexpected step of the ground [m] (positive up) under the foot landing at the "
+                        "end of step 3, midway between its stance toe and landing heel (nominal footprints)")
+    s.add_argument("--mass-scale", type=positive_float("--mass-scale"), default=1.0, metavar="S",
+                   help="the trunk's mass and inertia × S in MuJoCo (the plan and the law unchanged)")
+    s.add_argument("--mu", type=positive_float("--mu"), default=None, metavar="MU",
+                   help="friction coefficient of every MuJoCo contact (default 0.7)")

@@ -14,7 +14,8 @@ import functools
 import io
 import multiprocessing
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -342,6 +343,22 @@ def _dask_map(client) -> PMap:
                 tick()
         return client.gather(futures)
     return pmap
+
+
+@contextmanager
+def executor(workers: int | None = None, dask: str | None = None) -> Iterator[PMap]:
+    """The map that ``run_all`` uses, for other batch jobs: on the Dask scheduler at ``dask``,
+    in this process (``workers`` 1) or in a pool of ``workers`` processes (default: all cores).
+    Jobs must be picklable top-level functions of picklable arguments."""
+    if dask:
+        with _dask_client(dask) as client:
+            yield _dask_map(client)
+    elif (workers or os.cpu_count() or 1) == 1:
+        yield _serial_map
+    else:
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
+                                 mp_context=multiprocessing.get_context()) as pool:
+            yield _process_map(pool)
 
 
 def summary_csv(rows: list[dict]) -> str:

@@ -232,7 +232,8 @@ class Hook(Protocol):
         """After the motors are set, before ``mj_step``."""
 
     def after(self, run: "Run") -> bool:
-        """After ``mj_step`` and the fall check; True stops the replay."""
+        """After ``mj_step``, the fall check (a fall stops the replay before it) and the
+        touchdown switch; True stops the replay, which :func:`advance` can then resume."""
 
 
 @dataclass
@@ -302,13 +303,14 @@ def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = Non
         reason = _failure(run)
         if reason is not None:
             walk.fell_at, walk.fall_reason = float(sim.data.time), reason
-        if any([hook.after(run) for hook in hooks]) or reason is not None:
             break
         swing = "R" if walk.stance == "L" else "L"
         if _landed(sim, plan, walk, s, run.contacts.get(SOLES[swing], 0.0) / run.weight):
             run.probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
                                 walk.stance, s)
             _switch(sim, walk)
+        if any([hook.after(run) for hook in hooks]):
+            break
     return run
 
 

@@ -231,18 +231,17 @@ def _ground(world: ET.Element, terrain: Terrain) -> None:
     at the lowest tread, and one box per higher tread, its top the tread's height."""
     if terrain.slope and terrain.risers:
         raise ParameterError("terrain: a slope with risers is not supported")
-    attrs = dict(type="plane", size="0 0 0.1", contype="1", conaffinity="0",
-                 rgba="0.8 0.8 0.75 1", solref=CONTACT_SOLREF)
+    attrs = dict(contype="1", conaffinity="0", rgba="0.8 0.8 0.75 1", solref=CONTACT_SOLREF)
     treads = terrain.treads()
     low = min(z for _, _, z in treads)
     placed = {"pos": _f(0, 0, low)} if low else {}
     if terrain.slope:
         placed["euler"] = _f(0, -terrain.slope, 0)
-    ET.SubElement(world, "geom", name=FLOOR, **placed, **attrs)
-    attrs.update(type="box", rgba="0.7 0.7 0.65 1")
+    ET.SubElement(world, "geom", name=FLOOR, **placed, type="plane", size="0 0 0.1", **attrs)
+    attrs.update(rgba="0.7 0.7 0.65 1")
     for i, (a, b, z) in enumerate((t for t in treads if t[2] > low), start=1):
         ET.SubElement(world, "geom", name=f"{FLOOR}_{i}", pos=_f(0.5 * (a + b), 0, 0.5 * (z + low)),
-                      size=_f(0.5 * (b - a), 1.0, 0.5 * (z - low)), **attrs)
+                      type="box", size=_f(0.5 * (b - a), 1.0, 0.5 * (z - low)), **attrs)
 
 
 def mjcf_xml(params: RobotParams, knee: str, torque_bound: float | None = 200.0,

@@ -1,0 +1,245 @@
+"""The closed loop's Poincaré return map in MuJoCo, linearized: its Floquet multipliers.
+
+**Section.**  σ(x) = (xH − x_ankle − xH_plan(0)) / d, the hip's progress over the *current*
+stance ankle per step length (the replay's phase with the footprint replaced by the ankle, so
+that it is a function of the state alone), at σ = σ* (:func:`section_phase`: the middle of the
+plan's longest single support on a flat stance foot; 0.5 for ss).  The crossing is linearly
+interpolated between MuJoCo's time steps (0.2 ms), in the plan frame (legs relabeled when the
+right foot is in stance, ``Terms.to_plan``), so every step's crossing is comparable and one
+step is one return.
+
+**Coordinates kept.**  y = (q1 … q6, q̇1 … q̇6): the six segment angles other than the stance
+foot's and their rates.  The stance foot is flat on the ground at the section, so the
+contact-constrained directions, (q0, x_ankle, z_ankle) and their rates, are not coordinates:
+a state is rebuilt from y (:func:`rebuild`) with the stance foot where the template has it
+(q0 and the ankle's position held, (q̇0, ẋH, żH) solving Ac·Ẋ = Ac·Ẋ_template with Ac the
+flat foot's contact Jacobian).
+
+**Phase direction.**  Among the 12 directions of y, one moves the state along the flow, off
+the section; the section keeps the 11 orthogonal to ∇σ(y) (E, orthonormal in the scaled
+coordinates).  Each is perturbed, the state is walked to the *next step's* crossing, and
+DP = Eᵀ·(∂y⁺/∂z)·E is the 11 × 11 linearization of the return map; y⁺ lies on the section,
+so Eᵀ takes its coordinates.  The loop is orbitally stable when all 11 multipliers eig(DP)
+lie inside the unit circle.
+
+**Finite differences.**  Central, y* ± ε·D·e_j with D = diag(:data:`ANGLE_STEP` on angles,
+:data:`RATE_STEP` on rates): large enough that the 0.2 ms quantization of the touchdown in
+between is small against the response, small enough that the map is linear; ``step_check``
+repeats the linearization at 2ε and reports the largest change of a multiplier.
+
+**Fixed point.**  :data:`CONVERGE_STEPS` steps of the replay from the plan's start; the last
+crossing is the template y*.  ``fixed_point_residual`` is |y⁺(y*) − y*| in the scaled
+coordinates (how far the orbit is from period one).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped.replay import Plan, Run, advance, start
+from biped.robustness.perturb import Case
+from models import COORDINATES
+
+ANGLE_STEP = 5e-3  # ε on angles [rad]
+RATE_STEP = 5e-2  # ε on angular rates [rad/s]
+CONVERGE_STEPS = 12  # steps walked from the plan's start to reach the orbit [1]
+KEPT = [COORDINATES.index(f"q{i}") for i in range(1, 7)]  # y's angles in Xe
+BASE = [COORDINATES.index(c) for c in ("q0", "xH", "zH")]  # held by the stance foot
+XH = COORDINATES.index("xH")
+
+
+def section_phase(plan: Plan) -> float:
+    """σ*: the middle of the plan's longest run of rows with the stance (left) foot flat and
+    the swing foot in the air."""
+    ok = [c["L"] == "flat" and c["R"] == "none" for c in plan.contacts]
+    best, run_start, best_span = None, None, -1.0
+    for i, flag in enumerate(ok + [False]):
+        if flag and run_start is None:
+            run_start = i
+        if not flag and run_start is not None:
+            span = plan.s[i - 1] - plan.s[run_start]
+            if span > best_span:
+                best, best_span = (plan.s[run_start], plan.s[i - 1]), span
+            run_start = None
+    if best is None:
+        raise ValueError("section: the plan has no single support on a flat foot")
+    return float(0.5 * (best[0] + best[1]))
+
+
+def section_value(run: Run) -> float:
+    """σ at the current state (the module's docstring)."""
+    X = run.sim.state()[0]
+    ankle = run.sim.site(f"ankle_{run.walk.stance}")[0]
+    return float((X[XH] - ankle - run.plan.hip_x0) / run.plan.step)
+
+
+@dataclass
+class Crossing:
+    """One crossing of the section: y, the plan-frame (X, Ẋ), the time [s] and the time since
+    the step's touchdown [s]."""
+
+    y: np.ndarray
+    X: np.ndarray
+    dX: np.ndarray
+    t: float
+    since: float
+
+
+@dataclass
+class SectionRecorder:
+    """A replay hook: records the crossings of σ = ``phase`` upward in steps after the
+    ``after_touchdowns``-th touchdown, and stops the replay after ``stop_after`` of them."""
+
+    phase: float
+    after_touchdowns: int = 0
+    stop_after: int | None = None
+    crossings: list[Crossing] = field(default_factory=list)
+    _prev: tuple | None = None
+
+    def before(self, run: Run) -> None:
+        pass
+
+    def _now(self, run: Run) -> tuple:
+        X, dX = run.terms.to_plan(*run.sim.state(), run.walk.stance, run.walk.footprint)
+        return (len(run.walk.touchdowns), section_value(run), X, dX, float(run.sim.data.time))
+
+    def after(self, run: Run) -> bool:
+        now, prev = self._now(run), self._prev
+        self._prev = now
+        if prev is None or prev[0] != now[0] or now[0] <= self.after_touchdowns:
+            return False
+        if not prev[1] < self.phase <= now[1]:
+            return False
+        w = (self.phase - prev[1]) / (now[1] - prev[1])
+        X, dX, t = ((1 - w) * a + w * b for a, b in zip(prev[2:], now[2:]))
+        since = t - run.walk.t_step
+        self.crossings.append(Crossing(np.concatenate([X[KEPT], dX[KEPT]]), X, dX, float(t), float(since)))
+        return self.stop_after is not None and len(self.crossings) >= self.stop_after
+
+
+def converge(case: Case, steps: int = CONVERGE_STEPS) -> list[Crossing]:
+    """The crossings of a replay from the plan's start (one per step while it walks)."""
+    plan = case.plan()
+    rec = SectionRecorder(section_phase(plan))
+    advance(start(plan, case.ctrl), steps, hooks=(rec,))
+    return rec.crossings
+
+
+def rebuild(run: Run, template: Crossing, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plan-frame (X, Ẋ) with y's angles and rates and the stance foot as in
+    ``template`` (the module's docstring)."""
+    X, dX = template.X.copy(), template.dX.copy()
+    n = len(KEPT)
+    X[KEPT], dX[KEPT] = y[:n], y[n:]
+    # the ankle is (xH, zH) + g(angles): one shift of (xH, zH) puts it back exactly
+    X[[XH, XH + 1]] += run.terms.dynamics(template.X, template.dX)["ankle_L"] - \
+        run.terms.dynamics(X, dX)["ankle_L"]
+    Ac = run.terms.dynamics(X, dX)[("L", "flat")][0]
+    target = run.terms.dynamics(template.X, template.dX)[("L", "flat")][0] @ template.dX
+    free = [i for i in range(9) if i not in BASE]
+    dX[BASE] = np.linalg.solve(Ac[:, BASE], target - Ac[:, free] @ dX[free])
+    return X, dX
+
+
+def from_section(case: Case, template: Crossing, y: np.ndarray) -> Run:
+    """A replay started on the section at y (left foot in stance, its footprint at x = 0):
+    the walk's clock as in the template (``since`` after a touchdown at t = 0)."""
+    plan = case.plan()
+    run = start(plan, case.ctrl)
+    X, dX = rebuild(run, template, y)
+    run.sim.set_state(X, dX)
+    run.sim.data.time = template.since
+    run.walk.touchdowns, run.walk.hip_x_at_touchdown = [0.0], [float(X[XH] - plan.hip_x0)]
+    run.walk.t_step, run.contacts = 0.0, run.sim.floor_contacts()
+    return run
+
+
+def returns(case: Case, template: Crossing, y: np.ndarray, n: int = 1) -> list[np.ndarray]:
+    """y at the next ``n`` crossings from a start on the section at y (fewer if it fell)."""
+    run = from_section(case, template, y)
+    rec = SectionRecorder(template_phase(case), after_touchdowns=1, stop_after=n)
+    advance(run, 1 + n + 1, hooks=(rec,))
+    return [c.y for c in rec.crossings]
+
+
+def template_phase(case: Case) -> float:
+    return section_phase(case.plan())
+
+
+def scales() -> np.ndarray:
+    """D: the finite-difference step of each coordinate of y [rad, rad/s]."""
+    n = len(KEPT)
+    return np.concatenate([np.full(n, ANGLE_STEP), np.full(n, RATE_STEP)])
+
+
+def section_basis(case: Case, template: Crossing) -> np.ndarray:
+    """E (12 × 11): an orthonormal basis, in the scaled coordinates z = D⁻¹·(y − y*), of the
+    directions that keep σ (∇σ by central differences of :func:`rebuild`)."""
+    run, D = start(case.plan(), case.ctrl), scales()
+    plan = case.plan()
+    grad = np.zeros(len(D))
+    for j in range(len(D)):
+        dy = np.zeros(len(D))
+        dy[j] = 1e-3 * D[j]
+        hp, hm = (rebuild(run, template, template.y + sgn * dy)[0][XH] for sgn in (1, -1))
+        grad[j] = (hp - hm) / (2e-3 * plan.step)
+    u, _, _ = np.linalg.svd(grad[:, None], full_matrices=True)
+    return u[:, 1:]
+
+
+def return_job(job: tuple[Case, Crossing, np.ndarray, int]) -> list[np.ndarray]:
+    """:func:`returns` as one executor job."""
+    return returns(*job)
+
+
+def linearize(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float = 1.0) -> np.ndarray:
+    """DP = Eᵀ·(∂y⁺/∂z)·E by central differences at steps ``scale``·D (the module's
+    docstring); ``pmap`` runs the 2·11 returns (``biped.compare``'s executor).  Raises
+    RuntimeError when a perturbed replay does not reach the next crossing."""
+    D = scales() * scale
+    jobs = [(case, template, template.y + sgn * D * E[:, j], 1)
+            for j in range(E.shape[1]) for sgn in (1.0, -1.0)]
+    out = pmap(return_job, jobs)
+    if any(len(o) < 1 for o in out):
+        raise RuntimeError("floquet: a perturbed replay fell before the next crossing")
+    cols = [(out[2 * j][0] - out[2 * j + 1][0]) / (2.0 * D) for j in range(E.shape[1])]
+    return E.T @ np.column_stack(cols)
+
+
+def multipliers(DP: np.ndarray) -> np.ndarray:
+    """eig(DP), largest modulus first."""
+    lam = np.linalg.eigvals(DP)
+    return lam[np.argsort(-np.abs(lam), kind="stable")]
+
+
+def floquet(case: Case, pmap, check: bool = True) -> dict:
+    """The multipliers of the closed loop's return map and how far to trust them (JSON-ready).
+
+    Keys: ``section_phase`` σ*, ``multipliers`` ([re, im], largest modulus first),
+    ``max_modulus``, ``stable`` (every kept multiplier inside the unit circle), ``step_check``
+    (largest change of a multiplier's modulus at 2ε; None without ``check``),
+    ``fixed_point_residual`` and
+    ``convergence`` (|y_k − y_(k−1)| scaled, per step of the approach), the steps ε.
+    """
+    history = converge(case)
+    if len(history) < 3:
+        raise RuntimeError(f"floquet: the replay crossed the section {len(history)} times in "
+                           f"{CONVERGE_STEPS} steps (it fell)")
+    template, D = history[-1], scales()
+    E = section_basis(case, template)
+    DP = linearize(case, template, E, pmap)
+    lam = multipliers(DP)
+    lam2 = multipliers(linearize(case, template, E, pmap, 2.0)) if check else None
+    nxt = returns(case, template, template.y, 1)
+    steps = [float(np.linalg.norm((b.y - a.y) / D)) for a, b in zip(history, history[1:])]
+    return {"section_phase": template_phase(case), "coordinates": [f"q{i}" for i in range(1, 7)]
+            + [f"dq{i}" for i in range(1, 7)], "angle_step": ANGLE_STEP, "rate_step": RATE_STEP,
+            "multipliers": [[float(z.real), float(z.imag)] for z in lam],
+            "max_modulus": float(np.abs(lam).max()), "stable": bool(np.abs(lam).max() < 1.0),
+            "step_check": None if lam2 is None else float(np.abs(np.abs(lam) - np.abs(lam2)).max()),
+            "max_modulus_at_2eps": None if lam2 is None else float(np.abs(lam2).max()),
+            "fixed_point_residual": float(np.linalg.norm((nxt[0] - template.y) / D)) if nxt else None,
+            "convergence": steps, "matrix": DP.tolist(), "basis": E.tolist(),
+            "template": {"y": template.y.tolist(), "X": template.X.tolist(), "dX": template.dX.tolist(),
+                         "t": template.t, "since": template.since}}

@@ -1,0 +1,133 @@
+"""The robustness report: DIR/NAME.json and its figure (the envelope and the multipliers)."""
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from biped.robustness.envelope import QUICK_STEPS_AFTER, baseline, bisection_job, specs, summarize
+from biped.robustness.floquet import floquet
+from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
+                                      Disturbance)
+from models._io import atomic_write_text
+
+
+def controller_fields(case: Case) -> dict:
+    """The law as ``--control`` names it, its gains and the replay's other settings."""
+    c = case.ctrl
+    return {"control": c.control, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
+            "impact_window": c.impact_window, "torque_bound": c.torque_bound}
+
+
+def definitions(case: Case, quick: bool) -> dict:
+    """How the figures are defined (biped/robustness/perturb.py, docs/robustness.md)."""
+    after = QUICK_STEPS_AFTER if quick else STEPS_AFTER
+    return {"push_step": PUSH_STEP, "push_duration": PUSH_DURATION, "push_point": "trunk centre of mass",
+            "survival_steps": Disturbance(steps_after=after).steps(), "steps_after_push": after,
+            "riser_step": RISER_STEP, "riser_x": Disturbance.riser_x(case.plan()),
+            "fall": "a body but a sole on the ground, the hip below 60 % of the plan's highest "
+                    "hip, or a step over 3 planned step times"}
+
+
+def robustness(case: Case, pmap, quick: bool = False,
+               tick: Callable[[], None] | None = None) -> dict:
+    """The whole report: the baseline replay, the Floquet multipliers and every bisection
+    (JSON-ready).  ``pmap`` runs the jobs (``biped.compare.executor``); ``tick()`` once per
+    finished bisection."""
+    t0 = time.perf_counter()
+    plan = case.plan()
+    rep = {"result": case.result, "knee": plan.knee, "gait": plan.gait, "speed": plan.speed,
+           "step": plan.step, "quick": quick, "controller": controller_fields(case),
+           "definitions": definitions(case, quick), "baseline": baseline(case, quick)}
+    try:
+        rep["floquet"] = floquet(case, pmap, check=not quick)
+    except RuntimeError as exc:
+        rep["floquet"] = {"multipliers": None, "max_modulus": None, "error": str(exc)}
+    t1 = time.perf_counter()
+    if rep["baseline"]["survived"]:
+        bisections = pmap(bisection_job, [(case, s) for s in specs(quick)], tick)
+        rep.update(summarize(bisections))
+    else:  # no envelope without an undisturbed survivor
+        bisections = []
+        rep.update(push=None, step_down=None, step_up=None, mass_scale=None, mu_min=None)
+    rep["bisections"] = bisections
+    rep["timing"] = {"floquet": t1 - t0, "envelope": time.perf_counter() - t1,
+                     "machine": f"{platform.machine()} {platform.processor() or ''}".strip()}
+    return rep
+
+
+def write_json(rep: dict, path: Path) -> None:
+    """The report as JSON, written atomically."""
+    atomic_write_text(path, json.dumps(rep, indent=1, allow_nan=False) + "\n")
+
+
+def smallest_push(rep: dict) -> float | None:
+    """The smallest entry of the push envelope, over the instants and both directions [N·s]."""
+    if not rep.get("push"):
+        return None
+    return min(v for side in rep["push"].values() for v in side.values())
+
+
+def summary_lines(rep: dict) -> list[str]:
+    """A short summary for the terminal."""
+    c = rep["controller"]
+    lines = [f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s under {c['control']}: "
+             f"baseline {'survives' if rep['baseline']['survived'] else 'FAILS'} "
+             f"{rep['definitions']['survival_steps']} steps"]
+    fq = rep["floquet"]
+    if fq.get("max_modulus") is not None:
+        check = fq["max_modulus_at_2eps"]
+        lines.append(f"  Floquet: largest |λ| {fq['max_modulus']:.3f} ({'stable' if fq['stable'] else 'UNSTABLE'}"
+                     + (f"; at 2ε {check:.3f})" if check is not None else ")"))
+    else:
+        lines.append(f"  Floquet: {fq.get('error')}")
+    if rep.get("push"):
+        for side in ("forward", "backward"):
+            lines.append(f"  push {side} [N·s]: " + "  ".join(f"{k}: {v:g}" for k, v in rep["push"][side].items()))
+        lo, hi = rep["mass_scale"]
+        lines.append(f"  step down {100 * rep['step_down']:.2f} cm, up {100 * rep['step_up']:.2f} cm; "
+                     f"trunk mass × [{lo:.3g}, {hi:.3g}]; lowest μ {rep['mu_min']:.3g}")
+    return lines
+
+
+def figure(rep: dict, path: Path) -> Path:
+    """The envelope (push bars per instant, forward up and backward down, with the terrain
+    and model-error figures) and the multipliers in the unit circle, as PNG (atomically)."""
+    import matplotlib.figure
+
+    from biped.figures_gait import save_figure
+    fig = matplotlib.figure.Figure(figsize=(10, 4.4))
+    ax, circle = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    if rep.get("push"):
+        keys = list(rep["push"]["forward"])
+        x = np.arange(len(keys))
+        ax.bar(x, [rep["push"]["forward"][k] for k in keys], color="tab:blue", label="forward")
+        ax.bar(x, [-rep["push"]["backward"][k] for k in keys], color="tab:orange", label="backward")
+        ax.set_xticks(x, [f"{100 * float(k):g} %" for k in keys])
+        lo, hi = rep["mass_scale"]
+        ax.text(0.02, 0.02, f"step down {100 * rep['step_down']:.1f} cm, up {100 * rep['step_up']:.1f} cm\n"
+                f"trunk mass × {lo:.2f}–{hi:.2f}, μ ≥ {rep['mu_min']:.2f}",
+                transform=ax.transAxes, fontsize=8, va="bottom")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel(f"push start in step {rep['definitions']['push_step']} [% of the step time]")
+    ax.set_ylabel("largest impulse survived [N·s] (backward below 0)")
+    t = np.linspace(0, 2 * np.pi, 200)
+    circle.plot(np.cos(t), np.sin(t), "k-", lw=0.7)
+    lam = rep["floquet"].get("multipliers")
+    if lam:
+        lam = np.array(lam)
+        circle.plot(lam[:, 0], lam[:, 1], "o", color="tab:red")
+        circle.set_title(f"Floquet multipliers, max |λ| = {rep['floquet']['max_modulus']:.3f}", fontsize=9)
+    circle.set_aspect("equal")
+    circle.set_xlim(-1.15, 1.15)
+    circle.set_ylim(-1.15, 1.15)
+    circle.set_xlabel("Re λ")
+    circle.set_ylabel("Im λ")
+    fig.suptitle(f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s, {rep['controller']['control']}", fontsize=10)
+    return save_figure(fig, path)

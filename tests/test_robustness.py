@@ -1,0 +1,186 @@
+"""Disturbances, the Poincaré map and the robustness envelope (biped/robustness/, issue 19).
+
+Each check is against something the code does not compute itself: the ground MuJoCo's ray
+casting finds, the momentum MuJoCo's dynamics give a pushed robot in the air, MuJoCo's own
+total mass, the command-line parser reading back a recorded replay command, a fresh replay
+against a resumed one, and for the multipliers the decay of a simulated perturbation.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shlex
+
+import numpy as np
+import pytest
+
+from biped.cli import build_parser, main
+from conftest import require
+from models import RobotParams
+from models.terrain import Terrain
+
+
+@pytest.fixture(scope="module")
+def small_gait(tmp_path_factory):
+    """A coarse CK gait (12 intervals; it may fail its verification, exit 3), solved once."""
+    require("mujoco")
+    out = tmp_path_factory.mktemp("gait")
+    assert main(["solve", "--knee", "CK", "--intervals", "12", "--out", str(out), "--name", "ck"]) in (0, 3)
+    return out / "ck.csv"
+
+
+@pytest.fixture(scope="module")
+def plan(small_gait):
+    from biped.replay import Plan
+    return Plan.load(small_gait, small_gait.with_suffix(".json"))
+
+
+# ------------------------------------------------------------------ terrain
+@pytest.mark.parametrize("terrain", [Terrain.flat(), Terrain(slope=math.radians(7)),
+                                     Terrain.single_step(1.3, 0.04), Terrain.single_step(1.3, -0.06),
+                                     Terrain(risers=((0.5, 0.1), (1.0, 0.1), (1.5, -0.05)))])
+def test_terrain_normal_is_perpendicular_to_the_ground(terrain):
+    """n is a unit vector, up, and perpendicular to the tangent (1, dz/dx) of z(x) measured by
+    central differences on each tread."""
+    for x in (-0.7, 0.2, 0.8, 1.2, 1.7, 3.0):
+        h = 1e-6
+        slope = (terrain.height(x + h) - terrain.height(x - h)) / (2 * h)
+        nx, nz = terrain.normal(x)
+        assert abs(math.hypot(nx, nz) - 1) < 1e-12 and nz > 0
+        assert abs(nx + nz * slope) < 1e-6  # n · (1, z') = 0
+
+
+def test_terrain_rejects_unordered_risers():
+    with pytest.raises(ValueError, match="increase"):
+        Terrain(risers=((1.0, 0.1), (0.5, 0.1)))
+
+
+@pytest.mark.parametrize("terrain", [Terrain.flat(), Terrain(slope=math.radians(-6)),
+                                     Terrain.single_step(1.3, 0.04), Terrain.single_step(1.3, -0.06),
+                                     Terrain(risers=((0.5, 0.1), (1.0, 0.1), (1.5, -0.05)))])
+def test_mujoco_ground_is_the_terrain(terrain):
+    """MuJoCo's ray cast straight down (beside the robot, y = 0.5) hits the ground at z(x)."""
+    require("mujoco")
+    import mujoco
+
+    from biped.mj import MjBiped
+    sim = MjBiped(RobotParams.default(), "CK", 200.0, terrain)
+    mujoco.mj_forward(sim.model, sim.data)
+    geomid = np.zeros(1, np.int32)
+    for x in (-1.0, 0.3, 0.7, 1.2, 1.31, 1.6, 4.0):
+        d = mujoco.mj_ray(sim.model, sim.data, np.array([x, 0.5, 3.0]), np.array([0.0, 0.0, -1.0]),
+                          None, 1, -1, geomid)
+        assert geomid[0] in sim.ground
+        assert abs((3.0 - d) - terrain.height(x)) < 1e-9, x
+
+
+# ------------------------------------------------------------------ disturbances
+def test_push_gives_the_robot_its_impulse(plan):
+    """In the air (no contact) and with gravity only along z, the robot's horizontal momentum
+    (MuJoCo: total mass × the centre of mass's velocity) changes by exactly J during the push
+    and not otherwise, whatever the motors do (internal forces)."""
+    import mujoco
+
+    from biped.replay import Controller, advance, start
+    from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
+
+    dist = Disturbance(pushes=(Push(12.5, 0.2, 0.05), Push(-4.0, 0.5)), push_step=1)
+    ctrl = Controller()
+    run = start(plan, ctrl, make_sim(plan, ctrl, dist))
+    run.sim.data.qpos[run.sim.model.joint("hip_z").qposadr[0]] += 1.5  # in the air
+    mujoco.mj_forward(run.sim.model, run.sim.data)
+    mass = mujoco.mj_getTotalmass(run.sim.model)
+    seen = []
+
+    class Momentum:
+        def before(self, r):
+            pass
+
+        def after(self, r):
+            mujoco.mj_forward(r.sim.model, r.sim.data)  # the velocity stages at the new state
+            mujoco.mj_subtreeVel(r.sim.model, r.sim.data)
+            seen.append((float(r.sim.data.time), mass * float(r.sim.data.subtree_linvel[0, 0])))
+            assert not r.contacts
+            return r.sim.data.time > 0.5 * plan.duration + 0.15
+
+    advance(run, 5, hooks=(PushHook(dist, plan.duration), Momentum()))
+    t, p = np.array(seen).T
+    T = plan.duration
+    before1 = p[t <= 0.2 * T][-1]
+    after1 = p[(t > 0.2 * T + 0.05) & (t <= 0.5 * T)][0]
+    after2 = p[t > 0.5 * T + 0.1][0]
+    assert after1 - before1 == pytest.approx(12.5, abs=0.02)
+    assert after2 - after1 == pytest.approx(-4.0, abs=0.02)
+    # no push: the momentum holds, to the integrator's drift (M(q) changes within each time
+    # step: 1e-3 N·s in 0.13 s, against 59 N·s)
+    assert np.ptp(p[t <= 0.2 * T]) < 5e-3
+
+
+def test_trunk_mass_and_friction_in_mujoco(plan):
+    """MuJoCo's total mass grows by (S − 1)·m3, every geom's friction is μ."""
+    import mujoco
+
+    from biped.replay import Controller
+    from biped.robustness.perturb import Disturbance, make_sim
+    base = mujoco.mj_getTotalmass(make_sim(plan, Controller(), Disturbance()).model)
+    sim = make_sim(plan, Controller(), Disturbance(mass_scale=1.3, mu=0.25))
+    assert mujoco.mj_getTotalmass(sim.model) - base == pytest.approx(0.3 * plan.params.m3, rel=1e-12)
+    assert np.all(sim.model.geom_friction[:, 0] == 0.25)
+    assert base == pytest.approx(plan.params.total_mass, rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--push", "3"], "--push"), (["--push", "3@1"], "--push"), (["--push=-3@-0.1"], "--push"),
+    (["--push", "x@0.5"], "--push"), (["--push-duration", "0"], "--push-duration"),
+    (["--push-duration", "-0.1"], "--push-duration"), (["--mu", "0"], "--mu"),
+    (["--mass-scale", "-1"], "--mass-scale"), (["--step-height", "inf"], "--step-height"),
+    (["--push-step", "0"], "--push-step"),
+])
+def test_replay_disturbance_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option):
+    assert main(["replay", str(small_gait), *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert option in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--control", "lqr"], "--control"), (["--workers", "0"], "--workers"), (["--name", "a/b"], "--name"),
+])
+def test_robustness_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option):
+    assert main(["robustness", str(small_gait), *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert option in err and len(err.splitlines()) == 1
+
+
+def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
+    """The replay command a bisection records, parsed by biped's own parser, is the trial."""
+    require("mujoco")
+    from biped.replay import Controller
+    from biped.robustness.perturb import Case, Disturbance, Push, disturbance
+    case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller(control="computed-torque"))
+    for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
+                 Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2)):
+        argv = shlex.split(case.command(dist))
+        assert argv[:2] == ["biped", "replay"]
+        args = build_parser().parse_args(argv[1:])
+        assert disturbance(args) == dist and args.control == "computed-torque"
+        assert args.steps == dist.steps()
+
+
+def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
+    """The prefix simulated once and MuJoCo's data restored give the very replay that runs
+    from the plan's start with the push (same touchdown times to the bit)."""
+    from biped.replay import Controller, advance, start
+    from biped.robustness.perturb import Disturbance, Prefix, Push, PushHook, make_sim
+    ctrl = Controller()
+    prefix = Prefix(plan, ctrl, 0.5, push_step=2)
+    for J in (15.0, -10.0):
+        dist = Disturbance(pushes=(Push(J, 0.5),), push_step=2, steps_after=2)
+        out = prefix.trial(dist)
+        resumed = list(prefix.run.walk.touchdowns)
+        fresh = start(plan, ctrl, make_sim(plan, ctrl, dist))
+        advance(fresh, dist.steps(), hooks=(PushHook(dist, plan.duration),))
+        assert fresh.walk.touchdowns == resumed and out.steps == len(resumed)
+    no_push = Disturbance(push_step=2, steps_after=2)
+    plain = start(plan, ctrl)
+    advance(plain, no_push.steps())
+    assert plain.walk.touchdowns != resumed  # the push did change the walk
