@@ -24,7 +24,9 @@ Every motor is clipped at the torque bound; the replay counts the control steps 
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Callable, Protocol
 
@@ -123,17 +125,29 @@ class Plan:
         """Planned step time d / v [s]."""
         return self.step / self.speed
 
+    @cached_property
+    def _table(self) -> tuple[list[float], np.ndarray, list[tuple[str, slice]]]:
+        """The phases as a list and every block side by side (one interpolation per call)."""
+        blocks, start = [], 0
+        for k, v in self.columns.items():
+            blocks.append((k, slice(start, start + v.shape[1])))
+            start += v.shape[1]
+        return self.s.tolist(), np.hstack(list(self.columns.values())), blocks
+
     def at(self, s: float) -> dict[str, np.ndarray]:
         """Every block linearly interpolated at phase s (clipped to [0, 1])."""
         s = min(max(s, 0.0), 1.0)
-        i = int(np.clip(np.searchsorted(self.s, s) - 1, 0, len(self.s) - 2))
-        w = (s - self.s[i]) / (self.s[i + 1] - self.s[i])
-        return {k: (1 - w) * v[i] + w * v[i + 1] for k, v in self.columns.items()}
+        phases, table, blocks = self._table
+        i = min(max(bisect.bisect_left(phases, s) - 1, 0), len(phases) - 2)
+        w = (s - phases[i]) / (phases[i + 1] - phases[i])
+        row = (1 - w) * table[i] + w * table[i + 1]
+        return {k: row[cut] for k, cut in blocks}
 
     def contacts_at(self, s: float) -> dict[str, str]:
         """The plan's contact set {side: mode} at phase s: that of the row ending the interval
         that holds s (a boundary row is the end of the phase before it)."""
-        return self.contacts[int(np.clip(np.searchsorted(self.s, s), 0, len(self.s) - 1))]
+        phases = self._table[0]
+        return self.contacts[min(max(bisect.bisect_left(phases, s), 0), len(phases) - 1)]
 
 
 # -------------------------------------------------------------- the replay

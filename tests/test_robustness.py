@@ -184,3 +184,37 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
     plain = start(plan, ctrl)
     advance(plain, no_push.steps())
     assert plain.walk.touchdowns != resumed  # the push did change the walk
+
+
+# ------------------------------------------------------------------ Floquet
+@pytest.mark.slow  # about a minute
+def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
+    """Start the closed loop on the section along the leading eigenvector of the linearized
+    return map: over 3 steps the deviation from the unperturbed replay, measured at the
+    section in the eigenvector's line (a complex pair: its plane), shrinks like |λ|^k within
+    25 %.  The decay is simulated; only the direction comes from the eigen-solver."""
+    from biped.compare import executor
+    from biped.replay import Controller
+    from biped.robustness import floquet as fq
+    from biped.robustness.perturb import Case
+    case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller())
+    template = fq.converge(case)[-1]
+    E, D = fq.section_basis(case, template), fq.scales()
+    with executor(2) as pmap:
+        DP = fq.linearize(case, template, E, pmap)
+    lam, V = np.linalg.eig(DP)
+    i = int(np.argmax(np.abs(lam)))
+    v = V[:, i]
+    plane = np.column_stack([v.real, v.imag]) if abs(v.imag).max() > 1e-9 * abs(v).max() else v.real[:, None]
+    start = 3.0 * plane[:, 0] / np.linalg.norm(plane[:, 0])  # 3 ε along the eigenvector
+    base = fq.returns(case, template, template.y, 3)
+    moved = fq.returns(case, template, template.y + D * (E @ start), 3)
+    assert len(base) == len(moved) == 3
+
+    def size(z):
+        return float(np.linalg.norm(np.linalg.lstsq(plane, z, rcond=None)[0]))
+
+    first = size(start)
+    for k, (a, b) in enumerate(zip(moved, base), start=1):
+        ratio = size(E.T @ ((a - b) / D)) / first
+        assert ratio == pytest.approx(abs(lam[i]) ** k, rel=0.25), (k, ratio, abs(lam[i]))
