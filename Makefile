@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -68,6 +68,27 @@ replay: $(STAMP)
 	  replay_steps({f.stem[:-3]: json.loads(f.read_text()) for f in sorted(r.glob('*_pd.json'))}, r / 'steps.png', 'PD'); \
 	  replay_steps({f.stem[:-16]: json.loads(f.read_text()) for f in sorted(r.glob('*_computed-torque.json'))}, \
 	    r / 'steps_computed-torque.png', 'computed torque')"
+
+# closed-loop stability and the robustness envelope in MuJoCo (results/robustness,
+# docs/robustness.md): ss and heel-toe at ROBUST_SPEEDS, CK and RK, each solved at its
+# defaults, under every law of ROBUST_LAWS; then summary.csv.  A subset, e.g.
+#   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
+# The step-to-step controller of issue 19 part 2 joins by adding its --control name
+# (`library`) to ROBUST_LAWS once `biped robustness --control` accepts it.
+ROBUST_SPEEDS ?= 0.5 0.75 1.0
+ROBUST_LAWS ?= pd computed-torque
+ROBUST_OUT ?= results/robustness
+robustness: $(STAMP)
+	mkdir -p $(ROBUST_OUT)/gaits
+	for v in $(ROBUST_SPEEDS); do for gait in ss heel-toe; do for knee in CK RK; do \
+	  stem=$$(echo $$knee | tr A-Z a-z)_$${gait}_v$$v; \
+	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --speed $$v --out $(ROBUST_OUT)/gaits \
+	    --name $$stem > $(ROBUST_OUT)/gaits/$$stem.txt || exit $$?; \
+	  for law in $(ROBUST_LAWS); do \
+	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv --control $$law \
+	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
+	  done; done; done; done
+	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -347,17 +347,16 @@ def _dask_map(client) -> PMap:
 
 @contextmanager
 def executor(workers: int | None = None, dask: str | None = None) -> Iterator[PMap]:
-    """The map that ``run_all`` uses, for other batch jobs: on the Dask scheduler at ``dask``,
-    in this process (``workers`` 1) or in a pool of ``workers`` processes (default: all cores).
-    Jobs must be picklable top-level functions of picklable arguments."""
+    """The :data:`PMap` that runs a batch's jobs: in this process (one worker), in a pool of
+    ``workers`` processes (default: all cores), or on the Dask scheduler at ``dask``."""
+    workers = workers or os.cpu_count() or 1
     if dask:
         with _dask_client(dask) as client:
             yield _dask_map(client)
-    elif (workers or os.cpu_count() or 1) == 1:
+    elif workers == 1:
         yield _serial_map
     else:
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                 mp_context=multiprocessing.get_context()) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context()) as pool:
             yield _process_map(pool)
 
 

@@ -110,23 +110,35 @@ class MjBiped:
         """Geom ids of the ground (the only geoms with ``contype`` 1, ``models.mjcf``)."""
         return frozenset(int(g) for g in np.flatnonzero(self.model.geom_contype == 1))
 
+    @cached_property
+    def geom_names(self) -> list[str]:
+        """Every geom's name, by id (MuJoCo's named accessors are slow in a control loop)."""
+        return [self.model.geom(i).name for i in range(self.model.ngeom)]
+
+    @cached_property
+    def site_ids(self) -> dict[str, int]:
+        return {self.model.site(i).name: i for i in range(self.model.nsite)}
+
     def floor_contacts(self) -> dict[str, float]:
         """Normal force [N] on each robot geom touching the ground, summed over its contacts."""
         out: dict[str, float] = {}
+        n = self.data.ncon
+        if n == 0:
+            return out
         f = np.zeros(6)
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            if c.geom1 not in self.ground and c.geom2 not in self.ground:
+        first, second = self.data.contact.geom1, self.data.contact.geom2
+        for i in range(n):
+            a, b = int(first[i]), int(second[i])
+            if a not in self.ground and b not in self.ground:
                 continue
-            other = c.geom2 if c.geom1 in self.ground else c.geom1
             mujoco.mj_contactForce(self.model, self.data, i, f)
-            name = self.model.geom(other).name
+            name = self.geom_names[b if a in self.ground else a]
             out[name] = out.get(name, 0.0) + float(f[0])
         return out
 
     def site(self, name: str) -> np.ndarray:
         """(x, z) of a site [m]."""
-        return self.data.site(name).xpos[[0, 2]].copy()
+        return self.data.site_xpos[self.site_ids[name]][[0, 2]]
 
     def site_velocity(self, name: str) -> np.ndarray:
         """(ẋ, ż) of a site in the world frame [m/s]."""

@@ -189,10 +189,12 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
 # ------------------------------------------------------------------ Floquet
 @pytest.mark.slow  # about a minute
 def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
-    """Start the closed loop on the section along the leading eigenvector of the linearized
-    return map: over 3 steps the deviation from the unperturbed replay, measured at the
-    section in the eigenvector's line (a complex pair: its plane), shrinks like |λ|^k within
-    25 %.  The decay is simulated; only the direction comes from the eigen-solver."""
+    """Start the closed loop on the section at ±2ε along the leading eigenvector of the
+    linearized return map: over 3 steps the deviation between the two replays, halved and
+    measured at the section in the eigenvector's line (a complex pair: its plane), shrinks
+    like |λ|^k within 25 %.  The decay is simulated; only the direction comes from the
+    eigen-solver.  (± as the linearization's central differences: the map's own jitter,
+    about 1e-3 rad from one crossing to the next, cancels to first order.)"""
     from biped.compare import executor
     from biped.replay import Controller
     from biped.robustness import floquet as fq
@@ -202,19 +204,60 @@ def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
     E, D = fq.section_basis(case, template), fq.scales()
     with executor(2) as pmap:
         DP = fq.linearize(case, template, E, pmap)
-    lam, V = np.linalg.eig(DP)
-    i = int(np.argmax(np.abs(lam)))
-    v = V[:, i]
-    plane = np.column_stack([v.real, v.imag]) if abs(v.imag).max() > 1e-9 * abs(v).max() else v.real[:, None]
-    start = 3.0 * plane[:, 0] / np.linalg.norm(plane[:, 0])  # 3 ε along the eigenvector
-    base = fq.returns(case, template, template.y, 3)
-    moved = fq.returns(case, template, template.y + D * (E @ start), 3)
-    assert len(base) == len(moved) == 3
+        lam, V = np.linalg.eig(DP)
+        i = int(np.argmax(np.abs(lam)))
+        v = V[:, i]
+        pair = abs(v.imag).max() > 1e-9 * abs(v).max()
+        plane = np.column_stack([v.real, v.imag]) if pair else v.real[:, None]
+        start = 2.0 * plane[:, 0] / np.linalg.norm(plane[:, 0])  # 2ε along the eigenvector
+        plus, minus = pmap(fq.return_job, [(case, template, template.y + sgn * D * (E @ start), 3)
+                                           for sgn in (1.0, -1.0)])
+    assert len(plus) == len(minus) == 3
 
     def size(z):
         return float(np.linalg.norm(np.linalg.lstsq(plane, z, rcond=None)[0]))
 
     first = size(start)
-    for k, (a, b) in enumerate(zip(moved, base), start=1):
-        ratio = size(E.T @ ((a - b) / D)) / first
+    for k, (a, b) in enumerate(zip(plus, minus), start=1):
+        ratio = size(E.T @ ((a - b) / (2 * D))) / first
         assert ratio == pytest.approx(abs(lam[i]) ** k, rel=0.25), (k, ratio, abs(lam[i]))
+
+
+# ------------------------------------------------------------------ the envelope
+@pytest.mark.slow  # a few minutes: one bisection to 0.5 N·s and two 12-step replays
+def test_the_bisection_is_honest(small_gait, tmp_path):
+    """The forward push at 50 % of step 3: `biped replay` with the recorded command at 0.9 ×
+    the reported limit completes its steps (exit 0), at 1.1 × it does not (exit 1)."""
+    from biped.replay import Controller
+    from biped.robustness.envelope import Bisection, bisect
+    from biped.robustness.perturb import Case
+    case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller())
+    res = bisect(case, Bisection("push", 0.5, 1))
+    limit = res["limit"]
+    assert not res["capped"] and res["first_failed"]["value"] - limit <= 0.5 and limit > 5.0
+    assert res["trials"][-1]["magnitude"] in (limit, res["first_failed"]["value"])
+    argv = shlex.split(res["last_survived"]["command"])[1:]
+    push = [i for i, a in enumerate(argv) if a.startswith("--push=")]
+    assert len(push) == 1 and argv[push[0]] == f"--push={limit!r}@0.5"
+    for factor, code in ((0.9, 0), (1.1, 1)):
+        argv[push[0]] = f"--push={factor * limit!r}@0.5"
+        assert main([*argv, "--out", str(tmp_path), "--name", f"x{factor}"]) == code, factor
+        rep = json.loads((tmp_path / f"x{factor}.json").read_text())
+        assert rep["disturbance"]["pushes"][0]["impulse"] == pytest.approx(factor * limit)
+
+
+@pytest.mark.slow  # a few minutes
+def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
+    """`biped robustness --quick` gives the same JSON with 1 and 2 workers (but its timing)."""
+    reps = []
+    for workers in (1, 2):
+        assert main(["robustness", str(small_gait), "--quick", "--workers", str(workers),
+                     "--out", str(tmp_path), "--name", f"w{workers}"]) == 0
+        rep = json.loads((tmp_path / f"w{workers}.json").read_text())
+        assert (tmp_path / f"w{workers}.png").stat().st_size > 0
+        reps.append({k: v for k, v in rep.items() if k not in ("timing", "command")})
+    assert reps[0] == reps[1]
+    rep = reps[0]
+    assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 5
+    assert len(rep["floquet"]["multipliers"]) == 11 and rep["floquet"]["max_modulus"] >= 0
+    assert all(b["last_survived"]["command"].startswith("biped replay ") for b in rep["bisections"])

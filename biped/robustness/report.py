@@ -131,3 +131,43 @@ def figure(rep: dict, path: Path) -> Path:
     circle.set_ylabel("Im λ")
     fig.suptitle(f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s, {rep['controller']['control']}", fontsize=10)
     return save_figure(fig, path)
+
+
+#: columns of the summary table of a folder of reports (:func:`write_summary`)
+SUMMARY_COLUMNS = ("knee", "gait", "speed", "control", "cost", "max_modulus", "push_smallest",
+                   *(f"push_{side}_{f}" for side in ("forward", "backward") for f in ("0.0", "0.25", "0.5", "0.75")),
+                   "step_down", "step_up", "mass_low", "mass_high", "mu_min", "baseline_survived")
+
+
+def summary_row(rep: dict) -> dict:
+    """One row of the summary: the report's figures and the gait's cost (its solve JSON)."""
+    summary = Path(rep["result"]).with_suffix(".json")
+    cost = json.loads(summary.read_text()).get("cost") if summary.exists() else None
+    row = {"knee": rep["knee"], "gait": rep["gait"], "speed": rep["speed"],
+           "control": rep["controller"]["control"], "cost": cost,
+           "max_modulus": rep["floquet"].get("max_modulus"), "push_smallest": smallest_push(rep),
+           "step_down": rep["step_down"], "step_up": rep["step_up"], "mu_min": rep["mu_min"],
+           "mass_low": (rep["mass_scale"] or [None, None])[0], "mass_high": (rep["mass_scale"] or [None, None])[1],
+           "baseline_survived": rep["baseline"]["survived"]}
+    for side in ("forward", "backward"):
+        for f in ("0.0", "0.25", "0.5", "0.75"):
+            row[f"push_{side}_{f}"] = (rep["push"] or {}).get(side, {}).get(f)
+    return row
+
+
+def write_summary(folder: Path | str) -> Path:
+    """DIR/summary.csv: one row per ``*_robustness.json``-style report in ``folder`` (every
+    JSON with a ``floquet`` key), sorted; written atomically."""
+    import csv
+    import io
+    folder = Path(folder)
+    reps = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    rows = sorted((summary_row(r) for r in reps if "floquet" in r),
+                  key=lambda r: (r["gait"], r["speed"], r["control"], r["knee"]))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, SUMMARY_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: "" if v is None else f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()})
+    atomic_write_text(folder / "summary.csv", buf.getvalue())
+    return folder / "summary.csv"
