@@ -22,14 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.io import write_outputs
+from gaits.results import write_outputs
 from gaits.builder import StepTask
-from gaits.definitions import with_constraints
 from gaits.files import resolve_gait
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals, trajectory
 from gaits.refine import Verified, verify_and_refine
 from models import JOINTS, BipedModel, RobotParams
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 from ocp.problem import Result
 
 SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "intervals", "status",
@@ -192,7 +191,7 @@ def series_solver(s: Series, v: float) -> GaitSolver:
     key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n)
     if key not in _SOLVERS:
         model = _model(s.knee, key[1])
-        gait = with_constraints(resolve_gait(s.gait), **dict(s.constraints))
+        gait = resolve_gait(s.gait, **dict(s.constraints))
         _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
     return _SOLVERS[key]
 

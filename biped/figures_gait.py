@@ -8,6 +8,7 @@ writes one atomically.  Nothing here picks a matplotlib backend: the command lin
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -16,10 +17,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
+from fileio import atomic_write_bytes
 from gaits.contacts import ON_GROUND
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
-from models.kinematics import bar_angle
+from models import kinematics
+from models.kinematics import HIP, bar_angle
 
 #: The GIFs' 16-colour quantizer: maximum coverage keeps the white background exact and
 #: took 0.9 s for a 121-frame GIF where median cut (Pillow's ADAPTIVE) took 1.4 s, 90 % of
@@ -28,8 +31,6 @@ QUANTIZE = Image.Quantize.MAXCOVERAGE
 
 JOINT_LABELS = ["ankle L (stance)", "knee L (stance)", "hip L (stance)", "hip R (swing)",
                 "knee R (swing)", "ankle R (swing)"]
-#: (a, b) of each joint angle θ_j = q_a − q_b (docs/model.md)
-JOINT_PAIRS = [(1, 0), (2, 1), (6, 2), (6, 3), (3, 4), (4, 5)]
 LEG_COLORS = {"trunk": "k", "L": "tab:blue", "R": "tab:red"}
 #: Names of the figures of one gait (:func:`plot_gait`), the GIF last.
 GAIT_FIGURES = ("torques", "joint_angles", "ground_reaction", "foot_heights", "chronophotography", "walking")
@@ -40,10 +41,10 @@ def save_figure(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (a temporary file, then rename); close it."""
     path = Path(path)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
-    tmp.replace(path)
+    atomic_write_bytes(path, png.getvalue())
     return path
 
 
@@ -54,7 +55,7 @@ def step_fraction(tr: Trajectory) -> np.ndarray:
 
 def joint_angles(tr: Trajectory) -> np.ndarray:
     """θ of every row, (n, 6) [rad]."""
-    return np.column_stack([tr.X[:, a] - tr.X[:, b] for a, b in JOINT_PAIRS])
+    return kinematics.joint_angles(tr.X)
 
 
 def _grid(series: Series, title: str, ylabel: str, values) -> Figure:
@@ -165,7 +166,7 @@ def knee_circles(model: BipedModel, X: np.ndarray) -> list[tuple[np.ndarray, flo
     C1 = C2 + (r1 + r2)·e(γ) of radius r1 (:func:`models.kinematics.leg_chain`); none for CK."""
     if model.knee != "RK":
         return []
-    p, hip, out = model.params, np.asarray(X[7:9], float), []
+    p, hip, out = model.params, np.asarray(X[HIP], float), []
     e = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
     for thigh, shin in ((2, 1), (3, 4)):
         c2 = hip + (p.l2 - p.r2) * e(X[thigh])
@@ -265,9 +266,9 @@ def states_gif(model: BipedModel, states, path: Path, title: str,
             ax.draw_artist(line)
         rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
         images.append(rgb.quantize(colors=16, method=QUANTIZE))
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp.gif")
-    images[0].save(tmp, save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
-    tmp.replace(path)
+    gif = io.BytesIO()
+    images[0].save(gif, format="GIF", save_all=True, append_images=images[1:], duration=1000 // fps, loop=0)
+    atomic_write_bytes(path, gif.getvalue())
     return Path(path)
 
 

@@ -1,8 +1,9 @@
 """Independent checks of a solved gait: re-simulation, off-point residuals, margins.
 
 A gait is only worth publishing if it holds between the collocation points and under a
-real integrator.  Every check here uses the model's forward constrained dynamics (the
-KKT system below), never the transcription's own equations:
+real integrator.  Every check here uses the model's forward constrained dynamics
+(:meth:`models.BipedModel.forward_dynamics`, the KKT system below), never the
+transcription's own equations:
 
     [ D    −Acᵀ ] [ Ẍ ]   [ B·Γ − H − Q ]
     [ Ac    0   ] [ F ] = [ −Ȧc·Ẋ       ]
@@ -23,17 +24,19 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
 
+from gaits.builder import GaitBuilder, StepTask
 from gaits.contacts import FOOT, anchor, footprint
 from gaits.definitions import Gait
 from gaits.margins import impact_checks, point_margins, row_margins
-from gaits.solve import GaitSolution, trajectory
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
-from ocp.transcription import make_transcription
+from models.kinematics import joint_angles
+from ocp.transcription import lagrange_basis, lagrange_weights, make_transcription
 
 #: Documented default thresholds of ``biped verify``: re-simulation errors [rad or m],
 #: contact drift [m, m/s], the impact's post-impact velocity against the model's impact
@@ -44,11 +47,28 @@ from ocp.transcription import make_transcription
 #: the default gaits; beyond 1 mm or 1 mrad the mesh does not resolve the constraint).
 THRESHOLDS = {"local_error": 1e-4, "closed_loop_error": 1e-2, "contact_drift": 1e-6,
               "impact_velocity_error": 1e-6, "margin": -1e-6, "between_margin": -1e-3}
+#: Layout of a simulated state x = (X, Ẋ) and of the closed loop's reference (X, Ẋ, Γ).
+NQ, NU = BipedModel.nq, BipedModel.nu
+POSITION, VELOCITY, TORQUE = slice(0, NQ), slice(NQ, 2 * NQ), slice(2 * NQ, 2 * NQ + NU)
 PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop check
 #: CVODES in Adams mode with functional iteration: the re-simulated dynamics are not stiff,
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
 #: BDF/Newton on the default gaits, in 0.55 s instead of 1.4 s).
 NONSTIFF = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+
+
+class Solved(Protocol):
+    """What the verification reads of a solved gait (a :class:`gaits.solve.GaitSolution`):
+    verification sits below the solver and does not import it."""
+
+    model: BipedModel
+    gait: Gait
+    method: str
+    task: StepTask
+    builder: GaitBuilder
+
+    @property
+    def trajectory(self) -> Trajectory: ...
 
 
 @dataclass
@@ -81,26 +101,11 @@ class Verifier:
     def __init__(self, model: BipedModel) -> None:
         self.model = model
         self._odes: dict = {}
-        self._forward: dict = {}
 
     def accelerations(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
-        """(X, dX, Γ) → (Ẍ, F): the KKT forward dynamics with the given contacts."""
-        if contacts not in self._forward:
-            self._forward[contacts] = self._kkt_forward(contacts)
-        return self._forward[contacts]
-
-    def _kkt_forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
-        m = self.model
-        X, dX, G = ca.SX.sym("X", 9), ca.SX.sym("dX", 9), ca.SX.sym("G", 6)
-        Ac = ca.vertcat(*[m.contact_jacobian(side, mode)(X) for side, mode in contacts])
-        nc = Ac.shape[0]
-        K = ca.blockcat([[m.D(X), -Ac.T], [Ac, ca.SX.zeros(nc, nc)]])
-        rhs = ca.vertcat(m.B(X) @ G - m.H(X, dX) - m.Q(X), -ca.jtimes(Ac @ dX, X, dX))
-        kkt = ca.Function("kkt", [X, dX, G], [K, rhs])
-        Xm, dXm, Gm = ca.MX.sym("X", 9), ca.MX.sym("dX", 9), ca.MX.sym("G", 6)
-        Km, rm = kkt(Xm, dXm, Gm)
-        sol = ca.solve(Km, rm, "lapacklu", {})
-        return ca.Function("forward", [Xm, dXm, Gm], [sol[:9], sol[9:]])
+        """(X, dX, Γ) → (Ẍ, F): the model's constrained forward dynamics with the given
+        contacts (:meth:`models.BipedModel.forward_dynamics`)."""
+        return self.model.forward_dynamics(contacts)
 
     def interval_simulator(self, contacts: tuple[tuple[str, str], ...],
                            taus: tuple[float, ...]) -> ca.Function:
@@ -109,11 +114,11 @@ class Verifier:
         key = ("interval", contacts, taus)
         if key not in self._odes:
             fwd = self.accelerations(contacts)
-            x, s = ca.MX.sym("x", 18), ca.MX.sym("s")
-            U, h = ca.MX.sym("U", 6, len(taus)), ca.MX.sym("h")
-            G = sum(U[:, j] * _lagrange(taus, j, s) for j in range(len(taus)))
-            ddX, _ = fwd(x[:9], x[9:], G)
-            dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[9:], ddX)}
+            x, s = ca.MX.sym("x", 2 * NQ), ca.MX.sym("s")
+            U, h = ca.MX.sym("U", NU, len(taus)), ca.MX.sym("h")
+            G = sum(U[:, j] * lagrange_basis(taus, j, s) for j in range(len(taus)))
+            ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
+            dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[VELOCITY], ddX)}
             self._odes[key] = ca.integrator("interval", "cvodes", dae, 0.0, 1.0,
                                             dict(NONSTIFF, abstol=1e-11, reltol=1e-11, max_num_steps=100000))
         return self._odes[key]
@@ -129,14 +134,6 @@ def verifier(model: BipedModel) -> Verifier:
     if model not in _VERIFIERS:
         _VERIFIERS[model] = Verifier(model)
     return _VERIFIERS[model]
-
-
-def _lagrange(taus, j, s):
-    out = 1
-    for k, tk in enumerate(taus):
-        if k != j:
-            out = out * (s - tk) / (taus[j] - tk)
-    return out
 
 
 def _contacts(tr: Trajectory, k: int) -> tuple[tuple[str, str], ...]:
@@ -162,18 +159,18 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
         h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
         pu = np.r_[U.ravel(order="F"), h]
         xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
-        errors.append(np.abs(xf[:9] - tr.X[b]).max())
+        errors.append(np.abs(xf[POSITION] - tr.X[b]).max())
         figures["local_error"] = max(figures["local_error"], errors[-1])
         if np.all(np.isfinite(x_open)):
             try:
                 x_open = np.array(sim(x0=x_open, p=pu)["xf"]).ravel()
             except RuntimeError:  # the unstable open loop may leave the feasible region
-                x_open = np.full(18, np.nan)
+                x_open = np.full(2 * NQ, np.nan)
             figures["open_loop_phase_drift"] = max(figures["open_loop_phase_drift"],
-                                                   np.abs(x_open[:9] - tr.X[b]).max())
+                                                   np.abs(x_open[POSITION] - tr.X[b]).max())
         y, v, A = tr.X[a:b + 1, coords], tr.dX[a:b + 1, coords], tr.ddX[a:b + 1, coords]
         for s in (0.25, 0.75):  # the model's accelerations vs the interpolant's
-            w = np.array([_lagrange(taus, j, s) for j in range(len(taus))])
+            w = lagrange_weights(taus, s)
             ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
                                            list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
             Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
@@ -235,8 +232,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
             worst_cl = max(worst_cl, err)
             imp = gait.impact(i)
             if imp is not None and not imp.closing:  # an impact within the step: the model's map
-                dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[:9], x_end[9:])[0]
-                x_end = np.r_[x_end[:9], np.array(dXp).ravel()]
+                dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]
+                x_end = np.r_[x_end[POSITION], np.array(dXp).ravel()]
     margins = row_margins(model, gait, tr, between)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
     rep.check("local_error", figures["local_error"], lim["local_error"])
@@ -249,7 +246,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     if closed_loop:
         rep.check("closed_loop_error", worst_cl, lim["closed_loop_error"])
         last = gait.impact(len(gait.phases) - 1)  # the simulated pre-impact state, impact map
-        dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[:9], x_end[9:])[0]).ravel()
+        dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
     for k, v in sorted({**margins, **impact_margins}.items()):
@@ -258,14 +255,14 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     return rep
 
 
-def verify_solution(sol: GaitSolution, tr: Trajectory | None = None, **kw) -> Report:
+def verify_solution(sol: Solved, tr: Trajectory | None = None, **kw) -> Report:
     """:func:`verify` of a solved gait (or of ``tr``, rows standing for it), with the gait's
     method, step, coordinates and μ; keyword arguments go to :func:`verify`.
 
     An integrator that gives up (the gait does not re-simulate) is a failed verification
     with no figures, not an error.
     """
-    tr = Trajectory.from_solution(trajectory(sol)) if tr is None else tr
+    tr = Trajectory.from_solution(sol.trajectory) if tr is None else tr
     try:
         return verify(sol.model, tr, sol.method, sol.task.step, sol.builder.coordinate_maps(sol.task.step),
                       gait=sol.gait, **kw)
@@ -278,21 +275,20 @@ def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarr
                  x_start: np.ndarray | None) -> tuple[float, np.ndarray]:
     """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback, from
     ``x_start`` (default: the reference's first state), and the simulated final state."""
-    from models.kinematics import joint_angles
     t = tr.t[rows] - tr.t[rows[0]]
     keep = np.r_[True, np.diff(t) > 0]
     t, idx = t[keep], rows[keep]
-    x, tau = ca.MX.sym("x", 18), ca.MX.sym("t")
+    x, tau = ca.MX.sym("x", 2 * NQ), ca.MX.sym("t")
     ref = ca.interpolant("ref", "linear", [t], np.c_[tr.X[idx], tr.dX[idx], tr.G[idx]].T.ravel(order="F"))
     r = ref(tau)
-    Xr, dXr, Gff = r[:9], r[9:18], r[18:]
+    Xr, dXr, Gff = r[POSITION], r[VELOCITY], r[TORQUE]
     Kp, Kd = PD_GAINS
-    th, thr = joint_angles(x[:9]), joint_angles(Xr)
-    dth, dthr = joint_angles(x[9:]), joint_angles(dXr)
+    th, thr = joint_angles(x[POSITION]), joint_angles(Xr)
+    dth, dthr = joint_angles(x[VELOCITY]), joint_angles(dXr)
     G = Gff + Kp * (thr - th) + Kd * (dthr - dth)
-    ddX, _ = fwd(x[:9], x[9:], G)
-    sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[9:], ddX)}, 0.0, t[1:],
+    ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
+    sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[VELOCITY], ddX)}, 0.0, t[1:],
                         dict(NONSTIFF, abstol=1e-9, reltol=1e-9, max_num_steps=100000))
     x0 = np.r_[tr.X[idx[0]], tr.dX[idx[0]]] if x_start is None else x_start
     xs = np.array(sim(x0=x0)["xf"])
-    return float(np.abs(xs[:9].T - tr.X[idx[1:]]).max()), xs[:, -1]
+    return float(np.abs(xs[POSITION].T - tr.X[idx[1:]]).max()), xs[:, -1]

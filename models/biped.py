@@ -18,12 +18,21 @@ from functools import cached_property
 
 import casadi as ca
 
-from models.kinematics import (KNEES, SIDES, actuated_angles, e_up, legs, relabel_matrix)
+from models.kinematics import (HIP, KNEES, NQ, NU, SIDES, TRUNK, actuated_angles, e_up, legs, other_side,
+                               relabel_matrix)
 from models.params import ParameterError, RobotParams
 
 CONTACT_MODES = ("flat", "heel", "toe")
 POINT_NAMES = ("hip", "knee_L", "knee_R", "ankle_L", "ankle_R", "heel_L", "heel_R",
                "toe_L", "toe_R", "trunk_com", "trunk_top", "com")
+
+
+def kkt_matrix(D, Ac):
+    """The matrix of a contact-constrained system (SX or MX), [[D, −Acᵀ], [Ac, 0]]: with
+    D (nq×nq) the inertia matrix and Ac (nc×nq) the stacked contact Jacobians, both the
+    forward dynamics (unknowns Ẍ, F) and the impact map (dX⁺, Λ) solve a system with it."""
+    nc = Ac.shape[0]
+    return ca.blockcat([[D, -Ac.T], [Ac, type(Ac).zeros(nc, nc)]])
 
 
 class BipedModel:
@@ -40,8 +49,8 @@ class BipedModel:
     ``dX`` where it needs velocities.
     """
 
-    nq = 9
-    nu = 6
+    nq = NQ
+    nu = NU
 
     def __init__(self, knee: str = "CK", params: RobotParams | None = None) -> None:
         if knee not in KNEES:
@@ -51,8 +60,8 @@ class BipedModel:
         if knee == "RK":
             self.params.check_rolling_knee()
         self._p = ca.vertcat(*self.params.symbols())
-        self._X = ca.SX.sym("X", 9)
-        self._dX = ca.SX.sym("dX", 9)
+        self._X = ca.SX.sym("X", self.nq)
+        self._dX = ca.SX.sym("dX", self.nq)
         self._legs = legs(self.params, knee, self._X)
         self._memo: dict[tuple[str, ...], ca.Function] = {}  # point, contact_point, contact_jacobian
 
@@ -72,9 +81,9 @@ class BipedModel:
     @cached_property
     def _points(self) -> dict[str, ca.SX]:
         X, p, L, R = self._X, self.params, self._legs["L"], self._legs["R"]
-        hip = X[7:9]
-        pts = {"hip": hip, "trunk_com": hip + p.s3 * e_up(X[6]),
-               "trunk_top": hip + p.trunk_length * e_up(X[6])}
+        hip = X[HIP]
+        pts = {"hip": hip, "trunk_com": hip + p.s3 * e_up(X[TRUNK]),
+               "trunk_top": hip + p.trunk_length * e_up(X[TRUNK])}
         for side, leg in (("L", L), ("R", R)):
             for part in ("knee", "ankle", "heel", "toe"):
                 pts[f"{part}_{side}"] = getattr(leg, part)
@@ -83,7 +92,7 @@ class BipedModel:
 
     def _masses(self) -> list[tuple]:
         p, L, R = self.params, self._legs["L"], self._legs["R"]
-        out = [(p.m3, self._X[7:9] + p.s3 * e_up(self._X[6]))]
+        out = [(p.m3, self._X[HIP] + p.s3 * e_up(self._X[TRUNK]))]
         for leg in (L, R):
             out += [(p.m0, leg.com_foot), (p.m1, leg.com_shin), (p.m2, leg.com_thigh)]
         return out
@@ -151,12 +160,13 @@ class BipedModel:
     def C(self) -> ca.Function:
         """(X, dX) → C (9×9) from the Christoffel symbols of D; C·dX = H, Ḋ − 2C skew."""
         X, dX, D = self._X, self._dX, self._D
-        dD = [ca.jacobian(D[:, j], X) for j in range(9)]  # dD[j][i, k] = ∂D_ij/∂X_k
-        C = ca.SX.zeros(9, 9)
-        for i in range(9):
-            for j in range(9):
+        n = self.nq
+        dD = [ca.jacobian(D[:, j], X) for j in range(n)]  # dD[j][i, k] = ∂D_ij/∂X_k
+        C = ca.SX.zeros(n, n)
+        for i in range(n):
+            for j in range(n):
                 C[i, j] = sum(0.5 * (dD[j][i, k] + dD[k][i, j] - dD[k][j, i]) * dX[k]
-                              for k in range(9))
+                              for k in range(n))
         return self._function("C", [X, dX], ["X", "dX"], [C], ["C"])
 
     @cached_property
@@ -197,39 +207,76 @@ class BipedModel:
         return self._memoised(("contact_jacobian", side, mode), lambda: self._function(
             f"Ac_{side}_{mode}", [self._X], ["X"], [ca.jacobian(c, self._X)], ["Ac"]))
 
-    # ------------------------------------------------------------- impact
+    # ------------------------------------------------- constrained dynamics
+    def _parameter_inputs(self, kind: type) -> list:
+        """[p] of ``kind`` (SX or MX) when the parameters are symbolic, else []."""
+        return [kind.sym("p", self._p.numel())] if self._p.numel() else []
+
+    def _stacked_jacobian(self, contacts: tuple[tuple[str, str], ...], args: list):
+        """Ac = [Ac_1; Ac_2; …] of the held contacts ((side, mode), …), at ``args`` = [X(, p)]."""
+        return ca.vertcat(*[self.contact_jacobian(side, mode)(*args) for side, mode in contacts])
+
+    def forward_dynamics(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        """The constrained forward dynamics with the ``contacts`` ((side, mode), …) held:
+        Ẍ and the contact forces F solve
+
+            [ D    −Acᵀ ] [ Ẍ ]   [ B·Γ − H − Q ]
+            [ Ac    0   ] [ F ] = [ −Ȧc·Ẋ       ]
+
+        (:func:`kkt_matrix`), i.e. D·Ẍ + H + Q = B·Γ + Acᵀ·F and Ac·Ẍ + Ȧc·Ẋ = 0 (the contacts
+        do not accelerate).
+
+        Returns
+        -------
+        Function (X, dX, G) → (ddX, F) [m/s², rad/s², N, N·m] (one per contact set and model).
+        """
+        contacts = tuple((side, mode) for side, mode in contacts)
+        key = ("forward",) + tuple(f"{side}_{mode}" for side, mode in contacts)
+        return self._memoised(key, lambda: self._forward(contacts))
+
+    def _forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        nq = self.nq
+        X, dX, G = ca.SX.sym("X", nq), ca.SX.sym("dX", nq), ca.SX.sym("G", self.nu)
+        args = [X] + ([self._p] if self._p.numel() else [])
+        Ac = self._stacked_jacobian(contacts, args)
+        K = kkt_matrix(self.D(*args), Ac)
+        rhs = ca.vertcat(self.B(*args) @ G - self.H(X, dX, *args[1:]) - self.Q(*args),
+                         -ca.jtimes(Ac @ dX, X, dX))
+        kkt = ca.Function("kkt", [X, dX, G, *args[1:]], [K, rhs])
+        Xm, dXm, Gm = ca.MX.sym("X", nq), ca.MX.sym("dX", nq), ca.MX.sym("G", self.nu)
+        pm = self._parameter_inputs(ca.MX)
+        Km, rm = kkt(Xm, dXm, Gm, *pm)
+        sol = ca.solve(Km, rm, "lapacklu", {})
+        name = "forward_" + "_".join(f"{side}_{mode}" for side, mode in contacts)
+        return ca.Function(name, [Xm, dXm, Gm, *pm], [sol[:nq], sol[nq:]],
+                           ["X", "dX", "G"] + ["p"] * len(pm), ["ddX", "F"])
+
     def impact_map(self, side: str, mode: str, other: str | None = None) -> ca.Function:
         """Perfectly inelastic impact of foot ``side`` landing in ``mode``.
 
         The other foot leaves the ground (``other=None``) or stays on it in mode ``other``.
         With Ac the stacked Jacobians of the constrained contacts, the post-impact velocity
-        and the impulses Λ solve
+        and the impulses Λ solve (:func:`kkt_matrix`, as the forward dynamics)
 
-            D·(dX⁺ − dX⁻) = Acᵀ·Λ,   Ac·dX⁺ = 0.
+            [ D    −Acᵀ ] [ dX⁺ ]   [ D·dX⁻ ]
+            [ Ac    0   ] [ Λ   ] = [ 0     ],   i.e. D·(dX⁺ − dX⁻) = Acᵀ·Λ,   Ac·dX⁺ = 0.
 
         Returns
         -------
         Function (X, dX_minus) → (dX_plus, impulse, impulse_other) [m/s, rad/s, N·s, N·m·s];
         ``impulse_other`` is empty when the other foot leaves.
         """
-        other_side = "R" if side == "L" else "L"
-        X, dXm = ca.MX.sym("X", 9), ca.MX.sym("dX_minus", 9)
-        args = [X] + ([ca.MX.sym("p", self._p.numel())] if self._p.numel() else [])
-        rows = [self.contact_jacobian(side, mode)(*args)]
-        if other is not None:
-            rows.append(self.contact_jacobian(other_side, other)(*args))
-        Ac = ca.vertcat(*rows)
-        nc = Ac.shape[0]
+        nq = self.nq
+        X, dXm = ca.MX.sym("X", nq), ca.MX.sym("dX_minus", nq)
+        args = [X] + self._parameter_inputs(ca.MX)
+        contacts = [(side, mode)] + ([(other_side(side), other)] if other is not None else [])
+        Ac = self._stacked_jacobian(tuple(contacts), args)
         D = self.D(*args)
-        K = ca.blockcat([[D, -Ac.T], [Ac, ca.MX.zeros(nc, nc)]])
-        sol = ca.solve(K, ca.vertcat(D @ dXm, ca.MX.zeros(nc)), "lapacklu", {})
-        n1 = rows[0].shape[0]
-        outs = [sol[:9], sol[9:9 + n1], sol[9 + n1:]]
-        ins, names = [X, dXm], ["X", "dX_minus"]
-        if self._p.numel():
-            ins, names = ins + [args[1]], names + ["p"]
-        return ca.Function(f"impact_{side}_{mode}_{other or 'leaves'}", ins, outs, names,
-                           ["dX_plus", "impulse", "impulse_other"])
+        sol = ca.solve(kkt_matrix(D, Ac), ca.vertcat(D @ dXm, ca.MX.zeros(Ac.shape[0])), "lapacklu", {})
+        n1 = self.contact_jacobian(side, mode).size1_out(0)
+        outs = [sol[:nq], sol[nq:nq + n1], sol[nq + n1:]]
+        return ca.Function(f"impact_{side}_{mode}_{other or 'leaves'}", [X, dXm, *args[1:]], outs,
+                           ["X", "dX_minus"] + ["p"] * (len(args) - 1), ["dX_plus", "impulse", "impulse_other"])
 
     # --------------------------------------------------------- relabeling
     relabel = staticmethod(relabel_matrix)

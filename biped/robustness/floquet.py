@@ -8,22 +8,24 @@ interpolated between MuJoCo's time steps (0.2 ms), in the plan frame (legs relab
 right foot is in stance, ``Terms.to_plan``), so every step's crossing is comparable and one
 step is one return.
 
-**Coordinates kept.**  y = (q1 … q6, q̇1 … q̇6): the six segment angles other than the stance
-foot's and their rates.  The stance foot is flat on the ground at the section, so the
-contact-constrained directions, (q0, x_ankle, z_ankle) and their rates, are not coordinates:
-a state is rebuilt from y (:func:`rebuild`) with the stance foot where the template has it
-(q0 and the ankle's position held, (q̇0, ẋH, żH) solving Ac·Ẋ = Ac·Ẋ_template with Ac the
-flat foot's contact Jacobian).
+**Coordinates kept.**  y = (q1 … q6, q̇1 … q̇6, δ): the six segment angles other than the
+stance foot's, their rates, and δ = x_ankle − x_footprint, how far the stance ankle is from
+the footprint the controller measures its phase from (set at the touchdown: the replay's
+memory, a state of the closed loop).  The stance foot is flat on the ground at the section,
+so the contact-constrained directions, (q0, x_ankle, z_ankle) and their rates, are not
+coordinates: a state is rebuilt from y (:func:`rebuild`) with the stance foot where the
+template has it (q0 and the ankle's position held, (q̇0, ẋH, żH) solving Ac·Ẋ = Ac·Ẋ_template
+with Ac the flat foot's contact Jacobian) and the footprint δ behind the ankle.
 
-**Phase direction.**  Among the 12 directions of y, one moves the state along the flow, off
-the section; the section keeps the 11 orthogonal to ∇σ(y) (E, orthonormal in the scaled
+**Phase direction.**  Among the 13 directions of y, one moves the state along the flow, off
+the section; the section keeps the 12 orthogonal to ∇σ(y) (E, orthonormal in the scaled
 coordinates).  Each is perturbed, the state is walked to the *next step's* crossing, and
-DP = Eᵀ·(∂y⁺/∂z)·E is the 11 × 11 linearization of the return map; y⁺ lies on the section,
-so Eᵀ takes its coordinates.  The loop is orbitally stable when all 11 multipliers eig(DP)
+DP = Eᵀ·(∂y⁺/∂z)·E is the 12 × 12 linearization of the return map; y⁺ lies on the section,
+so Eᵀ takes its coordinates.  The loop is orbitally stable when all 12 multipliers eig(DP)
 lie inside the unit circle.
 
 **Finite differences.**  Central, y* ± ε·D·e_j with D = diag(:data:`ANGLE_STEP` on angles,
-:data:`RATE_STEP` on rates): large enough that the 0.2 ms quantization of the touchdown in
+:data:`RATE_STEP` on rates, :data:`OFFSET_STEP` on δ): large enough that the 0.2 ms quantization of the touchdown in
 between is small against the response, small enough that the map is linear; ``step_check``
 repeats the linearization at 2ε and reports the largest change of a multiplier.
 
@@ -44,7 +46,12 @@ from models import COORDINATES
 ANGLE_STEP = 5e-3  # ε on angles [rad]
 RATE_STEP = 5e-2  # ε on angular rates [rad/s]
 CONVERGE_STEPS = 12  # steps walked from the plan's start to reach the orbit [1]
+OFFSET_STEP = 1e-3  # ε on the footprint offset [m]
 KEPT = [COORDINATES.index(f"q{i}") for i in range(1, 7)]  # y's angles in Xe
+#: the layout of y: the kept angles [rad], their rates [rad/s], the footprint offset [m]
+Y_ANGLES = np.arange(len(KEPT))
+Y_RATES = len(KEPT) + Y_ANGLES
+Y_OFFSET = 2 * len(KEPT)
 BASE = [COORDINATES.index(c) for c in ("q0", "xH", "zH")]  # held by the stance foot
 XH = COORDINATES.index("xH")
 
@@ -102,7 +109,8 @@ class SectionRecorder:
 
     def _now(self, run: Run) -> tuple:
         X, dX = run.terms.to_plan(*run.sim.state(), run.walk.stance, run.walk.footprint)
-        return (len(run.walk.touchdowns), section_value(run), X, dX, float(run.sim.data.time))
+        offset = run.sim.site(f"ankle_{run.walk.stance}")[0] - run.walk.footprint
+        return (len(run.walk.touchdowns), section_value(run), X, dX, float(run.sim.data.time), offset)
 
     def after(self, run: Run) -> bool:
         now, prev = self._now(run), self._prev
@@ -112,9 +120,9 @@ class SectionRecorder:
         if not prev[1] < self.phase <= now[1]:
             return False
         w = (self.phase - prev[1]) / (now[1] - prev[1])
-        X, dX, t = ((1 - w) * a + w * b for a, b in zip(prev[2:], now[2:]))
-        since = t - run.walk.t_step
-        self.crossings.append(Crossing(np.concatenate([X[KEPT], dX[KEPT]]), X, dX, float(t), float(since)))
+        X, dX, t, offset = ((1 - w) * a + w * b for a, b in zip(prev[2:], now[2:]))
+        y = np.concatenate([X[KEPT], dX[KEPT], [offset]])
+        self.crossings.append(Crossing(y, X, dX, float(t), float(t - run.walk.t_step)))
         return self.stop_after is not None and len(self.crossings) >= self.stop_after
 
 
@@ -130,8 +138,7 @@ def rebuild(run: Run, template: Crossing, y: np.ndarray) -> tuple[np.ndarray, np
     """The plan-frame (X, Ẋ) with y's angles and rates and the stance foot as in
     ``template`` (the module's docstring)."""
     X, dX = template.X.copy(), template.dX.copy()
-    n = len(KEPT)
-    X[KEPT], dX[KEPT] = y[:n], y[n:]
+    X[KEPT], dX[KEPT] = y[Y_ANGLES], y[Y_RATES]
     # the ankle is (xH, zH) + g(angles): one shift of (xH, zH) puts it back exactly
     X[[XH, XH + 1]] += run.terms.dynamics(template.X, template.dX)["ankle_L"] - \
         run.terms.dynamics(X, dX)["ankle_L"]
@@ -152,6 +159,8 @@ def from_section(case: Case, template: Crossing, y: np.ndarray) -> Run:
     run.sim.data.time = template.since
     run.walk.touchdowns, run.walk.hip_x_at_touchdown = [0.0], [float(X[XH] - plan.hip_x0)]
     run.walk.t_step, run.contacts = 0.0, run.sim.floor_contacts()
+    # the ankle sits at the template's offset from x = 0: move the footprint for y's offset
+    run.walk.footprint = float(template.y[Y_OFFSET] - y[Y_OFFSET])
     return run
 
 
@@ -170,11 +179,11 @@ def template_phase(case: Case) -> float:
 def scales() -> np.ndarray:
     """D: the finite-difference step of each coordinate of y [rad, rad/s]."""
     n = len(KEPT)
-    return np.concatenate([np.full(n, ANGLE_STEP), np.full(n, RATE_STEP)])
+    return np.concatenate([np.full(n, ANGLE_STEP), np.full(n, RATE_STEP), [OFFSET_STEP]])
 
 
 def section_basis(case: Case, template: Crossing) -> np.ndarray:
-    """E (12 × 11): an orthonormal basis, in the scaled coordinates z = D⁻¹·(y − y*), of the
+    """E (13 × 12): an orthonormal basis, in the scaled coordinates z = D⁻¹·(y − y*), of the
     directions that keep σ (∇σ by central differences of :func:`rebuild`)."""
     run, D = start(case.plan(), case.ctrl), scales()
     plan = case.plan()
@@ -195,7 +204,7 @@ def return_job(job: tuple[Case, Crossing, np.ndarray, int]) -> list[np.ndarray]:
 
 def linearize(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float = 1.0) -> np.ndarray:
     """DP = Eᵀ·(∂y⁺/∂z)·E by central differences at steps ``scale``·D (the module's
-    docstring); ``pmap`` runs the 2·11 returns (``biped.compare``'s executor).  Raises
+    docstring); ``pmap`` runs the 2·12 returns (``biped.compare``'s executor).  Raises
     RuntimeError when a perturbed replay does not reach the next crossing."""
     D = scales() * scale
     jobs = [(case, template, template.y + sgn * D * E[:, j], 1)
@@ -234,7 +243,8 @@ def floquet(case: Case, pmap, check: bool = True) -> dict:
     nxt = returns(case, template, template.y, 1)
     steps = [float(np.linalg.norm((b.y - a.y) / D)) for a, b in zip(history, history[1:])]
     return {"section_phase": template_phase(case), "coordinates": [f"q{i}" for i in range(1, 7)]
-            + [f"dq{i}" for i in range(1, 7)], "angle_step": ANGLE_STEP, "rate_step": RATE_STEP,
+            + [f"dq{i}" for i in range(1, 7)] + ["footprint_offset"], "angle_step": ANGLE_STEP,
+            "rate_step": RATE_STEP, "offset_step": OFFSET_STEP,
             "multipliers": [[float(z.real), float(z.imag)] for z in lam],
             "max_modulus": float(np.abs(lam).max()), "stable": bool(np.abs(lam).max() < 1.0),
             "step_check": None if lam2 is None else float(np.abs(np.abs(lam) - np.abs(lam2)).max()),

@@ -14,7 +14,7 @@ from biped.robustness.envelope import QUICK_STEPS_AFTER, baseline, bisection_job
 from biped.robustness.floquet import floquet
 from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
                                       Disturbance)
-from models._io import atomic_write_text
+from fileio import atomic_write_text
 
 
 def controller_fields(case: Case) -> dict:
