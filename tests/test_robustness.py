@@ -189,7 +189,7 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
 # ------------------------------------------------------------------ Floquet
 @pytest.mark.slow  # about a minute
 def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
-    """Start the closed loop on the section at ±2ε along the leading eigenvector of the
+    """Start the closed loop on the section at ±3ε along the leading eigenvector of the
     linearized return map: over 3 steps the deviation between the two replays, halved and
     measured at the section in the eigenvector's line (a complex pair: its plane), shrinks
     like |λ|^k within 25 %.  The decay is simulated; only the direction comes from the
@@ -209,7 +209,7 @@ def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
         v = V[:, i]
         pair = abs(v.imag).max() > 1e-9 * abs(v).max()
         plane = np.column_stack([v.real, v.imag]) if pair else v.real[:, None]
-        start = 2.0 * plane[:, 0] / np.linalg.norm(plane[:, 0])  # 2ε along the eigenvector
+        start = 3.0 * plane[:, 0] / np.linalg.norm(plane[:, 0])  # 3ε along the eigenvector
         plus, minus = pmap(fq.return_job, [(case, template, template.y + sgn * D * (E @ start), 3)
                                            for sgn in (1.0, -1.0)])
     assert len(plus) == len(minus) == 3

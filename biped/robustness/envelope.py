@@ -159,3 +159,33 @@ def summarize(results: list[dict]) -> dict:
             push["forward" if r["direction"] > 0 else "backward"][repr(float(r["fraction"]))] = r["limit"]
     return {"push": push, "step_down": by["step_down"]["limit"], "step_up": by["step_up"]["limit"],
             "mass_scale": [by["mass_low"]["limit"], by["mass_high"]["limit"]], "mu_min": by["mu"]["limit"]}
+
+
+#: the noise probe: the weakest instant's bisections repeated with the push this much later [s]
+NOISE_SHIFT = 1e-3
+
+
+def weakest_fraction(results: list[dict]) -> float:
+    """The push start fraction with the smallest entry over both directions."""
+    return min((r for r in results if r["kind"] == "push"), key=lambda r: r["limit"])["fraction"]
+
+
+def noise_specs(case: Case, results: list[dict]) -> list[Bisection]:
+    """The push bisections of the weakest start fraction repeated with the push
+    :data:`NOISE_SHIFT` later."""
+    shifted = weakest_fraction(results) + NOISE_SHIFT / case.plan().duration
+    return [Bisection("push", shifted, sgn) for sgn in (1, -1)]
+
+
+def noise(results: list[dict], shifted: list[dict]) -> dict:
+    """How much the weakest instant's figures move with a 1 ms later push [N·s]: the
+    envelope's noise, against which a CK-vs-RK difference is read."""
+    weakest = weakest_fraction(results)
+    out = {"shift": NOISE_SHIFT, "fraction": weakest, "shifted_fraction": shifted[0]["fraction"], "changes": {}}
+    for r in shifted:
+        base = next(b for b in results if b["kind"] == "push" and b["direction"] == r["direction"]
+                    and b["fraction"] == weakest)
+        side = "forward" if r["direction"] > 0 else "backward"
+        out["changes"][side] = {"limit": base["limit"], "shifted": r["limit"], "change": r["limit"] - base["limit"]}
+    out["max_change"] = max(abs(c["change"]) for c in out["changes"].values())
+    return out

@@ -43,10 +43,10 @@ from biped.replay import Plan, Run, advance, start
 from biped.robustness.perturb import Case
 from models import COORDINATES
 
-ANGLE_STEP = 5e-3  # ε on angles [rad]
-RATE_STEP = 5e-2  # ε on angular rates [rad/s]
+ANGLE_STEP = 1e-2  # ε on angles [rad]
+RATE_STEP = 1e-1  # ε on angular rates [rad/s]
 CONVERGE_STEPS = 12  # steps walked from the plan's start to reach the orbit [1]
-OFFSET_STEP = 1e-3  # ε on the footprint offset [m]
+OFFSET_STEP = 2e-3  # ε on the footprint offset [m]
 KEPT = [COORDINATES.index(f"q{i}") for i in range(1, 7)]  # y's angles in Xe
 #: the layout of y: the kept angles [rad], their rates [rad/s], the footprint offset [m]
 Y_ANGLES = np.arange(len(KEPT))

@@ -10,7 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from biped.robustness.envelope import QUICK_STEPS_AFTER, baseline, bisection_job, specs, summarize
+from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
+                                      specs, summarize)
 from biped.robustness.floquet import floquet
 from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
                                       Disturbance)
@@ -52,6 +53,8 @@ def robustness(case: Case, pmap, quick: bool = False,
     if rep["baseline"]["survived"]:
         bisections = pmap(bisection_job, [(case, s) for s in specs(quick)], tick)
         rep.update(summarize(bisections))
+        if not quick:  # the noise of the envelope: the weakest instant, 1 ms later
+            rep["noise"] = noise(bisections, pmap(bisection_job, [(case, s) for s in noise_specs(case, bisections)]))
     else:  # no envelope without an undisturbed survivor
         bisections = []
         rep.update(push=None, step_down=None, step_up=None, mass_scale=None, mu_min=None)
