@@ -95,6 +95,10 @@ def summary_lines(rep: dict) -> list[str]:
         lo, hi = rep["mass_scale"]
         lines.append(f"  step down {100 * rep['step_down']:.2f} cm, up {100 * rep['step_up']:.2f} cm; "
                      f"trunk mass × [{lo:.3g}, {hi:.3g}]; lowest μ {rep['mu_min']:.3g}")
+    if rep.get("noise"):
+        n = rep["noise"]
+        lines.append(f"  noise: the weakest instant ({n['fraction']:g}) pushed 1 ms later moves its figures "
+                     f"by up to {n['max_change']:g} N·s")
     return lines
 
 
