@@ -11,8 +11,8 @@ map, the largest forward and backward push on the trunk survived at 0, 25, 50 an
 third step (bisection to 0.5 N·s), the largest unexpected step down and up [m], the trunk-mass
 scale range and the lowest friction coefficient; each bisection with the `biped replay`
 command line of its last survived and first failed trial (docs/robustness.md).
---quick (for tests): pushes at 50 % only, bisection to 4 N·s, steps to 1 cm, mass and
-friction to 0.1.
+--quick (for tests): pushes at 50 % only, survival over 2 steps from the push step on,
+bisections to 8 N·s, 2 cm, 0.25/0.5 (mass) and 0.2 (friction), 6 steps to the orbit.
 """
 
 

@@ -258,6 +258,6 @@ def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
         reps.append({k: v for k, v in rep.items() if k not in ("timing", "command")})
     assert reps[0] == reps[1]
     rep = reps[0]
-    assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 5
+    assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 4
     assert len(rep["floquet"]["multipliers"]) == 12 and rep["floquet"]["max_modulus"] >= 0
     assert all(b["last_survived"]["command"].startswith("biped replay ") for b in rep["bisections"])

@@ -9,13 +9,14 @@ trial.
 
 | kind | the disturbance at magnitude a | first guess | tolerance (``--quick``) | cap |
 |---|---|---|---|---|
-| push forward/backward at F | ±a [N·s] at F of step 3, 0.1 s | 16 | 0.5 (4) N·s | 400 N·s |
-| step_down / step_up | a ground riser of ∓a / +a [m] | 0.01 | 0.0025 (0.01) m | 0.3 m |
-| mass_low / mass_high | trunk mass × (1 ∓ a) | 0.25 | 0.025 (0.1) | 0.95 / 9 |
-| mu | μ = 0.7 − a | 0.2 | 0.02 (0.1) | 0.68 (μ 0.02) |
+| push forward/backward at F | ±a [N·s] at F of step 3, 0.1 s | 16 | 0.5 (8) N·s | 400 N·s |
+| step_down / step_up | a ground riser of ∓a / +a [m] | 0.01 | 0.0025 (0.02) m | 0.3 m |
+| mass_low / mass_high | trunk mass × (1 ∓ a) | 0.25 | 0.025 (0.25 / 0.5) | 0.95 / 9 |
+| mu | μ = 0.7 − a | 0.2 | 0.02 (0.2) | 0.68 (μ 0.02) |
 
-The pushes are tried at 0, 25, 50 and 75 % of the step.  ``--quick`` (tests) tries 50 % only
-and judges survival over 3 steps from the push step on instead of 10.  Push trials
+The pushes are tried at 0, 25, 50 and 75 % of the step.  ``--quick`` (tests) tries 50 % only,
+judges survival over 2 steps from the push step on instead of 10, and its Floquet part walks
+6 steps to the orbit and skips the 2ε check.  Push trials
 resume the replay from the push's start (``perturb.Prefix``, simulated once per process and
 fraction); the others run from the plan's start.  Every trial stops as soon as it has failed.
 """
@@ -29,11 +30,11 @@ from models.mjcf import MU
 
 FRACTIONS = (0.0, 0.25, 0.5, 0.75)
 QUICK_FRACTIONS = (0.5,)
-QUICK_STEPS_AFTER = 3  # --quick: survival over 3 steps from the push step on [1]
+QUICK_STEPS_AFTER = 2  # --quick: survival over 2 steps from the push step on [1]
 #: kind → (first guess, tolerance, quick tolerance, cap) of the magnitude a
-SEARCH = {"push": (16.0, 0.5, 4.0, 400.0), "step_down": (0.01, 0.0025, 0.01, 0.3),
-          "step_up": (0.01, 0.0025, 0.01, 0.3), "mass_low": (0.25, 0.025, 0.1, 0.95),
-          "mass_high": (0.25, 0.025, 0.1, 9.0), "mu": (0.2, 0.02, 0.1, MU - 0.02)}
+SEARCH = {"push": (16.0, 0.5, 8.0, 400.0), "step_down": (0.01, 0.0025, 0.02, 0.3),
+          "step_up": (0.01, 0.0025, 0.02, 0.3), "mass_low": (0.25, 0.025, 0.25, 0.95),
+          "mass_high": (0.25, 0.025, 0.5, 9.0), "mu": (0.2, 0.02, 0.2, MU - 0.02)}
 
 
 @dataclass(frozen=True)

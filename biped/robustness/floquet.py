@@ -222,19 +222,20 @@ def multipliers(DP: np.ndarray) -> np.ndarray:
     return lam[np.argsort(-np.abs(lam), kind="stable")]
 
 
-def floquet(case: Case, pmap, check: bool = True) -> dict:
+def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -> dict:
     """The multipliers of the closed loop's return map and how far to trust them (JSON-ready).
 
     Keys: ``section_phase`` σ*, ``multipliers`` ([re, im], largest modulus first),
     ``max_modulus``, ``stable`` (every kept multiplier inside the unit circle), ``step_check``
     (largest change of a multiplier's modulus at 2ε; None without ``check``),
     ``fixed_point_residual`` and
-    ``convergence`` (|y_k − y_(k−1)| scaled, per step of the approach), the steps ε.
+    ``convergence`` (|y_k − y_(k−1)| scaled, per step of the approach), the steps ε;
+    ``steps`` walked from the plan's start to reach the orbit.
     """
-    history = converge(case)
+    history = converge(case, steps)
     if len(history) < 3:
         raise RuntimeError(f"floquet: the replay crossed the section {len(history)} times in "
-                           f"{CONVERGE_STEPS} steps (it fell)")
+                           f"{steps} steps (it fell)")
     template, D = history[-1], scales()
     E = section_basis(case, template)
     DP = linearize(case, template, E, pmap)

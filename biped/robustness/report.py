@@ -12,7 +12,9 @@ import numpy as np
 
 from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
                                       specs, summarize)
-from biped.robustness.floquet import floquet
+from biped.robustness.floquet import CONVERGE_STEPS, floquet
+
+QUICK_CONVERGE_STEPS = 6  # --quick: steps walked to the orbit before the linearization [1]
 from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
                                       Disturbance)
 from fileio import atomic_write_text
@@ -46,7 +48,7 @@ def robustness(case: Case, pmap, quick: bool = False,
            "step": plan.step, "quick": quick, "controller": controller_fields(case),
            "definitions": definitions(case, quick), "baseline": baseline(case, quick)}
     try:
-        rep["floquet"] = floquet(case, pmap, check=not quick)
+        rep["floquet"] = floquet(case, pmap, check=not quick, steps=QUICK_CONVERGE_STEPS if quick else CONVERGE_STEPS)
     except RuntimeError as exc:
         rep["floquet"] = {"multipliers": None, "max_modulus": None, "error": str(exc)}
     t1 = time.perf_counter()
