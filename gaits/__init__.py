@@ -14,7 +14,7 @@ of a gait (``charts``, ``builder``, ``design``, ``guess``), the solver (``solve`
 ``postprocess``, ``trajectory``, ``results``, ``resample``).  It imports ``models``,
 ``ocp`` and ``fileio``, never ``biped``.
 
-Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
+Importing it never imports matplotlib; the figures are :mod:`biped.figures`.
 """
 from gaits.definitions import (COSTS, GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec,
                                get_gait, with_constraints)

@@ -1,6 +1,6 @@
 """MJCF (MuJoCo XML) description of the planar biped, generated from :class:`RobotParams`.
 
-Pure text generation: this module does not import ``mujoco``; ``biped.mj`` loads the text.
+Pure text generation: this module does not import ``mujoco``; ``biped.replay.mj`` loads the text.
 
 Layout (``docs/model.md`` conventions, x forward, z up, the robot in the x–z plane):
 

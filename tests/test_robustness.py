@@ -14,7 +14,8 @@ import shlex
 import numpy as np
 import pytest
 
-from biped.cli import build_parser, main
+from biped.cli import main
+from biped.cli.app import build_parser
 from conftest import require
 from models import RobotParams
 from models.terrain import Terrain
@@ -31,7 +32,7 @@ def small_gait(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def plan(small_gait):
-    from biped.replay import Plan
+    from biped.replay.walk import Plan
     return Plan.load(small_gait, small_gait.with_suffix(".json"))
 
 
@@ -63,7 +64,7 @@ def test_mujoco_ground_is_the_terrain(terrain):
     require("mujoco")
     import mujoco
 
-    from biped.mj import MjBiped
+    from biped.replay.mj import MjBiped
     sim = MjBiped(RobotParams.default(), "CK", 200.0, terrain)
     mujoco.mj_forward(sim.model, sim.data)
     geomid = np.zeros(1, np.int32)
@@ -81,7 +82,7 @@ def test_push_gives_the_robot_its_impulse(plan):
     and not otherwise, whatever the motors do (internal forces)."""
     import mujoco
 
-    from biped.replay import Controller, advance, start
+    from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
 
     dist = Disturbance(pushes=(Push(12.5, 0.2, 0.05), Push(-4.0, 0.5)), push_step=1)
@@ -120,7 +121,7 @@ def test_trunk_mass_and_friction_in_mujoco(plan):
     """MuJoCo's total mass grows by (S − 1)·m3, every geom's friction is μ."""
     import mujoco
 
-    from biped.replay import Controller
+    from biped.replay.walk import Controller
     from biped.robustness.perturb import Disturbance, make_sim
     base = mujoco.mj_getTotalmass(make_sim(plan, Controller(), Disturbance()).model)
     sim = make_sim(plan, Controller(), Disturbance(mass_scale=1.3, mu=0.25))
@@ -154,7 +155,7 @@ def test_robustness_bad_input_exits_2(small_gait, tmp_path, capsys, argv, option
 def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     """The replay command a bisection records, parsed by biped's own parser, is the trial."""
     require("mujoco")
-    from biped.replay import Controller
+    from biped.replay.walk import Controller
     from biped.robustness.perturb import Case, Disturbance, Push, disturbance
     case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller(control="computed-torque"))
     for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
@@ -169,7 +170,7 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
 def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
     """The prefix simulated once and MuJoCo's data restored give the very replay that runs
     from the plan's start with the push (same touchdown times to the bit)."""
-    from biped.replay import Controller, advance, start
+    from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Prefix, Push, PushHook, make_sim
     ctrl = Controller()
     prefix = Prefix(plan, ctrl, 0.5, push_step=2)
@@ -195,8 +196,8 @@ def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
     like |λ|^k within 25 %.  The decay is simulated; only the direction comes from the
     eigen-solver.  (± as the linearization's central differences: the map's own jitter,
     about 1e-3 rad from one crossing to the next, cancels to first order.)"""
-    from biped.compare import executor
-    from biped.replay import Controller
+    from biped.batch.executor import executor
+    from biped.replay.walk import Controller
     from biped.robustness import floquet as fq
     from biped.robustness.perturb import Case
     case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller())
@@ -228,7 +229,7 @@ def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
 def test_the_bisection_is_honest(small_gait, tmp_path):
     """The forward push at 50 % of step 3: `biped replay` with the recorded command at 0.9 ×
     the reported limit completes its steps (exit 0), at 1.1 × it does not (exit 1)."""
-    from biped.replay import Controller
+    from biped.replay.walk import Controller
     from biped.robustness.envelope import Bisection, bisect
     from biped.robustness.perturb import Case
     case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller())

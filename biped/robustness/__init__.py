@@ -5,6 +5,6 @@ trunk mass and friction in MuJoCo), the closed loop's Poincaré map and its Floq
 (``floquet``), the bisections of the robustness envelope (``envelope``) and its JSON and figure
 (``report``).
 
-May import: ``biped.replay`` (and mujoco), the batch executor of ``biped compare``, ``gaits``,
+May import: ``biped.replay`` (and mujoco), ``biped.batch`` (its executor), ``biped.figures``, ``gaits``,
 ``models``.  Not the command line.
 """

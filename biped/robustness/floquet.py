@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biped.replay import Plan, Run, advance, start
+from biped.replay.walk import Plan, Run, advance, start
 from biped.robustness.perturb import Case
 from models import COORDINATES
 
@@ -204,7 +204,7 @@ def return_job(job: tuple[Case, Crossing, np.ndarray, int]) -> list[np.ndarray]:
 
 def linearize(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float = 1.0) -> np.ndarray:
     """DP = Eᵀ·(∂y⁺/∂z)·E by central differences at steps ``scale``·D (the module's
-    docstring); ``pmap`` runs the 2·12 returns (``biped.compare``'s executor).  Raises
+    docstring); ``pmap`` runs the 2·12 returns (the batches' executor, ``biped.batch.executor``).  Raises
     RuntimeError when a perturbed replay does not reach the next crossing."""
     D = scales() * scale
     jobs = [(case, template, template.y + sgn * D * E[:, j], 1)

@@ -29,10 +29,10 @@ from pathlib import Path
 
 import mujoco
 
-from biped.mj import MjBiped
-from biped.replay import Controller, Plan, Run, advance, start
-from biped.replay_control import Gains
-from biped.replay_impacts import ImpactProbe
+from biped.replay.mj import MjBiped
+from biped.replay.walk import Controller, Plan, Run, advance, start
+from biped.replay.control import Gains
+from biped.replay.impacts import ImpactProbe
 from models.mjcf import MU
 from models.terrain import Terrain
 

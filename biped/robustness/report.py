@@ -40,7 +40,7 @@ def definitions(case: Case, quick: bool) -> dict:
 def robustness(case: Case, pmap, quick: bool = False,
                tick: Callable[[], None] | None = None) -> dict:
     """The whole report: the baseline replay, the Floquet multipliers and every bisection
-    (JSON-ready).  ``pmap`` runs the jobs (``biped.compare.executor``); ``tick()`` once per
+    (JSON-ready).  ``pmap`` runs the jobs (``biped.batch.executor.executor``); ``tick()`` once per
     finished bisection."""
     t0 = time.perf_counter()
     plan = case.plan()
@@ -109,7 +109,7 @@ def figure(rep: dict, path: Path) -> Path:
     and model-error figures) and the multipliers in the unit circle, as PNG (atomically)."""
     import matplotlib.figure
 
-    from biped.figures_gait import save_figure
+    from biped.figures.gait import save_figure
     fig = matplotlib.figure.Figure(figsize=(10, 4.4))
     ax, circle = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     if rep.get("push"):
@@ -180,3 +180,14 @@ def write_summary(folder: Path | str) -> Path:
         w.writerow({k: "" if v is None else f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()})
     atomic_write_text(folder / "summary.csv", buf.getvalue())
     return folder / "summary.csv"
+
+
+def commands_markdown(rep: dict) -> str:
+    """Every figure of a report with the replay commands that decided it (a markdown table)."""
+    lines = [f"`{rep['result']}`, {rep['controller']['control']}:", "",
+             "| figure | value | last survived | first failed |", "|---|---|---|---|"]
+    for b in rep["bisections"]:
+        failed = b["first_failed"]
+        lines.append(f"| {b['label']} | {b['limit']:.4g} | `{b['last_survived']['command']}` | "
+                     + (f"`{failed['command']}` ({failed['reason']})" if failed else "none (capped)") + " |")
+    return "\n".join(lines) + "\n"
