@@ -11,7 +11,8 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 
@@ -148,6 +149,21 @@ def _process_map(pool: ProcessPoolExecutor) -> PMap:
                 tick()
         return [f.result() for f in futures]
     return pmap
+
+
+@contextmanager
+def executor(workers: int | None = None, dask: str | None = None) -> Iterator[PMap]:
+    """The :data:`PMap` that runs a batch's jobs: in this process (one worker), in a pool of
+    ``workers`` processes (default: all cores), or on the Dask scheduler at ``dask``."""
+    workers = workers or os.cpu_count() or 1
+    if dask:
+        with _dask_client(dask) as client:
+            yield _dask_map(client)
+    elif workers == 1:
+        yield _serial_map
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context()) as pool:
+            yield _process_map(pool)
 
 
 def run_all(series: list[Series], workers: int | None = None, dask: str | None = None,

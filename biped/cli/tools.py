@@ -1,10 +1,11 @@
 """The commands that read one solved gait: ``plot`` (its figures), ``resample`` (a
-controller's references from it) and ``replay`` (walked in MuJoCo), each with the function
-that adds its parser; and ``cache`` (what the disk cache of derivatives holds: the folder and
-cap of :mod:`gaits.cache`, the entries and eviction of :mod:`ocp.diskcache`).
+controller's references from it), ``replay`` (walked in MuJoCo) and ``robustness`` (its
+closed-loop stability and robustness envelope in MuJoCo), each with the function that adds
+its parser; and ``cache`` (what the disk cache of derivatives holds: the folder and cap of
+:mod:`gaits.cache`, the entries and eviction of :mod:`ocp.diskcache`).
 
 The figures are imported inside the commands that draw them (0.6 s of matplotlib and PIL,
-:mod:`biped.cli.batches`), and the replay inside ``replay``: mujoco is optional, and
+:mod:`biped.cli.batches`), and the replay and the robustness room inside ``replay`` and ``robustness``: mujoco is optional, and
 :mod:`biped.replay` raises an ImportError naming it when it is missing, which
 :func:`biped.cli.app.main` turns into one line and exit code 2.
 """
@@ -14,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import positive_float, step_count
+from biped.cli.args import add_disturbance_options, positive_float, step_count, worker_count
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
@@ -96,6 +97,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Simulate a solved gait in MuJoCo (biped/replay/walk.py); exit 0 only if every step completed."""
     from biped.replay.report import report, summary_lines, write_report
     from biped.replay.walk import Controller, Plan, simulate
+    from biped.robustness.perturb import PushHook, disturbance, disturbance_fields, make_sim
 
     name = file_stem(args.name or f"{Path(args.result).stem}_replay")
     csv_path, json_path = result_paths(args)
@@ -106,11 +108,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
                       torque_bound=args.torque_bound)
+    dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
-                                record=None if frames is None else lambda s: frames.append(s.state()[0]))
+                                record=None if frames is None else lambda s: frames.append(s.state()[0]),
+                                sim=make_sim(plan, ctrl, dist), hooks=(PushHook(dist, plan.duration),))
     rep = report(plan, walk, args.steps, ctrl, sim, probe)
-    rep["result"] = str(csv_path)
+    rep["result"], rep["disturbance"] = str(csv_path), disturbance_fields(dist, plan)
     path = out / f"{name}.json"
     write_report(rep, path)
     print("\n".join(summary_lines(rep)))
@@ -136,6 +140,7 @@ def add_replay(sub) -> None:
                    help="what indexes the reference: the hip's progress (default) or the time")
     s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
                    help="|torque| clip of every motor [N·m] (default 200)")
+    add_disturbance_options(s)
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="report file stem (default RESULT_replay)")
     s.add_argument("--gif", action="store_true", help="also draw the MuJoCo states as DIR/NAME.gif")
@@ -174,3 +179,61 @@ def add_cache(sub) -> None:
     s.add_argument("action", choices=("info", "clear"),
                    help="info: show the folder, size, entries and cap; clear: remove every entry")
     s.set_defaults(func=cmd_cache)
+
+
+ROBUSTNESS_HELP = """\
+Writes DIR/NAME.json and DIR/NAME.png: the Floquet multipliers of the closed loop's return
+map, the largest forward and backward push on the trunk survived at 0, 25, 50 and 75 % of the
+third step (bisection to 0.5 N·s), the largest unexpected step down and up [m], the trunk-mass
+scale range and the lowest friction coefficient; each bisection with the `biped replay`
+command line of its last survived and first failed trial (docs/robustness.md).
+--quick (for tests): pushes at 50 % only, survival over 2 steps from the push step on,
+bisections to 8 N·s, 2 cm, 0.25/0.5 (mass) and 0.2 (friction), 6 steps to the orbit.
+"""
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """Measure the envelope of one solved gait under one law; exit 0 when written."""
+    from tqdm import tqdm
+
+    from biped.batch.executor import executor
+    from biped.replay.walk import Controller, Plan
+    from biped.robustness.envelope import specs
+    from biped.robustness.perturb import Case
+    from biped.robustness.report import figure, robustness, summary_lines, write_json
+
+    csv_path, json_path = result_paths(args)
+    try:
+        Plan.load(csv_path, json_path)
+    except InputFileError as exc:
+        raise UsageError(str(exc)) from None
+    name = file_stem(args.name or f"{csv_path.stem}_{args.control}_robustness")
+    out = check_out_dir(Path(args.out))
+    case = Case(str(csv_path), str(json_path), Controller(control=args.control))
+    with executor(args.workers, args.dask) as pmap, \
+            tqdm(total=len(specs(args.quick)), desc="bisections", unit="bisection") as bar:
+        rep = robustness(case, pmap, args.quick, bar.update)
+    rep["command"] = " ".join(getattr(args, "command_line", []) or [])
+    write_json(rep, out / f"{name}.json")
+    png = figure(rep, out / f"{name}.png")
+    print("\n".join(summary_lines(rep)))
+    print(f"  wrote {out / f'{name}.json'} and {png}")
+    return 0
+
+
+def add_robustness(sub) -> None:
+    """Register ``biped robustness`` on the subparsers ``sub``."""
+    s = sub.add_parser("robustness", help="Floquet multipliers and the push, terrain and model-error "
+                       "envelope of a solved gait in MuJoCo; write DIR/NAME.json and NAME.png",
+                       description=ROBUSTNESS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_result_arguments(s)
+    # the step-to-step controller of issue 19 part 2 joins here: its --control name, and its
+    # library file carried by biped.robustness.perturb.Case into every trial's Controller
+    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
+                   help="feedback law of the replays (default pd)")
+    s.add_argument("--quick", action="store_true", help="fewer instants, coarser bisections (tests)")
+    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    s.add_argument("--out", default="results/robustness", metavar="DIR", help="output folder")
+    s.add_argument("--name", help="file stem (default RESULT_CONTROL_robustness)")
+    s.set_defaults(func=cmd_robustness)
