@@ -436,7 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_options(s, "results/codesign", parallel=False)
     s.set_defaults(func=cmd_codesign)
     from biped.cli_tools import add_parsers
+    from biped.library_cli import add_parser as add_library
     add_parsers(sub, positive_float, step_count)  # plot, resample
+    add_library(sub)
     for command in sub.choices.values():  # the exit codes in every command's --help
         command.epilog, command.formatter_class = exitcodes.TABLE, argparse.RawDescriptionHelpFormatter
     return parser

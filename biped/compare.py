@@ -14,8 +14,9 @@ import functools
 import io
 import multiprocessing
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -301,26 +302,33 @@ def _process_map(pool: ProcessPoolExecutor) -> PMap:
     return pmap
 
 
+@contextmanager
+def executor(workers: int | None = None, dask: str | None = None) -> Iterator[PMap]:
+    """The :data:`PMap` that runs a batch's jobs: in this process (one worker), in a pool of
+    ``workers`` processes (default: all cores), or on the Dask scheduler at ``dask``."""
+    workers = workers or os.cpu_count() or 1
+    if dask:
+        with _dask_client(dask) as client:
+            yield _dask_map(client)
+    elif workers == 1:
+        yield _serial_map
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context()) as pool:
+            yield _process_map(pool)
+
+
 def run_all(series: list[Series], workers: int | None = None, dask: str | None = None,
             progress: bool = True) -> list[dict]:
-    """Run every series (:func:`staged`, in processes or on the Dask scheduler at ``dask``);
-    rows sorted.  Two progress bars count solves: the kinematic starts of every row (stage
-    1), then the rows, as each is verified and written."""
+    """Run every series (:func:`staged`, through :func:`executor`, entered before the bars
+    are drawn: an unreachable Dask scheduler is a one-line error); rows sorted.  Two
+    progress bars count solves: the kinematic starts of every row (stage 1), then the
+    rows, as each is verified and written."""
     from tqdm import tqdm
-    workers = workers or os.cpu_count() or 1
-    client = _dask_client(dask) if dask else None  # before the bars: an error is one line
     n = solve_count(series)
-    with tqdm(total=n, desc="kinematic starts", unit="solve", disable=not progress, position=0) as first, \
+    with executor(workers, dask) as pmap, \
+            tqdm(total=n, desc="kinematic starts", unit="solve", disable=not progress, position=0) as first, \
             tqdm(total=n, desc="solves", unit="solve", disable=not progress, position=1) as bar:
-        ticks = dict(done=bar.update, started=first.update)
-        if client is not None:
-            with client:
-                rows = staged(series, _dask_map(client), **ticks)
-        elif workers == 1:
-            rows = staged(series, _serial_map, **ticks)
-        else:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context()) as pool:
-                rows = staged(series, _process_map(pool), **ticks)
+        rows = staged(series, pmap, done=bar.update, started=first.update)
     key = lambda r: (r["param"], r["value"] or 0.0, r["knee"], r["criterion"], r["speed"])  # noqa: E731
     return sorted(rows, key=key)
 

@@ -67,24 +67,31 @@ def parametric_solver(s: Series, parameters: tuple[str, ...] | None = None,
     return DesignSolver(GaitSolver(model, gait, cost, intervals=n, design=design), design)
 
 
+def solve_from(at, speed: float, step: float, last: GaitSolution | None, cost: str | None = None,
+               label: str = "previous value") -> tuple[str, GaitSolution]:
+    """(start, solution) of one point of a warm sequence, ``at`` its solver: from ``last``
+    (the previous point's optimum on the solver's mesh, None for the first) with its
+    multipliers (:data:`WARM`), then from it without them, then from the kinematic starts
+    (a cold multi-start); the starts are called ``label``, ``label + ", no multipliers"``
+    and 'kinematic'.  A point where nothing converges keeps its failed kinematic solve."""
+    tries = [] if last is None else [(label, last.result.as_guess(multipliers=True), WARM),
+                                     (f"{label}, no multipliers", last.result.as_guess(), None)]
+    for start, guess, options in tries:
+        sol = at.solve_on(at.intervals, speed, step, guess, cost, options)
+        if sol.success:
+            return start, sol
+    return "kinematic", at.solve(speed, step, None, cost)
+
+
 def solve_along(solver: DesignSolver, robots: list[tuple], speed: float, step: float,
                 cost: str | None = None) -> Iterator[tuple[str, DesignSolver, GaitSolution]]:
     """(start, the solver at those values, its solution) for each of ``robots`` in order,
     each a tuple ((field, value), …) of the NLP-parameter fields, started as the module
-    docstring says; a point where nothing converges keeps its failed kinematic solve (and
-    the next starts from the last optimum)."""
+    docstring says (:func:`solve_from`; the next starts from the last optimum)."""
     last = None  # the last optimum, on the solver's mesh
     for robot in robots:
         at = solver.at(tuple(robot))
-        tries = [] if last is None else [("previous value", last.result.as_guess(multipliers=True), WARM),
-                                         ("previous value, no multipliers", last.result.as_guess(), None)]
-        sol, start = None, ""
-        for start, guess, options in tries:
-            sol = at.solve_on(at.intervals, speed, step, guess, cost, options)
-            if sol.success:
-                break
-        if sol is None or not sol.success:
-            start, sol = "kinematic", at.solve(speed, step, None, cost)
+        start, sol = solve_from(at, speed, step, last, cost)
         if sol.success:
             last = sol
         yield start, at, sol
