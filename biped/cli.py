@@ -281,12 +281,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     out = _check_out_dir(Path(args.out))
-    ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
-                      torque_bound=args.torque_bound)
+    from biped.replay_library import controller_parts
+    law, chooser = controller_parts(args.control, args.library, plan)
+    ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound)
     frames = [] if args.gif else None
-    walk, sim, probe = simulate(plan, args.steps, ctrl,
+    walk, sim, probe = simulate(plan, args.steps, ctrl, choose=chooser,
                                 record=None if frames is None else lambda s: frames.append(s.state()[0]))
     rep = report(plan, walk, args.steps, ctrl, sim, probe)
+    if chooser is not None:
+        rep.update(control="library", library=dict(chooser.report(), file=str(args.library)))
     rep["result"] = str(csv_path)
     path = out / f"{name}.json"
     write_report(rep, path)
@@ -390,8 +393,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result", metavar="RESULT.csv")
     s.add_argument("--json", metavar="RESULT.json", help="its summary (default: beside the CSV)")
     s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
-    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
-                   help="feedback law (default pd; see biped/replay_control.py, biped/replay_ct.py)")
+    s.add_argument("--control", choices=("pd", "computed-torque", "library"), default="pd",
+                   help="feedback law (default pd; see biped/replay_control.py, biped/replay_ct.py); "
+                        "library: each step's plan picked at touchdown from --library (biped/replay_library.py)")
+    s.add_argument("--library", metavar="LIBRARY.json", help="a gait library (biped library) for --control library")
     s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
                    help="reference velocity: the plan's at the current phase (default, a velocity "
                         "field), or scaled by the measured phase rate")

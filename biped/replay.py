@@ -226,8 +226,9 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
 
 
 def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
-             record: Callable[[MjBiped], None] | None = None
-             ) -> tuple[Walk, MjBiped, ImpactProbe]:
+             record: Callable[[MjBiped], None] | None = None,
+             disturb: Callable[[MjBiped, Walk], None] | None = None,
+             choose: Callable[..., Plan] | None = None) -> tuple[Walk, MjBiped, ImpactProbe]:
     """Walk ``steps`` steps of ``plan`` in MuJoCo until they are done, it falls or stalls.
 
     Parameters
@@ -236,6 +237,10 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
     steps : number of touchdowns to reach
     ctrl : the controller's settings
     record : called with the simulation every ``RECORD_EVERY`` (e.g. to draw frames)
+    disturb : called before every MuJoCo step (e.g. to push the trunk, ``xfrc_applied``)
+    choose : at every touchdown, after the switch, ``choose(sim, walk, X⁻, Ẋ⁻)`` gives the
+        plan of the next step from the state just before the impact (old plan frame); the
+        step-to-step controller (:mod:`biped.replay_library`)
     """
     sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound)
     terms, walk = Terms(BipedModel(plan.knee, plan.params)), Walk()
@@ -250,6 +255,8 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
         probe.update(sim, dX, contacts)
         s = _control_step(sim, plan, terms, walk, ctrl, law, X, dX)
+        if disturb is not None:
+            disturb(sim, walk)
         mujoco.mj_step(sim.model, sim.data)
         k += 1
         if record is not None and k % every == 0:
@@ -263,9 +270,10 @@ def simulate(plan: Plan, steps: int, ctrl: Controller = Controller(),
             break
         swing = "R" if walk.stance == "L" else "L"
         if _landed(sim, plan, walk, s, contacts.get(SOLES[swing], 0.0) / weight):
-            probe.touchdown(sim, *terms.to_plan(*sim.state(), walk.stance, walk.footprint),
-                            walk.stance, s)
+            before = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
+            probe.touchdown(sim, *before, walk.stance, s)
             _switch(sim, walk)
+            plan = plan if choose is None else choose(sim, walk, *before)
     probe.close()
     walk.fallbacks = getattr(law, "fallbacks", 0)
     return walk, sim, probe

@@ -1,0 +1,131 @@
+"""``--control library``: a step-to-step controller that picks each step's plan from a gait library.
+
+The plan of ``biped replay`` fixes every footstep; after a push it can only be tracked back.
+With a gait library (:class:`gaits.library.GaitLibrary`, ``biped library``), at every
+touchdown the next step's reference is the library gait whose **start state is nearest to
+the measured post-impact state** (:class:`LibraryChooser`), and within the step that gait is
+tracked by the law :data:`WITHIN_STEP` of ``biped.replay_control`` (phase-indexed, as any plan).
+
+The measured post-impact state, in the new plan frame (the landed foot is the stance foot,
+the hip's x from its ankle), is
+
+    X⁺ = the MuJoCo positions just after the switch (positions do not jump),
+    Ẋ⁺ = P·Δ(X⁻, Ẋ⁻),
+
+with Δ the rigid impact map of the gait's closing impact (``BipedModel.impact_map``, the
+same map every library gait's own start obeys), applied to MuJoCo's state just before the
+impact, and P the legs' relabeling.  Measuring Ẋ⁺ in MuJoCo instead would have to wait for
+the soft contact to finish the jump (about 2 ms, ``IMPACT_WINDOW``).
+
+The metric, over the 18 coordinates z = (X, Ẋ) = (q0 … q6, xH, zH, their rates), is
+
+    δ(z, z₀) = Σ_i ((z_i − z₀,i) / σ_i)²,
+
+σ = :data:`SIGMA_POSITION` for the angles [rad] and lengths [m] and :data:`SIGMA_RATE` for
+their rates [rad/s, m/s]: an error of 0.05 rad counts as one of 0.5 rad/s.  The library
+gait with the least δ is the next step's plan (the first in grid order on a tie), so that a
+state equal to one gait's start picks that gait, and a one-gait library is the plain law.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from biped.mj import MjBiped
+from biped.replay import Plan, Walk
+from biped.replay_control import Terms
+from gaits.library import GaitLibrary, LibraryError
+from models import BipedModel, ParameterError
+
+#: the law that tracks the chosen gait within a step (measured, docs/library.md)
+WITHIN_STEP = "pd"
+SIGMA_POSITION = 0.05  # [rad] or [m]
+SIGMA_RATE = 0.5  # [rad/s] or [m/s]
+
+
+def start_state(plan: Plan) -> np.ndarray:
+    """z₀ = (X, Ẋ) of a plan's first row (plan frame: the hip's x from the stance ankle)."""
+    return np.concatenate([plan.columns["X"][0], plan.columns["dX"][0]])
+
+
+def metric_scale() -> np.ndarray:
+    """σ of the module's metric, per coordinate of z = (X, Ẋ)."""
+    return np.r_[np.full(9, SIGMA_POSITION), np.full(9, SIGMA_RATE)]
+
+
+class LibraryChooser:
+    """The ``choose`` hook of :func:`biped.replay.simulate`: the nearest library gait.
+
+    Attributes
+    ----------
+    plans : the library's gaits as plans, in grid order
+    starts : (n, 18) their start states z₀
+    chosen : per touchdown, (index of the plan chosen, δ to it)
+    """
+
+    def __init__(self, library: GaitLibrary) -> None:
+        gaits = library.gaits()
+        if not gaits:
+            raise LibraryError("it holds no optimal and verified gait")
+        self.library = library
+        self.plans = [Plan.from_trajectory(library.trajectory(e), "library") for e in gaits]
+        self.starts = np.array([start_state(p) for p in self.plans])
+        self.scale = metric_scale()
+        model = BipedModel(library.knee, library.params)
+        closing = library.gait.impact(len(library.gait.phases) - 1)
+        self._impact = model.impact_map("R", closing.mode, closing.other_mode)
+        self._terms = Terms(model)
+        self.chosen: list[tuple[int, float]] = []
+
+    def distances(self, z: np.ndarray) -> np.ndarray:
+        """δ(z, z₀) of every library gait."""
+        return (((self.starts - z) / self.scale) ** 2).sum(axis=1)
+
+    def nearest(self, z: np.ndarray) -> int:
+        """Index of the library gait whose start is nearest to z (the first on a tie)."""
+        return int(np.argmin(self.distances(z)))
+
+    def post_impact_state(self, sim: MjBiped, walk: Walk, X_before: np.ndarray,
+                          dX_before: np.ndarray) -> np.ndarray:
+        """z = (X⁺, Ẋ⁺) in the new plan frame (module docstring), after the switch."""
+        X, _ = self._terms.to_plan(*sim.state(), walk.stance, walk.footprint)
+        dX = self._terms.P @ np.array(self._impact(X_before, dX_before)[0]).ravel()
+        return np.concatenate([X, dX])
+
+    def __call__(self, sim: MjBiped, walk: Walk, X_before: np.ndarray, dX_before: np.ndarray) -> Plan:
+        z = self.post_impact_state(sim, walk, X_before, dX_before)
+        k = self.nearest(z)
+        self.chosen.append((k, float(self.distances(z)[k])))
+        return self.plans[k]
+
+    def report(self) -> dict:
+        """The replay report's ``library`` entry: the gaits chosen at each touchdown."""
+        gaits = [(p.speed, p.step) for p in self.plans]
+        return {"gaits": len(self.plans), "metric_sigma": {"position": SIGMA_POSITION, "rate": SIGMA_RATE},
+                "within_step": WITHIN_STEP,
+                "chosen": [{"speed": gaits[k][0], "step": gaits[k][1], "distance": d} for k, d in self.chosen]}
+
+
+def library_chooser(path: str | Path, plan: Plan) -> LibraryChooser:
+    """The chooser of the library file ``path`` for replaying ``plan``: ParameterError naming
+    ``--library`` when the file is unusable or is for another knee, robot or gait."""
+    try:
+        library = GaitLibrary.load(path)
+        library.check_robot(plan.knee, plan.params)
+        if library.gait.name != plan.gait:
+            raise LibraryError(f"its gait is {library.gait.name}, the replayed plan's {plan.gait}")
+        return LibraryChooser(library)
+    except LibraryError as exc:
+        raise ParameterError(f"--library: {path}: {exc}") from None
+
+
+def controller_parts(control: str, library: str | None, plan: Plan) -> tuple[str, LibraryChooser | None]:
+    """(the law within a step, the touchdown chooser or None) of ``biped replay --control``:
+    ``library`` is :data:`WITHIN_STEP` with the chooser of the ``--library`` file; any other
+    law has none.  ParameterError naming ``--library`` when it is missing or unusable."""
+    if control != "library":
+        return control, None
+    if library is None:
+        raise ParameterError("--library: give the library file (biped library) with --control library")
+    return WITHIN_STEP, library_chooser(library, plan)

@@ -1,0 +1,126 @@
+"""biped library (biped/library_job.py, gaits/library.py): each point equals a cold `biped solve`
+of it; the file round-trips; the figures do not depend on the workers; bad input exits 2
+naming the option; the step-to-step chooser (biped/replay_library.py) picks the gait whose
+start is the measured state."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from biped.cli import main
+from biped.compare import executor
+from biped.library_job import LibraryTask, check_grid, outwards, staged_library
+from gaits.library import GaitLibrary
+from models import ParameterError, RobotParams
+
+N = 40  # mesh intervals: the default mesh at 0.75 m/s (verified); the cold solves use the same
+SMALL = 12  # a small mesh, where only the optima matter
+
+
+def run(capsys, *argv) -> tuple[int, str]:
+    code = main([str(a) for a in argv])
+    return code, capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def library_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("library")
+    code = main(["library", "--speeds", "0.75,0.8", "--steps", "0.5", "--intervals", str(N), "--refine", "none",
+                 "--workers", "1", "--out", str(out), "--name", "lib"])
+    assert code == 0
+    return out / "lib.json"
+
+
+@pytest.mark.slow
+def test_each_point_equals_a_cold_solve_and_the_first_is_warm(library_file, tmp_path, capsys):
+    lib = GaitLibrary.load(library_file)
+    assert [(e.speed, e.step) for e in lib.entries] == [(0.75, 0.5), (0.8, 0.5)]
+    assert [e.start for e in lib.entries] == ["neighbour", "kinematic"]  # the centre: the upper middle
+    assert all(e.usable for e in lib.entries)
+    for e in lib.entries:
+        code, err = run(capsys, "solve", "--speed", e.speed, "--step", e.step, "--intervals", N,
+                        "--refine", "none", "--out", tmp_path, "--name", f"cold{e.speed:g}")
+        assert code in (0, 3), err
+        cold = json.loads((tmp_path / f"cold{e.speed:g}.json").read_text())
+        assert e.cost == pytest.approx(cold["cost"], rel=1e-6)
+        assert e.verified == cold["verified"] and (e.reason == "") == (cold["verified"] and cold["success"])
+        rows = np.genfromtxt(tmp_path / f"cold{e.speed:g}.csv", delimiter=",", names=True)
+        assert np.allclose(lib.trajectory(e).X[:, 7], rows["xH"], atol=1e-6)  # the cold solve's rows
+
+
+def test_file_round_trips(library_file, tmp_path):
+    lib = GaitLibrary.load(library_file)
+    again = GaitLibrary.load(lib.save(tmp_path / "again.json"))
+    assert json.loads((tmp_path / "again.json").read_text()) == json.loads(library_file.read_text())
+    assert again.params == lib.params and again.gait == lib.gait and again.speeds == lib.speeds
+    for a, b in zip(lib.entries, again.entries):
+        assert a.as_dict() == b.as_dict()
+
+
+@pytest.mark.slow
+def test_figures_do_not_depend_on_workers():
+    task = LibraryTask("CK", tuple(RobotParams.default().as_dict().items()), "ss", "torque", (0.7, 0.75),
+                       (0.45, 0.5), SMALL, refine="none")
+    with executor(1) as serial:
+        one = staged_library(task, serial)
+    with executor(2) as pool:
+        two = staged_library(task, pool)
+    figures = lambda entries: [{k: v for k, v in e.as_dict().items() if k != "solve_time"}  # noqa: E731
+                               for e in entries]  # every field but the timing
+    assert figures(one) == figures(two)
+
+
+def test_outwards_visits_every_index_once_from_a_visited_neighbour():
+    for n in range(1, 7):
+        for c in range(n):
+            seen = {c}
+            for k, near in outwards(c, n):
+                assert near in seen and abs(k - near) == 1
+                seen.add(k)
+            assert seen == set(range(n))
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--speeds", "0.9:0.6:0.05"], "--speeds"),  # stop below start: no value
+    (["--steps", ","], "--steps"),
+    (["--speeds", "0,0.5"], "--speeds"),
+    (["--steps", "0.5,0.5"], "--steps"),
+    (["--params", "missing.toml"], "--params"),
+])
+def test_bad_library_input_exits_2_naming_it(capsys, tmp_path, argv, needle):
+    code, err = run(capsys, "library", *argv, "--out", tmp_path)
+    assert code == 2 and needle in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_empty_grid_is_refused():
+    with pytest.raises(ParameterError, match="--steps: the grid is empty"):
+        check_grid([0.75], [])
+
+
+# ------------------------------------------------------------------ the chooser
+def chooser_of(library_file):
+    pytest.importorskip("mujoco")
+    from biped.replay_library import LibraryChooser
+    return LibraryChooser(GaitLibrary.load(library_file))
+
+
+def test_a_gait_start_picks_that_gait(library_file):
+    chooser = chooser_of(library_file)
+    assert len(chooser.plans) >= 1
+    for k, plan in enumerate(chooser.plans):
+        z = np.concatenate([plan.columns["X"][0], plan.columns["dX"][0]])  # the CSV's first row
+        assert chooser.nearest(z) == k and chooser.distances(z)[k] == 0.0
+
+
+def test_the_nearest_start_in_the_documented_metric(library_file):
+    """Between two gaits, a state a quarter of the way from the first picks the first."""
+    chooser = chooser_of(library_file)
+    assert len(chooser.plans) == 2
+    z0, z1 = chooser.starts[0], chooser.starts[1]
+    assert chooser.nearest(0.75 * z0 + 0.25 * z1) == 0 and chooser.nearest(0.25 * z0 + 0.75 * z1) == 1
+    sigma = np.r_[np.full(9, 0.05), np.full(9, 0.5)]  # the docstring's σ, written out
+    z = z0 + 0.01
+    assert chooser.distances(z)[0] == pytest.approx(float((((z - z0) / sigma) ** 2).sum()))
