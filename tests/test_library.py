@@ -70,6 +70,10 @@ def test_figures_do_not_depend_on_workers():
     figures = lambda entries: [{k: v for k, v in e.as_dict().items() if k != "solve_time"}  # noqa: E731
                                for e in entries]  # every field but the timing
     assert figures(one) == figures(two)
+    # on 12 intervals every optimum misses the local-error threshold (biped solve --intervals 12
+    # exits 3): recorded with its reason, never in the library
+    assert all(e.success and not e.verified and not e.usable and e.trajectory is None for e in one)
+    assert all(e.reason.startswith("not verified: local_error") for e in one)
 
 
 def test_outwards_visits_every_index_once_from_a_visited_neighbour():
@@ -124,3 +128,61 @@ def test_the_nearest_start_in_the_documented_metric(library_file):
     sigma = np.r_[np.full(9, 0.05), np.full(9, 0.5)]  # the docstring's σ, written out
     z = z0 + 0.01
     assert chooser.distances(z)[0] == pytest.approx(float((((z - z0) / sigma) ** 2).sum()))
+
+
+# ------------------------------------------------------------------ the replay
+@pytest.fixture(scope="module")
+def plan_csv(tmp_path_factory):
+    """The default gait (0.75 m/s, 0.5 m) on the library's mesh: a cold `biped solve`."""
+    out = tmp_path_factory.mktemp("plan")
+    assert main(["solve", "--intervals", str(N), "--refine", "none", "--out", str(out), "--name", "ck"]) == 0
+    return out / "ck.csv"
+
+
+def edited(library_file, tmp_path, name: str, edit) -> str:
+    data = json.loads(library_file.read_text())
+    edit(data)
+    path = tmp_path / f"{name}.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+@pytest.mark.parametrize("name,edit,needle", [
+    ("knee", lambda d: d.update(knee="RK"), "RK knee"),
+    ("robot", lambda d: d["params"].update(m3=d["params"]["m3"] * 1.1), "m3"),
+    ("gait", lambda d: d["gait_definition"].update(name="other"), "gait"),
+    ("format", lambda d: d.update(format="csv"), "not a gait library"),
+])
+def test_replay_refuses_a_library_of_another_robot(capsys, tmp_path, library_file, plan_csv, name, edit, needle):
+    pytest.importorskip("mujoco")
+    path = edited(library_file, tmp_path, name, edit)
+    code, err = run(capsys, "replay", plan_csv, "--control", "library", "--library", path, "--out", tmp_path)
+    assert code == 2 and "--library" in err and needle in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_replay_with_library_control_needs_the_file(capsys, tmp_path, plan_csv):
+    pytest.importorskip("mujoco")
+    code, err = run(capsys, "replay", plan_csv, "--control", "library", "--out", tmp_path)
+    assert code == 2 and "--library" in err, err
+
+
+@pytest.mark.slow
+def test_a_one_gait_library_replays_as_the_plain_law(capsys, tmp_path, library_file, plan_csv):
+    """The library of the replayed gait alone: every touchdown picks it, and the replay is the
+    plain law's, step for step."""
+    pytest.importorskip("mujoco")
+    one = edited(library_file, tmp_path, "one", lambda d: d.update(
+        entries=[e for e in d["entries"] if e["speed"] == 0.75], speeds=[0.75]))
+    reports = {}
+    for control, extra in (("pd", []), ("library", ["--library", one])):
+        code, err = run(capsys, "replay", plan_csv, "--steps", 3, "--control", control, *extra, "--out", tmp_path,
+                        "--name", control)
+        assert code == 0, err
+        reports[control] = json.loads((tmp_path / f"{control}.json").read_text())
+    # the library's gait is the cold solve's optimum to Ipopt's tolerance (it was warm-started
+    # from the 0.8 m/s point), not bit for bit: the same steps, to 1e-6
+    lib, pd = reports["library"], reports["pd"]
+    assert lib["touchdown_times"] == pytest.approx(pd["touchdown_times"], abs=1e-6)
+    assert lib["hip_x_at_touchdown"] == pytest.approx(pd["hip_x_at_touchdown"], abs=1e-6)
+    assert [c["speed"] for c in reports["library"]["library"]["chosen"]] == [0.75] * 3
