@@ -13,9 +13,10 @@ from pathlib import Path
 from biped import exitcodes
 from biped.cli_args import (add_clearance_option, add_intervals_option, bounded_int, optional_bound,
                             positive_float, step_count, value_list, worker_count)
-from gaits.definitions import COSTS, GAITS, GaitError, with_constraints
+from gaits.definitions import COSTS, GAITS, GaitError
 from gaits.files import resolve_gait
 from models import KNEES, BipedModel, ParameterError, RobotParams
+from models.kinematics import other_side
 from ocp.transcription import TRANSCRIPTIONS
 
 
@@ -50,7 +51,7 @@ def cmd_gaits(args: argparse.Namespace) -> int:
             dur = f"free in {ph.duration}" if ph.duration else f"fixed {ph.time_share:g}"
             imp = gait.impact(i)
             after = "continuous" if imp is None else \
-                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {'L' if imp.side == 'R' else 'R'} leaves")
+                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {other_side(imp.side)} leaves")
             print(f"  {ph.name:>6}  L {ph.contact_L:<5} R {ph.contact_R:<5} duration {dur:<22} then {after}")
     return 0
 
@@ -64,9 +65,9 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from biped.design_cli import design_from_args, design_solver
-    from biped.io import InputFileError, guess_from_csv, write_outputs
     from gaits.design import design_report
     from gaits.refine import solve_verified
+    from gaits.results import InputFileError, guess_from_csv, write_outputs
     from gaits.solve import default_intervals
 
     t_start = time.perf_counter()
@@ -74,7 +75,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     model = BipedModel(args.knee, params)
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
-    gait = with_constraints(resolve_gait(args.gait), torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
     out = _check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -92,7 +93,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if design:
         extra["design"] = design_report(design, sol)
     extra["wall_time"] = time.perf_counter() - t_start
-    paths = write_outputs(sol, out, name, extra=extra)
+    paths = write_outputs(sol, out, name, extra=extra, command=args.command_line)
     r = sol.result
     print(f"{args.knee} {gait.name} v={args.speed:g} m/s d={sol.task.step:g} m  {args.method} N={sol.task.intervals}")
     print(f"  cost {r.cost:.6g} ({args.cost})  status {r.status}  iterations {r.iterations}"
@@ -133,7 +134,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = _load_params(args.params)
-    gait = with_constraints(resolve_gait(args.gait), clearance=args.clearance)  # validated first
+    gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
     out = _check_out_dir(Path(args.out))
     series = comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
                                (("clearance", args.clearance),), args.refine)
@@ -246,7 +247,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write the MJCF model of the robot, DIR/NAME.xml (models/mjcf.py; needs no mujoco)."""
-    from models._io import atomic_write_text
+    from fileio import atomic_write_text
     from models.mjcf import mjcf_xml
 
     name = args.name or f"biped_{args.knee}"
@@ -270,7 +271,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         from biped.replay_report import report, summary_lines, write_report
     except ImportError as exc:
         raise UsageError(f"replay: needs mujoco (pip install 'biped-gaits[mujoco]'): {exc}") from None
-    from biped.io import InputFileError
+    from gaits.results import InputFileError
 
     name = args.name or f"{Path(args.result).stem}_replay"
     if Path(name).name != name or name in (".", ".."):
@@ -461,10 +462,9 @@ def select_backend() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import biped
-    biped.COMMAND = ["biped", *(sys.argv[1:] if argv is None else argv)]
     try:
         args = build_parser().parse_args(argv)
+        args.command_line = ["biped", *(sys.argv[1:] if argv is None else argv)]  # the results' provenance
         if args.command in DRAWING:
             select_backend()
         return args.func(args)
