@@ -44,7 +44,7 @@ def cmd_library(args: argparse.Namespace) -> int:
     path = library_path(args.out, args.name or f"{args.knee}_{Path(args.gait).stem}_{args.cost}_library")
     task = LibraryTask(args.knee, tuple(params.as_dict().items()), args.gait, args.cost, tuple(args.speeds),
                        tuple(args.steps), args.intervals, (("clearance", args.clearance),), args.refine)
-    lib = run_library(task, args.workers, args.dask)
+    lib = run_library(task, args.workers, args.dask, command=getattr(args, "command_line", None))
     lib.save(path)
     print("\n".join(library_lines(lib)))
     print(f"  wrote {path}")

@@ -31,7 +31,8 @@ from gaits.definitions import with_constraints
 from gaits.files import resolve_gait
 from gaits.library import GaitLibrary, LibraryEntry
 from gaits.refine import Verified, verify_and_refine
-from gaits.solve import DEFAULT_METHOD, GaitSolution, GaitSolver, default_intervals
+from gaits.solution import GaitSolution
+from gaits.solve import DEFAULT_METHOD, GaitSolver, default_intervals
 from models import BipedModel, ParameterError, RobotParams
 
 #: the default grid, around the default gait (0.75 m/s, 0.5 m) [m/s], [m]
@@ -156,13 +157,14 @@ def staged_library(task: LibraryTask, pmap: PMap, solved: Callable[[], None] | N
 
 
 def run_library(task: LibraryTask, workers: int | None = None, dask: str | None = None,
-                progress: bool = True) -> GaitLibrary:
+                progress: bool = True, command: list[str] | None = None) -> GaitLibrary:
     """Solve and verify the task's grid (:func:`staged_library` through
-    :func:`biped.compare.executor`, with progress bars) into a :class:`GaitLibrary`."""
+    :func:`biped.compare.executor`, with progress bars) into a :class:`GaitLibrary`;
+    ``command`` (default: this process's) goes to its provenance."""
     from tqdm import tqdm
 
     from biped.compare import executor
-    from biped.io import provenance
+    from gaits.results import process_command, provenance
     n = len(task.speeds) * len(task.steps)
     with executor(workers, dask) as pmap, \
             tqdm(total=len(task.steps) + 1, desc="solves (rows)", unit="row", disable=not progress,
@@ -171,7 +173,7 @@ def run_library(task: LibraryTask, workers: int | None = None, dask: str | None 
         entries = staged_library(task, pmap, rows.update, bar.update)
     gait = with_constraints(resolve_gait(task.gait), **dict(task.constraints))
     return GaitLibrary(task.knee, RobotParams.from_dict(dict(task.params)), gait, task.cost, DEFAULT_METHOD,
-                       task.mesh, task.speeds, task.steps, entries, dict(provenance(), refine=task.refine))
+                       task.mesh, task.speeds, task.steps, entries, dict(provenance(command or process_command()), refine=task.refine))
 
 
 def library_lines(lib: GaitLibrary) -> list[str]:

@@ -11,7 +11,8 @@ The curated API (``from gaits import …``)::
 Modules: gaits and contacts as data (``contacts``, ``definitions``, ``files``), the NLP
 of a gait (``charts``, ``builder``, ``design``, ``guess``), the solver (``solve``, ``cache``,
 ``solution``, ``rows``, ``refine``), checks and results (``verify``, ``margins``,
-``postprocess``, ``trajectory``, ``results``, ``resample``).  It imports ``models``,
+``postprocess``, ``trajectory``, ``results``, ``resample``); a gait library over a grid of
+speeds and steps, as data (``library``).  It imports ``models``,
 ``ocp`` and ``fileio``, never ``biped``.
 
 Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
