@@ -7,7 +7,7 @@ third step and 10 more (13 touchdowns) with the replay's own fall checks: no bod
 on the floor, the hip above 0.8 × the plan's lowest hip height (stricter than the issue's
 60 % of the planned height) and no step over 3 planned step times.  The largest survived
 impulse is found by bisection to 0.5 N·s, from the bracket [0, 64] N·s (doubled while the
-upper end survives).  Every (direction, F) is one job through ``biped.compare.executor``.
+upper end survives).  Every (direction, F) is one job through ``biped.batch.executor.executor``.
 
     .venv/bin/python benchmarks/push_envelope.py RESULT.csv --control pd [--library LIB.json]
         [--fractions 0,0.25,0.5,0.75] [--directions forward,backward] [--workers 2] [--out FILE.json]
@@ -20,9 +20,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from biped.compare import executor
-from biped.replay import Controller, Plan, Walk, simulate
-from biped.replay_library import controller_parts
+from biped.batch.executor import executor
+from biped.replay.library import controller_parts
+from biped.replay.walk import Controller, Plan, Walk, simulate
 
 DURATION = 0.1  # [s]
 PUSHED_STEP = 3  # the push comes during this step (after touchdown PUSHED_STEP − 1)

@@ -15,7 +15,7 @@ of a gait (``charts``, ``builder``, ``design``, ``guess``), the solver (``solve`
 speeds and steps, as data (``library``).  It imports ``models``,
 ``ocp`` and ``fileio``, never ``biped``.
 
-Importing it never imports matplotlib; the figures are :mod:`biped.plots`.
+Importing it never imports matplotlib; the figures are :mod:`biped.figures`.
 """
 from gaits.definitions import (COSTS, GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec,
                                get_gait, with_constraints)

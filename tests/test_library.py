@@ -1,6 +1,6 @@
-"""biped library (biped/library_job.py, gaits/library.py): each point equals a cold `biped solve`
+"""biped library (biped/batch/library.py, gaits/library.py): each point equals a cold `biped solve`
 of it; the file round-trips; the figures do not depend on the workers; bad input exits 2
-naming the option; the step-to-step chooser (biped/replay_library.py) picks the gait whose
+naming the option; the step-to-step chooser (biped/replay/library.py) picks the gait whose
 start is the measured state."""
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from biped.cli import main
-from biped.compare import executor
-from biped.library_job import LibraryTask, check_grid, outwards, staged_library
+from biped.batch.executor import executor
+from biped.batch.library import LibraryTask, check_grid, outwards, staged_library
 from gaits.library import GaitLibrary
 from models import ParameterError, RobotParams
 
@@ -107,7 +107,7 @@ def test_empty_grid_is_refused():
 # ------------------------------------------------------------------ the chooser
 def chooser_of(library_file):
     pytest.importorskip("mujoco")
-    from biped.replay_library import LibraryChooser
+    from biped.replay.library import LibraryChooser
     return LibraryChooser(GaitLibrary.load(library_file))
 
 

@@ -1,4 +1,4 @@
-"""``biped library``: a grid of gaits (speeds × step lengths) solved, verified and stored as one file.
+"""The job of ``biped library``: a grid of gaits (speeds × step lengths) solved, verified and stored as one file.
 
 The speed v and the step d are the first two NLP parameters of every gait's NLP
 (p = (v, d, w1 … w6, …), :class:`gaits.builder.GaitBuilder`), so that one built solver
@@ -7,9 +7,9 @@ per process, on one mesh, serves the whole grid; its mesh is the finest that
 unless ``--intervals`` is given.
 
 Order of the solves, each point warm-started from a neighbour's optimum with Ipopt's
-multipliers (:func:`biped.sweep.solve_from`: with the multipliers, without them, then the
+multipliers (:func:`biped.batch.sweep.solve_from`: with the multipliers, without them, then the
 kinematic starts), in three stages of independent, deterministic jobs, so that the figures
-do not depend on how many workers run them (:func:`biped.compare.executor`):
+do not depend on how many workers run them (:func:`biped.batch.executor.executor`):
 
 1. the *spine*, one job: the centre point (the middle speed and step of the grid) from the
    kinematic starts, then the centre speed's column along the steps, outwards both ways;
@@ -25,9 +25,8 @@ import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from biped.compare import Frozen, PMap
-from biped.sweep import solve_from
-from gaits.definitions import with_constraints
+from biped.batch.executor import Frozen, PMap, executor
+from biped.batch.sweep import solve_from
 from gaits.files import resolve_gait
 from gaits.library import GaitLibrary, LibraryEntry
 from gaits.refine import Verified, verify_and_refine
@@ -81,7 +80,7 @@ def check_grid(speeds: list[float], steps: list[float]) -> None:
 @functools.cache
 def task_solver(task: LibraryTask) -> GaitSolver:
     """The task's one solver, built once per process (its NLPs are shared by every point)."""
-    gait = with_constraints(resolve_gait(task.gait), **dict(task.constraints))
+    gait = resolve_gait(task.gait, **dict(task.constraints))
     model = BipedModel(task.knee, RobotParams.from_dict(dict(task.params)))
     return GaitSolver(model, gait, task.cost, DEFAULT_METHOD, task.mesh)
 
@@ -159,11 +158,10 @@ def staged_library(task: LibraryTask, pmap: PMap, solved: Callable[[], None] | N
 def run_library(task: LibraryTask, workers: int | None = None, dask: str | None = None,
                 progress: bool = True, command: list[str] | None = None) -> GaitLibrary:
     """Solve and verify the task's grid (:func:`staged_library` through
-    :func:`biped.compare.executor`, with progress bars) into a :class:`GaitLibrary`;
+    :func:`biped.batch.executor.executor`, with progress bars) into a :class:`GaitLibrary`;
     ``command`` (default: this process's) goes to its provenance."""
     from tqdm import tqdm
 
-    from biped.compare import executor
     from gaits.results import process_command, provenance
     n = len(task.speeds) * len(task.steps)
     with executor(workers, dask) as pmap, \
@@ -171,7 +169,7 @@ def run_library(task: LibraryTask, workers: int | None = None, dask: str | None 
                  position=0) as rows, \
             tqdm(total=n, desc="verified", unit="gait", disable=not progress, position=1) as bar:
         entries = staged_library(task, pmap, rows.update, bar.update)
-    gait = with_constraints(resolve_gait(task.gait), **dict(task.constraints))
+    gait = resolve_gait(task.gait, **dict(task.constraints))
     return GaitLibrary(task.knee, RobotParams.from_dict(dict(task.params)), gait, task.cost, DEFAULT_METHOD,
                        task.mesh, task.speeds, task.steps, entries, dict(provenance(command or process_command()), refine=task.refine))
 

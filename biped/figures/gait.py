@@ -160,6 +160,10 @@ def segments(model: BipedModel, X: np.ndarray) -> list[np.ndarray]:
     return [np.array([pts[n] for n in c]) for c in chains]
 
 
+#: (xH, zH) in Xe, and per leg (thigh, shin) segment angles: (q2, q1) left, (q3, q4) right
+LEGS = tuple((COORDINATES.index(thigh), COORDINATES.index(shin)) for thigh, shin in (("q2", "q1"), ("q3", "q4")))
+
+
 def knee_circles(model: BipedModel, X: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """The RK knee's rolling circles at Xe, ((centre [m], radius [m]), …): per leg the
     thigh's, C2 = hip + (l2 − r2)·e(q_thigh) of radius r2, and the shin's,
@@ -168,7 +172,7 @@ def knee_circles(model: BipedModel, X: np.ndarray) -> list[tuple[np.ndarray, flo
         return []
     p, hip, out = model.params, np.asarray(X[HIP], float), []
     e = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
-    for thigh, shin in ((2, 1), (3, 4)):
+    for thigh, shin in LEGS:
         c2 = hip + (p.l2 - p.r2) * e(X[thigh])
         c1 = c2 + (p.r1 + p.r2) * e(bar_angle(p, X[thigh], X[shin]))
         out += [(c2, float(p.r2)), (c1, float(p.r1))]

@@ -4,7 +4,7 @@ The plan of ``biped replay`` fixes every footstep; after a push it can only be t
 With a gait library (:class:`gaits.library.GaitLibrary`, ``biped library``), at every
 touchdown the next step's reference is the library gait whose **start state is nearest to
 the measured post-impact state** (:class:`LibraryChooser`), and within the step that gait is
-tracked by the law :data:`WITHIN_STEP` of ``biped.replay_control`` (phase-indexed, as any plan).
+tracked by the law :data:`WITHIN_STEP` of ``biped.replay.control`` (phase-indexed, as any plan).
 
 The measured post-impact state, in the new plan frame (the landed foot is the stance foot,
 the hip's x from its ankle), is
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from biped.mj import MjBiped
-from biped.replay import Plan, Walk
-from biped.replay_control import Terms
+from biped.replay.control import Terms
+from biped.replay.mj import MjBiped
+from biped.replay.walk import Plan, Walk
 from gaits.library import GaitLibrary, LibraryError
 from models import BipedModel, ParameterError
 
@@ -55,7 +55,7 @@ def metric_scale() -> np.ndarray:
 
 
 class LibraryChooser:
-    """The ``choose`` hook of :func:`biped.replay.simulate`: the nearest library gait.
+    """The ``choose`` hook of :func:`biped.replay.walk.simulate`: the nearest library gait.
 
     Attributes
     ----------
