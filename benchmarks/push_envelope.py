@@ -38,6 +38,7 @@ class PushCase:
     library: str | None
     direction: float  # +1 forward, −1 backward
     fraction: float  # of the pushed step's planned duration [1]
+    sigma: tuple[tuple[str, object], ...] = ()  # the library chooser's options, if not the default
 
 
 class Push:
@@ -57,7 +58,7 @@ class Push:
 def survives(case: PushCase, impulse: float) -> tuple[bool, str | None]:
     """Does the replay complete the pushed step and :data:`AFTER` more under the push?"""
     plan = Plan.load(Path(case.result), Path(case.result).with_suffix(".json"))
-    law, chooser = controller_parts(case.control, case.library, plan)
+    law, chooser = controller_parts(case.control, case.library, plan, **dict(case.sigma))
     steps = PUSHED_STEP + AFTER
     walk, _, _ = simulate(plan, steps, Controller(control=law), disturb=Push(impulse, case, plan),
                           choose=chooser)
@@ -97,15 +98,21 @@ def main() -> None:
     ap.add_argument("--fractions", default="0,0.25,0.5,0.75")
     ap.add_argument("--directions", default="forward,backward")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--sigma-position", type=float, help="the library metric's σ for positions")
+    ap.add_argument("--sigma-rate", type=float, help="... and for rates")
+    ap.add_argument("--rule", choices=("state", "speed"), help="the library's choice rule")
     ap.add_argument("--out")
     args = ap.parse_args()
     sign = {"forward": 1.0, "backward": -1.0}
-    cases = [PushCase(args.result, args.control, args.library, sign[d], float(f))
+    sigma = tuple((k, v) for k, v in (("sigma_position", args.sigma_position), ("sigma_rate", args.sigma_rate),
+                                                      ("rule", args.rule))
+                  if v is not None)
+    cases = [PushCase(args.result, args.control, args.library, sign[d], float(f), sigma)
              for d in args.directions.split(",") for f in args.fractions.split(",")]
     t0 = time.perf_counter()
     with executor(args.workers) as pmap:
         entries = pmap(envelope_entry, cases)
-    out = {"result": args.result, "control": args.control, "library": args.library,
+    out = {"result": args.result, "control": args.control, "library": args.library, "sigma": dict(sigma),
            "duration": DURATION, "resolution": RESOLUTION, "entries": entries,
            "smallest": min(e["survived"] for e in entries), "seconds": time.perf_counter() - t0}
     for e in entries:

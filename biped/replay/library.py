@@ -36,12 +36,13 @@ from biped.replay.control import Terms
 from biped.replay.mj import MjBiped
 from biped.replay.walk import Plan, Walk
 from gaits.library import GaitLibrary, LibraryError
-from models import BipedModel, ParameterError
+from models import COORDINATES, BipedModel, ParameterError
 
 #: the law that tracks the chosen gait within a step (measured, docs/library.md)
 WITHIN_STEP = "pd"
 SIGMA_POSITION = 0.05  # [rad] or [m]
 SIGMA_RATE = 0.5  # [rad/s] or [m/s]
+SIGMA_GRID = np.array([0.1, 0.1])  # rule speed: σ of (v [m/s], d [m])
 
 
 def start_state(plan: Plan) -> np.ndarray:
@@ -49,9 +50,10 @@ def start_state(plan: Plan) -> np.ndarray:
     return np.concatenate([plan.columns["X"][0], plan.columns["dX"][0]])
 
 
-def metric_scale() -> np.ndarray:
-    """σ of the module's metric, per coordinate of z = (X, Ẋ)."""
-    return np.r_[np.full(9, SIGMA_POSITION), np.full(9, SIGMA_RATE)]
+def metric_scale(position: float = SIGMA_POSITION, rate: float = SIGMA_RATE) -> np.ndarray:
+    """σ of the module's metric, per coordinate of z = (X, Ẋ): ``position`` [rad or m] for
+    the 9 coordinates, ``rate`` [rad/s or m/s] for their rates."""
+    return np.r_[np.full(9, position), np.full(9, rate)]
 
 
 class LibraryChooser:
@@ -64,14 +66,15 @@ class LibraryChooser:
     chosen : per touchdown, (index of the plan chosen, δ to it)
     """
 
-    def __init__(self, library: GaitLibrary) -> None:
+    def __init__(self, library: GaitLibrary, sigma_position: float = SIGMA_POSITION,
+                 sigma_rate: float = SIGMA_RATE) -> None:
         gaits = library.gaits()
         if not gaits:
             raise LibraryError("it holds no optimal and verified gait")
         self.library = library
         self.plans = [Plan.from_trajectory(library.trajectory(e), "library") for e in gaits]
         self.starts = np.array([start_state(p) for p in self.plans])
-        self.scale = metric_scale()
+        self.scale = metric_scale(sigma_position, sigma_rate)
         model = BipedModel(library.knee, library.params)
         closing = library.gait.impact(len(library.gait.phases) - 1)
         self._impact = model.impact_map("R", closing.mode, closing.other_mode)
@@ -102,12 +105,30 @@ class LibraryChooser:
     def report(self) -> dict:
         """The replay report's ``library`` entry: the gaits chosen at each touchdown."""
         gaits = [(p.speed, p.step) for p in self.plans]
-        return {"gaits": len(self.plans), "metric_sigma": {"position": SIGMA_POSITION, "rate": SIGMA_RATE},
+        return {"gaits": len(self.plans), "metric_sigma": {"position": float(self.scale[0]),
+                                                           "rate": float(self.scale[-1])},
                 "within_step": WITHIN_STEP,
                 "chosen": [{"speed": gaits[k][0], "step": gaits[k][1], "distance": d} for k, d in self.chosen]}
 
 
-def library_chooser(path: str | Path, plan: Plan) -> LibraryChooser:
+class SpeedChooser(LibraryChooser):
+    """Rule ``speed``: the library gait nearest in (v, d) to the replayed plan's scaled by the
+    measured hip rate, r = ẋH⁺/ẋH⁺_plan, (v*, d*) = r·(v_plan, d_plan) (a step time held, as
+    a capture step lengthens with the speed), δ = ((v − v*)/σ_v)² + ((d − d*)/σ_d)² with
+    σ_v = 0.1 m/s, σ_d = 0.1 m."""
+
+    def __init__(self, library: GaitLibrary, nominal: Plan, **sigma: float) -> None:
+        super().__init__(library, **sigma)
+        self.nominal = np.array([nominal.speed, nominal.step])
+        self.rate = float(nominal.columns["dX"][0][COORDINATES.index("xH")])
+        self.grid = np.array([(p.speed, p.step) for p in self.plans])
+
+    def distances(self, z: np.ndarray) -> np.ndarray:
+        r = z[len(COORDINATES) + COORDINATES.index("xH")] / self.rate
+        return (((self.grid - r * self.nominal) / SIGMA_GRID) ** 2).sum(axis=1)
+
+
+def library_chooser(path: str | Path, plan: Plan, rule: str = "state", **sigma: float) -> LibraryChooser:
     """The chooser of the library file ``path`` for replaying ``plan``: ParameterError naming
     ``--library`` when the file is unusable or is for another knee, robot or gait."""
     try:
@@ -115,12 +136,13 @@ def library_chooser(path: str | Path, plan: Plan) -> LibraryChooser:
         library.check_robot(plan.knee, plan.params)
         if library.gait.name != plan.gait:
             raise LibraryError(f"its gait is {library.gait.name}, the replayed plan's {plan.gait}")
-        return LibraryChooser(library)
+        return SpeedChooser(library, plan, **sigma) if rule == "speed" else LibraryChooser(library, **sigma)
     except LibraryError as exc:
         raise ParameterError(f"--library: {path}: {exc}") from None
 
 
-def controller_parts(control: str, library: str | None, plan: Plan) -> tuple[str, LibraryChooser | None]:
+def controller_parts(control: str, library: str | None, plan: Plan,
+                     **options) -> tuple[str, LibraryChooser | None]:
     """(the law within a step, the touchdown chooser or None) of ``biped replay --control``:
     ``library`` is :data:`WITHIN_STEP` with the chooser of the ``--library`` file; any other
     law has none.  ParameterError naming ``--library`` when it is missing or unusable."""
@@ -128,4 +150,4 @@ def controller_parts(control: str, library: str | None, plan: Plan) -> tuple[str
         return control, None
     if library is None:
         raise ParameterError("--library: give the library file (biped library) with --control library")
-    return WITHIN_STEP, library_chooser(library, plan)
+    return WITHIN_STEP, library_chooser(library, plan, **options)
