@@ -186,3 +186,21 @@ def test_a_one_gait_library_replays_as_the_plain_law(capsys, tmp_path, library_f
     assert lib["touchdown_times"] == pytest.approx(pd["touchdown_times"], abs=1e-6)
     assert lib["hip_x_at_touchdown"] == pytest.approx(pd["hip_x_at_touchdown"], abs=1e-6)
     assert [c["speed"] for c in reports["library"]["library"]["chosen"]] == [0.75] * 3
+
+
+def test_the_speed_rule_scales_the_plan_by_the_measured_hip_rate(library_file):
+    """Rule speed: (v*, d*) = r·(v, d) of the replayed plan, r = ẋH⁺/ẋH⁺_plan; the nearest
+    grid gait in (v/0.1 m/s, d/0.1 m) wins."""
+    pytest.importorskip("mujoco")
+    from biped.replay.library import SpeedChooser
+    lib = GaitLibrary.load(library_file)
+    nominal = chooser_of(library_file).plans[0]  # 0.75 m/s, 0.5 m
+    chooser = SpeedChooser(lib, nominal)
+    z = np.concatenate([nominal.columns["X"][0], nominal.columns["dX"][0]])
+    assert (chooser.plans[chooser.nearest(z)].speed, chooser.plans[chooser.nearest(z)].step) == (0.75, 0.5)
+    faster = z.copy()
+    faster[9 + 7] *= 0.8 / 0.75  # ẋH⁺ (index 9 + 7: the rate of xH) as the 0.8 m/s gait's target
+    r = faster[16] / nominal.columns["dX"][0][7]
+    expected = [((v - 0.75 * r) / 0.1) ** 2 + ((d - 0.5 * r) / 0.1) ** 2 for v, d in ((0.75, 0.5), (0.8, 0.5))]
+    assert chooser.distances(faster) == pytest.approx(expected)
+    assert chooser.plans[chooser.nearest(faster)].speed == 0.8
