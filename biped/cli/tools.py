@@ -102,7 +102,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     out = check_out_dir(Path(args.out))
-    law, chooser = controller_parts(args.control, args.library, plan)
+    law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
     ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl, choose=chooser,
@@ -131,6 +131,9 @@ def add_replay(sub) -> None:
                    help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py); "
                         "library: each step's plan picked at touchdown from --library (biped/replay/library.py)")
     s.add_argument("--library", metavar="LIBRARY.json", help="a gait library (biped library) for --control library")
+    s.add_argument("--library-rule", choices=("speed", "state"), default="speed",
+                   help="how --control library picks each step's gait: speed (default: the plan's speed and step "
+                        "scaled by the measured hip rate) or state (the nearest start state)")
     s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
                    help="reference velocity: the plan's at the current phase (default, a velocity "
                         "field), or scaled by the measured phase rate")

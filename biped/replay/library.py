@@ -3,8 +3,10 @@
 The plan of ``biped replay`` fixes every footstep; after a push it can only be tracked back.
 With a gait library (:class:`gaits.library.GaitLibrary`, ``biped library``), at every
 touchdown the next step's reference is the library gait whose **start state is nearest to
-the measured post-impact state** (:class:`LibraryChooser`), and within the step that gait is
-tracked by the law :data:`WITHIN_STEP` of ``biped.replay.control`` (phase-indexed, as any plan).
+the measured post-impact state** (rule ``state``, :class:`LibraryChooser`) or the gait
+nearest in (speed, step) to the replayed plan's scaled by the measured hip rate (rule
+``speed``, the default, :class:`SpeedChooser`); within the step that gait is tracked by the
+law :data:`WITHIN_STEP` of ``biped.replay.control`` (phase-indexed, as any plan).
 
 The measured post-impact state, in the new plan frame (the landed foot is the stance foot,
 the hip's x from its ankle), is
@@ -38,11 +40,15 @@ from biped.replay.walk import Plan, Walk
 from gaits.library import GaitLibrary, LibraryError
 from models import COORDINATES, BipedModel, ParameterError
 
-#: the law that tracks the chosen gait within a step (measured, docs/library.md)
+#: the law that tracks the chosen gait within a step: PD, whose push envelope is measured
+#: (docs/library.md); computed torque's is not (its replays cost 4× PD's CPU time)
 WITHIN_STEP = "pd"
 SIGMA_POSITION = 0.05  # [rad] or [m]
 SIGMA_RATE = 0.5  # [rad/s] or [m/s]
 SIGMA_GRID = np.array([0.1, 0.1])  # rule speed: σ of (v [m/s], d [m])
+#: the choice rules: ``speed`` (the default: :class:`SpeedChooser`, the better measured,
+#: docs/library.md) and ``state`` (:class:`LibraryChooser`, the nearest start state)
+RULES = ("speed", "state")
 
 
 def start_state(plan: Plan) -> np.ndarray:
@@ -128,9 +134,10 @@ class SpeedChooser(LibraryChooser):
         return (((self.grid - r * self.nominal) / SIGMA_GRID) ** 2).sum(axis=1)
 
 
-def library_chooser(path: str | Path, plan: Plan, rule: str = "state", **sigma: float) -> LibraryChooser:
-    """The chooser of the library file ``path`` for replaying ``plan``: ParameterError naming
-    ``--library`` when the file is unusable or is for another knee, robot or gait."""
+def library_chooser(path: str | Path, plan: Plan, rule: str = "speed", **sigma: float) -> LibraryChooser:
+    """The chooser of the library file ``path`` for replaying ``plan`` by ``rule`` (:data:`RULES`):
+    ParameterError naming ``--library`` when the file is unusable or is for another knee,
+    robot or gait."""
     try:
         library = GaitLibrary.load(path)
         library.check_robot(plan.knee, plan.params)
