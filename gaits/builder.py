@@ -23,11 +23,12 @@ import casadi as ca
 import numpy as np
 
 from gaits.charts import Chart, make_chart
-from gaits.contacts import FOOT, SIDES, ContactSet, Impact, anchor, other
+from gaits.contacts import FOOT, SIDES, ContactSet, Impact, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
 from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
+from ocp.names import function_name
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
 
@@ -167,7 +168,7 @@ class GaitBuilder:
         """The chart of a phase's contact set (built once per contact set)."""
         cs = spec.contacts
         if cs not in self._charts:
-            self._charts[cs] = make_chart(self.m, cs, [self.prm, *self.theta], self.step)
+            self._charts[cs] = make_chart(self.m, cs, [self.prm, *self.theta], self.step, self.gait.ground)
         return self._charts[cs]
 
     def coordinate_maps(self, step: float) -> dict[str, tuple[tuple[int, ...], ca.Function]]:
@@ -177,7 +178,7 @@ class GaitBuilder:
         out = {}
         for spec in self.gait.phases:
             ch = self.chart(spec)
-            fn = ca.Function(f"state_map_{spec.name}", [ch.y, ch.v, ch.a],
+            fn = ca.Function(f"state_map_{function_name(spec.name)}", [ch.y, ch.v, ch.a],
                              ch.state_map(ch.y, ch.v, ch.a, *inputs), ["y", "v", "a"], ["X", "dX", "ddX"])
             out[spec.name] = (ch.coords, fn)
         return out
@@ -214,7 +215,7 @@ class GaitBuilder:
         """Unilateral, friction and CoP constraints on a flat-foot wrench F = (Fx, Fz, M);
         unilateral and friction only on a heel or toe force F = (Fx, Fz)."""
         c, p = self.gait.constraints, self.model.params
-        Fx, Fz = F[0], F[1]
+        Fx, Fz = self.gait.ground.frame(F)  # along and across the ground
         out = []
         if c.unilateral:
             out.append(Constraint(f"{name}_normal", ca.Function(f"{name}_normal", args, [Fz]), 0.0))
@@ -275,10 +276,10 @@ class GaitBuilder:
         return ca.sum1(terms), terms
 
     def _vertical_rates(self, points: tuple[str, ...]) -> ca.Function:
-        """X → the rows ∂z/∂X of the named points, so that rows·Ẋ are their vertical
-        velocities [m/s]."""
+        """X → the rows n·∂p/∂X of the named points, so that rows·Ẋ are their velocities
+        [m/s] along the ground's normal n (vertical on level ground and stairs)."""
         Xs = ca.SX.sym("Xs", self.model.nq)
-        rows = [ca.jacobian(self.m.point(n)(Xs)[1], Xs) for n in points]
+        rows = [ca.jacobian(self.gait.ground.across(self.m.point(n)(Xs)), Xs) for n in points]
         return ca.Function("vertical_rates", [Xs, self.prm, *self.theta], [ca.vertcat(*rows)])
 
     def _swing_clearance(self, spec: PhaseSpec, side: str, args: list, heights: ca.SX) -> Constraint:
@@ -306,7 +307,8 @@ class GaitBuilder:
             if F.numel():
                 generalized += m.contact_jacobian(side, mode)(X).T @ F
                 cons += self._wrench_constraints(f"F_{side}", F, args)
-            heights = ca.vertcat(*[m.point(f"{n}_{side}")(X)[1] for n in cs.off_ground(side)])
+            heights = self.gait.ground.heights(self.model.params, self.step, m.point(f"heel_{side}")(X),
+                                               m.point(f"toe_{side}")(X), cs.off_ground(side))
             if c.ground and heights.numel():
                 cons.append(Constraint(f"ground_{side}", ca.Function(f"ground_{side}", args, [heights]), 0.0))
             if mode == "none" and c.clearance is not None:  # h ≥ h_min(σ) over the whole swing
@@ -338,6 +340,18 @@ class GaitBuilder:
         return [Constraint(name, ca.Function(f"design_{k}", args, [expr]), lo, hi, where="start")
                 for k, (name, expr, lo, hi) in enumerate(self.design.rules(self.model.params))]
 
+    def _takeoff(self, spec: PhaseSpec, f: ca.SX, args: list) -> list[Constraint]:
+        """Fz = 0 at the end of a phase for each foot that leaves the ground continuously
+        into a flight phase (a take-off): the contact releases when its normal force has
+        come down to zero (with friction and the CoP held, the whole wrench is then zero)."""
+        k = self.gait.phases.index(spec)
+        after = self.gait.phases[(k + 1) % len(self.gait.phases)].contacts
+        if self.gait.impact(k) is not None or not after.flight:
+            return []
+        forces = dict(zip(SIDES, spec.contacts.split_forces(f)))
+        return [Constraint(f"takeoff_normal_{side}", ca.Function(f"takeoff_{side}", args, [forces[side][1]]),
+                           0.0, 0.0, where="end") for side in spec.contacts.grounded]
+
     def phase(self, spec: PhaseSpec, intervals: int,
               widths: tuple[float, ...] | None = None) -> tuple[Phase, ca.Function]:
         """The ocp Phase of ``spec`` and its per-joint cost-terms Function.
@@ -353,10 +367,11 @@ class GaitBuilder:
         args = [ch.y, ch.v, ch.a, self.u, f, self.prm, *self.theta]
         generalized, cons = self._contact_constraints(spec, X, f, args)
         res = m.D(X) @ ddX + m.H(X, dX) + m.Q(X) - m.B(X) @ u - generalized
-        cons += self._joint_constraints(X, args) + self._design_rules(spec, args)
+        cons += self._joint_constraints(X, args) + self._design_rules(spec, args) + self._takeoff(spec, f, args)
         L, terms = self.running_cost(ch)
-        dyn = ca.Function(f"dyn_{spec.name}", args, [res])
-        cost = ca.Function(f"L_{spec.name}", args, [L])
+        ident = function_name(spec.name)
+        dyn = ca.Function(f"dyn_{ident}", args, [res])
+        cost = ca.Function(f"L_{ident}", args, [L])
         duration = spec.time_share if spec.duration is None else spec.duration
         bounds = {}
         tau = np.inf if c.torque_bound is None else c.torque_bound
@@ -370,7 +385,7 @@ class GaitBuilder:
         mesh = graded_mesh(spec, intervals) if widths is None else tuple(float(w) for w in widths)
         phase = Phase(spec.name, ch.ny, self.nu, f.numel(), dyn, cost, intervals, duration, tuple(cons),
                       bounds, mesh, self.static_names)
-        return phase, ca.Function(f"terms_{spec.name}", args, [terms])
+        return phase, ca.Function(f"terms_{ident}", args, [terms])
 
     # --------------------------------------------------------- transitions
     def transition(self, name: str, before: PhaseSpec, after: PhaseSpec) -> Transition:
@@ -392,19 +407,20 @@ class GaitBuilder:
         idx = list(cb.coords)
         res = ca.vertcat(yp - Xm[idx], vp - dXm[idx])
         args = [ym, vm, yp, vp, ca.SX.sym("lam", 0), self.prm, *self.theta]
-        return Transition(name, ca.Function(name, args, [res]), static=self.static_names)
+        return Transition(name, ca.Function(function_name(name), args, [res]), static=self.static_names)
 
     def _touchdown(self, imp: Impact, Xm: ca.SX) -> ca.SX:
         """What becomes fixed at the impact, at X⁻: a new contact at its anchor (the right
         foot's at the front footprint, +d, with its angle 0 if flat), or the foot angle of a
-        heel or toe stance that comes down flat."""
+        heel or toe stance that comes down flat; on a slope, angle 0 is the ground's α."""
+        ground = self.gait.ground
+        tilt = Xm[FOOT[imp.side]] - ground.angle
         if not imp.new_contact:
-            return Xm[FOOT[imp.side]]
+            return tilt
         m, p = self.m, self.model.params
-        x0 = self.step if imp.closing else 0.0
-        target = ca.vertcat(*anchor(p, imp.side, imp.mode, x0))
+        target = ca.vertcat(*ground.anchor(p, imp.side, imp.mode, 1 if imp.closing else 0, self.step))
         res = m.contact_point(imp.side, imp.mode)(Xm) - target
-        return ca.vertcat(res, Xm[FOOT[imp.side]]) if imp.mode == "flat" else res
+        return ca.vertcat(res, tilt) if imp.mode == "flat" else res
 
     def _impact(self, name: str, imp: Impact, ca_: Chart, cb: Chart) -> Transition:
         """D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Σ_{contacts after} Acᵀ·Λ, with Ẋ⁺ = [P·]Ẋ_b(y⁺, ẏ⁺) (P, the
@@ -435,5 +451,5 @@ class GaitBuilder:
             cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm, self.prm, *self.theta) @ dXm]),
                                    -np.inf, 0.0))
         eqs = [self._touchdown(imp, Xm), yp - Xp[list(cb.coords)], momentum]
-        return Transition(name, ca.Function(name, args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
+        return Transition(name, ca.Function(function_name(name), args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
                           self.static_names)

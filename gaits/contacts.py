@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.kinematics import other_side
+from models.kinematics import COORDINATES, other_side
 
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
@@ -56,8 +56,6 @@ class ContactSet:
         for side in SIDES:
             if self.mode(side) not in MODES:
                 raise ContactError(f"contact_{side} must be one of {MODES}, got {self.mode(side)!r}")
-        if self.L == "none" and self.R == "none":
-            raise ContactError("both feet in the air (flight) is not supported")
 
     def mode(self, side: str) -> str:
         return getattr(self, side)
@@ -70,6 +68,11 @@ class ContactSet:
     @property
     def double(self) -> bool:
         return len(self.grounded) == 2
+
+    @property
+    def flight(self) -> bool:
+        """Both feet in the air: no contact force, all nine coordinates free."""
+        return not self.grounded
 
     @property
     def force_sizes(self) -> tuple[int, int]:
@@ -99,8 +102,10 @@ class ContactSet:
 
         Single support: every segment angle but a flat stance foot's (its angle is 0).
         Double support: the angles of the feet not flat, both shins and the trunk; the
-        thighs close the chain.
+        thighs close the chain.  Flight: all of X, the seven angles and the hip (xH, zH).
         """
+        if self.flight:
+            return tuple(range(len(COORDINATES)))
         if self.double:
             feet = [FOOT[s] for s in SIDES if self.mode(s) != "flat"]
             return tuple(sorted(feet + [SHIN["L"], SHIN["R"], TRUNK]))
@@ -119,15 +124,28 @@ class ContactSet:
         return f"L {self.L}, R {self.R}"
 
 
+#: Index k of each foot's footprint in the step's frame (the right foot lands on k = +1).
+FOOTPRINT = {"L": 0, "R": -1}
+
+
 def footprint(side: str, step: float) -> float:
-    """x [m] of a foot's footprint in the step's frame: 0 for the left, −d for the right."""
-    return 0.0 if side == "L" else -step
+    """x [m] of a foot's footprint in the step's frame on level ground: 0 for the left, −d
+    for the right (:data:`FOOTPRINT`; :meth:`gaits.ground.Ground.footprint` on others)."""
+    return FOOTPRINT[side] * step
 
 
-def anchor(params, side: str, mode: str, x0: float) -> tuple[float, float]:
-    """Where the contact point of a foot in ``mode`` lies, its footprint at x₀ [m]."""
-    return {"flat": (x0, params.hp), "heel": (x0 - params.lp, 0.0),
-            "toe": (x0 + params.Lp - params.lp, 0.0)}[mode]
+def anchor(params, side: str, mode: str, x0: float, z0: float = 0.0, angle: float = 0.0) -> tuple:
+    """Where the contact point of a foot in ``mode`` lies, its footprint at (x₀, z₀) [m] on
+    ground inclined by ``angle`` α [rad] (tangent t = (cos α, sin α), normal n = (−sin α,
+    cos α)): the ankle at footprint + hp·n (flat), the heel at footprint − lp·t, the toe at
+    footprint + (Lp − lp)·t.  Level ground (α = 0, z₀ = 0) gives the module's anchors."""
+    if not angle:
+        return {"flat": (x0, z0 + params.hp), "heel": (x0 - params.lp, z0),
+                "toe": (x0 + params.Lp - params.lp, z0)}[mode]
+    c, s = np.cos(angle), np.sin(angle)
+    along = {"flat": 0.0, "heel": -params.lp, "toe": params.Lp - params.lp}[mode]
+    up = params.hp if mode == "flat" else 0.0
+    return (x0 + along * c - up * s, z0 + along * s + up * c)
 
 
 #: Continuous changes of one foot: nothing touches down (points may leave, at zero speed).

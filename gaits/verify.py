@@ -30,8 +30,9 @@ import casadi as ca
 import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
-from gaits.contacts import FOOT, anchor, footprint
+from gaits.contacts import FOOT, FOOTPRINT
 from gaits.definitions import Gait
+from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
@@ -148,7 +149,7 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
     residual between its points; returns the configurations between the points
     (X, contacts, t) on the transcription's interpolant, two per interval, and the local
     error of each interval [rad or m]."""
-    ni, taus = scheme.n_inner, (0.0, *scheme.inner_tau, 1.0)
+    ni, taus, cols = scheme.n_inner, scheme.control_tau, list(scheme.control_points)  # Γ's, ÿ's points
     contacts = _contacts(tr, rows[0])
     sim, fwd = ver.interval_simulator(contacts, taus), ver.accelerations(contacts)
     coords, state_map = list(coordinate_map[0]), coordinate_map[1]
@@ -157,7 +158,7 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
     x_open = np.r_[tr.X[nodes[0]], tr.dX[nodes[0]]]  # whole phase, open loop, from its start
     for a, b in zip(nodes[:-1], nodes[1:]):
         h, U = tr.t[b] - tr.t[a], tr.G[a:b + 1].T
-        pu = np.r_[U.ravel(order="F"), h]
+        pu = np.r_[U[:, cols].ravel(order="F"), h]
         xf = np.array(sim(x0=np.r_[tr.X[a], tr.dX[a]], p=pu)["xf"]).ravel()
         errors.append(np.abs(xf[POSITION] - tr.X[b]).max())
         figures["local_error"] = max(figures["local_error"], errors[-1])
@@ -173,8 +174,8 @@ def _interval_checks(model: BipedModel, ver: Verifier, scheme, tr: Trajectory, r
             w = lagrange_weights(taus, s)
             ys, vs, _ = scheme.interpolate(np.array([s]), h, y[0], v[0], A[0], y[-1], v[-1], A[-1],
                                            list(A[1:-1]), U[:, 0], list(U[:, 1:-1].T), U[:, -1])
-            Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A.T @ w))
-            ddX_model = np.array(fwd(Xs, dXs, U @ w)[0]).ravel()
+            Xs, dXs, ddX_interp = (np.array(val).ravel() for val in state_map(ys[0], vs[0], A[cols].T @ w))
+            ddX_model = np.array(fwd(Xs, dXs, U[:, cols] @ w)[0]).ravel()
             residual = np.abs(np.array(model.D(Xs)) @ (ddX_interp - ddX_model)).max()
             figures["midpoint_residual"] = max(figures["midpoint_residual"], residual)
             between.append((Xs, contact, tr.t[a] + s * h))
@@ -186,15 +187,16 @@ def _worst_by_interval(margins: list[dict[str, float]]) -> np.ndarray:
     return np.array([min(m.values(), default=np.inf) for m in margins]).reshape(-1, 2).min(axis=1)
 
 
-def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float) -> float:
-    """Largest |p_c − anchor| [m] (and a flat foot's angle [rad]) and |Ac·Ẋ| [m/s, rad/s] of
-    the contacts that hold, over rows (anchors: :func:`gaits.contacts.anchor`)."""
-    p, drift = model.params, 0.0
+def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float, gait: Gait) -> float:
+    """Largest |p_c − anchor| [m] (and a flat foot's angle against the ground's [rad]) and
+    |Ac·Ẋ| [m/s, rad/s] of the contacts that hold, over rows (anchors on the gait's ground:
+    :meth:`gaits.ground.Ground.anchor`)."""
+    p, drift, ground = model.params, 0.0, gait.ground
     for k in rows:
         for side, mode in _contacts(tr, k):
             pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel() \
-                - anchor(p, side, mode, footprint(side, step))
-            tilt = [tr.X[k][FOOT[side]]] if mode == "flat" else []
+                - ground.anchor(p, side, mode, FOOTPRINT[side], step)
+            tilt = [tr.X[k][FOOT[side]] - ground.angle] if mode == "flat" else []
             vel = np.array(model.contact_jacobian(side, mode)(tr.X[k])) @ tr.dX[k]
             drift = max(drift, np.abs(np.r_[pos, tilt]).max(), np.abs(vel).max())
     return drift
@@ -213,7 +215,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     through which the transcription's own interpolant of y gives the states between the
     points (for Hermite–Simpson: ÿ quadratic through the node and midpoint values, integrated).
     """
-    lim = dict(THRESHOLDS, **(thresholds or {}))
+    lim = dict(THRESHOLDS, **FLIGHT_THRESHOLDS, **(thresholds or {}))  # flight's: gaits/flight.py
     scheme, ver, rep = make_transcription(method), verifier(model), Report()
     figures = dict(local_error=0.0, open_loop_phase_drift=0.0, midpoint_residual=0.0)
     drift, worst_cl, between, x_end = 0.0, 0.0, [], None
@@ -221,11 +223,11 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
     for i, rows in enumerate(phase_rows):
         inside, errors = _interval_checks(model, ver, scheme, tr, rows, coordinate_maps[tr.phase[rows[0]]],
                                           figures)
-        inside_margins = point_margins(model, gait, tr, inside)
+        inside_margins = point_margins(model, gait, tr, inside, step)
         between += inside_margins
         rep.local_errors.append(errors)
         rep.between_margins.append(_worst_by_interval(inside_margins))
-        drift = max(drift, _contact_drift(model, tr, rows, step))
+        drift = max(drift, _contact_drift(model, tr, rows, step, gait))
         if closed_loop:  # phases chained: each starts where the simulated previous one ended
             fwd = ver.accelerations(_contacts(tr, rows[0]))
             err, x_end = _closed_loop(ver, fwd, tr, rows, x_end if rows[0] else None)
@@ -234,7 +236,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
             if imp is not None and not imp.closing:  # an impact within the step: the model's map
                 dXp = model.impact_map(imp.side, imp.mode, imp.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]
                 x_end = np.r_[x_end[POSITION], np.array(dXp).ravel()]
-    margins = row_margins(model, gait, tr, between)
+    margins = row_margins(model, gait, tr, between, step)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
     rep.check("local_error", figures["local_error"], lim["local_error"])
     rep.check("contact_drift", max([drift, impact_errors.get("touchdown_position", 0.0)]),
@@ -249,6 +251,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
         dXp = np.array(model.impact_map(last.side, last.mode, last.other_mode)(x_end[POSITION], x_end[VELOCITY])[0]).ravel()
         P = np.array(model.relabel())
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
+    for name, value in flight_figures(model, tr).items():  # free fall: no force, a parabola, H_G constant
+        rep.check(name, value, lim[name])
     for k, v in sorted({**margins, **impact_margins}.items()):
         rep.check(f"margin_{k}", v, lim["between_margin" if k.startswith("between_") else "margin"],
                   below=False)

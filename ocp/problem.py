@@ -17,8 +17,10 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
+from ocp import budget
 from ocp.assembly import Block, BlockNLP
 from ocp.ipopt import DEFAULT_IPOPT, interruptible
+from ocp.names import function_name
 from ocp.phase import Phase, Transition, call, check_static_names
 from ocp.solution import Guess, Multipliers, PhaseGuess, PhaseResult, Result  # noqa: F401 (re-exported)
 from ocp.static import DURATIONS, StaticLayout, StaticVariable
@@ -77,7 +79,7 @@ class _Rows:
         g = ca.vertcat(*self.g)
         droppable = np.arange(z.numel()) >= z.numel() - n_static
         z, index = _drop_unused(z, index, droppable, [g])
-        fn = ca.Function(name, [z, w, p], [g, 0])
+        fn = ca.Function(function_name(name), [z, w, p], [g, 0])
         n = index.shape[1]
         data = np.zeros(0) if data is None else np.asarray(data, float)
         lb, ub = self.bounds()
@@ -134,6 +136,7 @@ class MultiPhaseProblem:
         if self._period_fn.n_in() != 1 + len(self.period_static):
             raise ValueError(f"period: must take p and the static vectors {list(period_static)}")
         self._check_static()
+        self._callbacks: list[budget.IterationCallback] = []
         self._build()
 
     def _durations(self) -> StaticVariable:
@@ -189,7 +192,7 @@ class MultiPhaseProblem:
         prm = ca.SX.sym("p", self.n_params)
         sizes = {v.name: v.size for v in self.static}
         th = [ca.SX.sym(name, sizes[name]) for name in ph.static]
-        st = tr.inner_states(h, *p0[:3], *p1[:3])
+        st = tr.inner_states(h, *p0[:3], *p1[:3], [inner[0][:, j] for j in range(ni)])
         pts = [p0 + [prm]] + [[st[j][0], st[j][1]] + [m[:, j] for m in inner] + [prm] for j in range(ni)]
         times = [s0] + [s0 + t * ws for t in tr.inner_tau]
         p1 = p1 + [prm]
@@ -201,6 +204,8 @@ class MultiPhaseProblem:
             for c in ph.constraints:
                 if c.where == "all" or (c.where == "nodes" and k == 0):
                     rows.add(c(pt, times[k], tau, th), *c.bounds())
+        for d in tr.start_rows(p0[3], [inner[1][:, j] for j in range(ni)], p1[3]):
+            rows.add(d, 0.0, 0.0)  # held at the phase's first node only (_interval_block)
         for c in ph.constraints:  # masked at the phase's first node in _build
             if c.where == "after_start":
                 rows.add(c(pts[0], s0, tau, th), *c.bounds())
@@ -211,7 +216,7 @@ class MultiPhaseProblem:
             terms = tr.quadrature(h, T[0], T[1:-1], T[-1])
         else:
             terms = ca.SX.zeros(1)
-        fn = ca.Function(f"interval_{ph.name}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm, *th],
+        fn = ca.Function(f"interval_{function_name(ph.name)}", [h, s0, ws, tau, *p0, *p1[:-1], *inner, prm, *th],
                          [ca.vertcat(*rows.g), cost, terms])
         return fn, *rows.bounds()
 
@@ -244,10 +249,12 @@ class MultiPhaseProblem:
         if n_as:  # the first interval's node 0 is the phase start: free these rows
             r0 = lbg.shape[0] - n_as
             lbg[r0:, 0], ubg[r0:, 0] = -np.inf, np.inf
+        r0, n_st = lbg.shape[0] - n_as - self.tr.start_conditions * ph.nu, self.tr.start_conditions * ph.nu
+        lbg[r0:r0 + n_st, 1:], ubg[r0:r0 + n_st, 1:] = -np.inf, np.inf  # the start rows: first interval only
         data = np.vstack([ph.widths, ph.edges[:-1], np.tile(st.data[:, None], (1, N))])
         z, index = _drop_unused(z, index, droppable, [g, cost, terms])
-        block = Block(ca.Function(f"intervals_{ph.name}", [z, w, p], [g, cost]), index, data, lbg, ubg)
-        return block, (ca.Function(f"terms_{ph.name}", [z, w, p], [terms]), index, data)
+        block = Block(ca.Function(f"intervals_{function_name(ph.name)}", [z, w, p], [g, cost]), index, data, lbg, ubg)
+        return block, (ca.Function(f"terms_{function_name(ph.name)}", [z, w, p], [terms]), index, data)
 
     def _node_blocks(self, i: int, layout: list, p: ca.SX) -> list[Block]:
         """Blocks of phase ``i``'s last node and of its constraints imposed at one node.
@@ -386,9 +393,14 @@ class MultiPhaseProblem:
 
     # ----------------------------------------------------------------- solve
     def solver(self, options: dict | None = None) -> ca.Function:
+        """An Ipopt solver of this NLP with ``options``; inside :func:`ocp.budget.monitored`
+        it counts its iterations and stops past the budget."""
         opts = dict(DEFAULT_IPOPT)
         opts.update(self._nlp.derivatives())
         opts.update(options or {})
+        if budget.active() is not None:  # kept alive with the problem: Ipopt calls it
+            self._callbacks.append(budget.IterationCallback(self.n_variables, self.n_constraints, self._nlp.n_p))
+            opts["iteration_callback"] = self._callbacks[-1]
         nlp = {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
         return ca.nlpsol("nlp", "ipopt", nlp, opts)
 
@@ -404,6 +416,9 @@ class MultiPhaseProblem:
         mult = guess.multipliers
         warm = dict(lam_x0=mult.lam_x, lam_g0=mult.lam_g) \
             if mult is not None and mult.mesh == self.mesh_signature else {}
+        monitor = budget.active()
+        if monitor is not None:
+            monitor.begin(f"{guess.label}, {sum(ph.intervals for ph in self.phases)} intervals")
         t0 = time.perf_counter()
         with interruptible():
             sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm)
@@ -413,6 +428,8 @@ class MultiPhaseProblem:
                            elapsed, guess.label)
         res.multipliers = Multipliers(np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel(),
                                       self.mesh_signature)
+        if monitor is not None:
+            monitor.record(self, res)  # raises BudgetExceeded when the budget stopped it
         return res
 
     @property
@@ -431,7 +448,7 @@ class MultiPhaseProblem:
         N, h, edges, s_inner = ph.intervals, T * ph.widths, ph.edges, ph.inner_times(tr.inner_tau)
         y0, v0, a0 = node["y"][:, :-1], node["v"][:, :-1], node["a"][:, :-1]
         y1, v1, a1 = node["y"][:, 1:], node["v"][:, 1:], node["a"][:, 1:]
-        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1)
+        st = tr.inner_states(h, y0, v0, a0, y1, v1, a1, [inner["a"][:, j::ni] for j in range(ni)])
         cols = {kind: [] for kind in KINDS}
         s, is_node = [], []
         for kk in range(N + 1):

@@ -9,11 +9,12 @@ import time
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, optional_bound,
-                            positive_float)
+from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
+                            bounded_int, gait_on_terrain, optional_bound, positive_float, terrain_suffix)
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
+from gaits.budget import best_so_far, budget_report
 from gaits.results import guess_from_csv, write_outputs
 from gaits.builder import GaitBuilder
 from gaits.definitions import COSTS, GAITS
@@ -27,6 +28,7 @@ from models import KNEES, BipedModel, ParameterError
 from models.kinematics import other_side
 from models.mjcf import mjcf_xml
 from fileio import atomic_write_text
+from ocp.budget import BudgetExceeded, describe, monitored
 from ocp.transcription import TRANSCRIPTIONS
 
 
@@ -38,7 +40,7 @@ def cmd_gaits(args: argparse.Namespace) -> int:
             dur = f"free in {ph.duration}" if ph.duration else f"fixed {ph.time_share:g}"
             imp = gait.impact(i)
             after = "continuous" if imp is None else \
-                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode else f", {other_side(imp.side)} leaves")
+                f"impact: {imp.side} lands {imp.mode}" + ("" if imp.other_mode or not imp.leaving else f", {other_side(imp.side)} leaves")
             print(f"  {ph.name:>6}  L {ph.contact_L:<5} R {ph.contact_R:<5} duration {dur:<22} then {after}")
     return 0
 
@@ -72,6 +74,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
     gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = gait_on_terrain(args, gait, params, None if design and design.step else step)
     out = check_out_dir(Path(args.out))
     try:
         warm = guess_from_csv(args.warm_start, gait, model) if args.warm_start else None
@@ -79,9 +82,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise UsageError(f"--warm-start: {exc}") from None
     intervals = args.intervals or default_intervals(args.speed, design.mesh_step(step) if design else step)
     solver = design_solver(args.knee, params, design, gait, args.cost, args.method, intervals)
-    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}"
+    name = args.name or f"{args.knee}_{gait.name}_v{args.speed:g}{terrain_suffix(gait)}"
     # a design's solutions are on the optimal robot and step: verified and refined as any
-    done = solve_verified(solver, args.speed, step, warm, mode=args.refine, refine_tol=args.refine_tol)
+    progress = ProgressLine(args.max_time)
+    with monitored(args.max_time, report=progress):
+        try:
+            done = solve_verified(solver, args.speed, step, warm, mode=args.refine, refine_tol=args.refine_tol)
+        except BudgetExceeded as exc:
+            progress.close()
+            return out_of_time(args, best_so_far(solver, exc, args.speed, step, args.cost), exc, out, name,
+                               time.perf_counter() - t_start)
+    progress.close()
     if len(done.history) > 1:
         print_history(done)
     extra = done.json()  # a failed solve is not verified
@@ -92,6 +103,47 @@ def cmd_solve(args: argparse.Namespace) -> int:
     print_solve(args, done, extra)
     print(f"  wrote {paths['csv']} and {paths['json']}")
     return solve_code(done, extra)
+
+
+class ProgressLine:
+    """The running attempt and its Ipopt iteration, rewritten in place on a terminal's
+    stderr (nothing when stderr is not a terminal), erased when the solve ends."""
+
+    def __init__(self, max_time: float | None, stream=None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.on, self.width = self.stream.isatty(), 0
+        self.budget = "" if max_time is None else f" of {max_time:g}"
+
+    def line(self, attempt: str, iteration: int, seconds: float) -> str:
+        return f"  {seconds:.1f}{self.budget} s  {attempt}: iteration {iteration}"
+
+    def __call__(self, attempt: str, iteration: int, seconds: float) -> None:
+        if self.on:
+            text = self.line(attempt, iteration, seconds)
+            self.stream.write("\r" + text.ljust(self.width))
+            self.stream.flush()
+            self.width = len(text)
+
+    def close(self) -> None:
+        if self.on and self.width:
+            self.stream.write("\r" + " " * self.width + "\r")
+            self.stream.flush()
+            self.width = 0
+
+
+def out_of_time(args: argparse.Namespace, sol, exc: BudgetExceeded, out: Path, name: str, seconds: float) -> int:
+    """``--max-time`` ran out: write the best point so far as NAME.failed.csv (and NAME.json),
+    say so in one line, exit 1."""
+    where = "no point of this gait yet (nothing written)"
+    if sol is not None:
+        extra = {"verified": False, "budget_exceeded": budget_report(exc, sol), "wall_time": seconds}
+        paths = write_outputs(sol, out, name, extra=extra, command=args.command_line, failed=True)
+        r = sol.result
+        where = (f"the best point so far ({r.label}, {sum(r.intervals)} intervals, {r.status}, "
+                 f"cost {r.cost:.6g}) is in {paths['csv']}")
+    print(f"biped: --max-time {args.max_time:g} s ran out {describe(exc.monitor, exc.result)}; {where}",
+          file=sys.stderr)
+    return exitcodes.SOLVE_FAILED
 
 
 def print_solve(args: argparse.Namespace, done: Verified, extra: dict) -> None:
@@ -155,9 +207,13 @@ def add_solve(sub) -> None:
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
                    help="relative cost change that stops --refine uniform (default 0.005)")
     add_clearance_option(s)
+    add_terrain_options(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
     s.add_argument("--warm-start", metavar="CSV", help="start from a previous solution of the same gait")
+    s.add_argument("--max-time", type=positive_float("--max-time"), metavar="S",
+                   help="wall-time budget of the solve, refinement included [s] (default none): past it, "
+                        "exit 1 with the best point so far in NAME.failed.csv")
     s.add_argument("--out", default="results", help="output folder")
     s.add_argument("--name", help="output file stem (default KNEE_GAIT_vSPEED)")
     s.set_defaults(func=cmd_solve)
@@ -216,7 +272,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         params = load_params(args.params)
     except ParameterError as exc:
         raise UsageError(f"--params: {exc}") from None
-    text = mjcf_xml(params, args.knee)
+    ground = gait_on_terrain(args, GAITS["ss"], params, args.step).ground
+    text = mjcf_xml(params, args.knee, terrain=ground.terrain(params, args.step, count=args.treads + 1))
     path = check_out_dir(Path(args.out)) / f"{name}.xml"
     atomic_write_text(path, text)
     print(f"wrote {path}")
@@ -229,4 +286,9 @@ def add_export(sub) -> None:
     s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="output file stem (default biped_KNEE)")
+    add_terrain_options(s)
+    s.add_argument("--step", type=positive_float("--step"), default=0.5,
+                   help="step length [m]: the run of a --stair's treads (default 0.5)")
+    s.add_argument("--treads", type=bounded_int("--treads", 1, 1000), default=12,
+                   help="--stair: treads ahead of the first footprint (default 12)")
     s.set_defaults(func=cmd_export)
