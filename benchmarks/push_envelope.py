@@ -22,7 +22,7 @@ from pathlib import Path
 
 from biped.batch.executor import executor
 from biped.replay.library import controller_parts
-from biped.replay.walk import Controller, Plan, Walk, simulate
+from biped.replay.walk import Controller, Plan, simulate
 
 DURATION = 0.1  # [s]
 PUSHED_STEP = 3  # the push comes during this step (after touchdown PUSHED_STEP − 1)
@@ -42,17 +42,22 @@ class PushCase:
 
 
 class Push:
-    """``disturb`` hook: the force J/τ on the trunk from t0 to t0 + τ of the pushed step."""
+    """A replay hook (``biped.replay.walk.Hook``): the force J/τ on the trunk from t0 to
+    t0 + τ of the pushed step."""
 
     def __init__(self, impulse: float, case: PushCase, plan: Plan) -> None:
         self.force = case.direction * impulse / DURATION
         self.fraction, self.duration, self.t0 = case.fraction, plan.duration, None
 
-    def __call__(self, sim, walk: Walk) -> None:
+    def before(self, run) -> None:
+        sim, walk = run.sim, run.walk
         if self.t0 is None and len(walk.touchdowns) == PUSHED_STEP - 1:
             self.t0 = walk.t_step + self.fraction * self.duration
         on = self.t0 is not None and self.t0 <= sim.data.time < self.t0 + DURATION
         sim.data.xfrc_applied[sim.model.body("trunk").id, 0] = self.force if on else 0.0
+
+    def after(self, run) -> bool:
+        return False
 
 
 def survives(case: PushCase, impulse: float) -> tuple[bool, str | None]:
@@ -60,8 +65,8 @@ def survives(case: PushCase, impulse: float) -> tuple[bool, str | None]:
     plan = Plan.load(Path(case.result), Path(case.result).with_suffix(".json"))
     law, chooser = controller_parts(case.control, case.library, plan, **dict(case.sigma))
     steps = PUSHED_STEP + AFTER
-    walk, _, _ = simulate(plan, steps, Controller(control=law), disturb=Push(impulse, case, plan),
-                          choose=chooser)
+    walk, _, _ = simulate(plan, steps, Controller(control=law),
+                          hooks=(Push(impulse, case, plan),) + ((chooser,) if chooser else ()))
     return len(walk.touchdowns) >= steps, walk.fall_reason
 
 

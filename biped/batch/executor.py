@@ -1,8 +1,7 @@
 """The executor of the batches: every series' rows in stages of independent jobs, in this
 process, in a process pool (``--workers``) or on a Dask cluster (``--dask``).
 
-:func:`executor` gives the map that runs a batch's jobs (the gait library's too,
-:mod:`biped.batch.library`).  The stages (:func:`staged`): the kinematic solves, the continuations
+The stages (:func:`staged`): the kinematic solves, the continuations
 (:func:`biped.batch.compare.continuation`), the verified rows; a sweep's series is one job
 (:func:`biped.batch.sweep.run_sweep`).  Each job is deterministic, so the results do not
 depend on how many workers run them.
@@ -13,8 +12,8 @@ import functools
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 
 from tqdm import tqdm
@@ -169,15 +168,23 @@ def executor(workers: int | None = None, dask: str | None = None) -> Iterator[PM
 
 def run_all(series: list[Series], workers: int | None = None, dask: str | None = None,
             progress: bool = True) -> list[dict]:
-    """Run every series (:func:`staged`, through :func:`executor`, entered before the bars
-    are drawn: an unreachable Dask scheduler is a one-line error); rows sorted.  Two
-    progress bars count solves: the kinematic starts of every row (stage 1), then the
-    rows, as each is verified and written."""
+    """Run every series (:func:`staged`, in processes or on the Dask scheduler at ``dask``);
+    rows sorted.  Two progress bars count solves: the kinematic starts of every row (stage
+    1), then the rows, as each is verified and written."""
+    workers = workers or os.cpu_count() or 1
+    client = _dask_client(dask) if dask else None  # before the bars: an error is one line
     n = solve_count(series)
-    with executor(workers, dask) as pmap, \
-            tqdm(total=n, desc="kinematic starts", unit="solve", disable=not progress, position=0) as first, \
+    with tqdm(total=n, desc="kinematic starts", unit="solve", disable=not progress, position=0) as first, \
             tqdm(total=n, desc="solves", unit="solve", disable=not progress, position=1) as bar:
-        rows = staged(series, pmap, done=bar.update, started=first.update)
+        ticks = dict(done=bar.update, started=first.update)
+        if client is not None:
+            with client:
+                rows = staged(series, _dask_map(client), **ticks)
+        elif workers == 1:
+            rows = staged(series, _serial_map, **ticks)
+        else:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context()) as pool:
+                rows = staged(series, _process_map(pool), **ticks)
     key = lambda r: (r["param"], r["value"] or 0.0, r["knee"], r["criterion"], r["speed"])  # noqa: E731
     return sorted(rows, key=key)
 

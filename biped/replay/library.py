@@ -63,7 +63,8 @@ def metric_scale(position: float = SIGMA_POSITION, rate: float = SIGMA_RATE) -> 
 
 
 class LibraryChooser:
-    """The ``choose`` hook of :func:`biped.replay.walk.simulate`: the nearest library gait.
+    """The nearest library gait at each touchdown, a :class:`biped.replay.walk.Hook` of the
+    replay (``run.plan`` switched after each touchdown).
 
     Attributes
     ----------
@@ -86,6 +87,7 @@ class LibraryChooser:
         self._impact = model.impact_map("R", closing.mode, closing.other_mode)
         self._terms = Terms(model)
         self.chosen: list[tuple[int, float]] = []
+        self._seen, self._footprint = 0, 0.0  # touchdowns seen; the stance footprint [m]
 
     def distances(self, z: np.ndarray) -> np.ndarray:
         """δ(z, z₀) of every library gait."""
@@ -107,6 +109,21 @@ class LibraryChooser:
         k = self.nearest(z)
         self.chosen.append((k, float(self.distances(z)[k])))
         return self.plans[k]
+
+    # the Hook of biped.replay.walk.advance: the plan switched after each touchdown
+    def before(self, run) -> None:
+        """Nothing before a MuJoCo step."""
+
+    def after(self, run) -> bool:
+        """After a touchdown (the switch done), ``run.plan`` becomes the chosen gait, from the
+        state at the touchdown in the old plan frame (stance and footprint before the switch)."""
+        walk = run.walk
+        if len(walk.touchdowns) > self._seen:
+            old = "R" if walk.stance == "L" else "L"
+            before = self._terms.to_plan(*run.sim.state(), old, self._footprint)
+            run.plan = self(run.sim, walk, *before)
+        self._seen, self._footprint = len(walk.touchdowns), walk.footprint
+        return False
 
     def report(self) -> dict:
         """The replay report's ``library`` entry: the gaits chosen at each touchdown."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from models import COORDINATES, RobotParams
 from models.kinematics import JOINTS, SIDES
-from models.mjcf import FLOOR, joint_layout, mjcf_xml, motor_layout
+from models.mjcf import joint_layout, mjcf_xml, motor_layout
 from models.terrain import Terrain
 
 #: geoms meant to touch the floor; any other robot geom on the floor is a fall
@@ -44,12 +44,12 @@ class MjBiped:
     params : robot parameters
     knee : 'CK' or 'RK'
     torque_bound : |Γ| limit of every motor [N·m] (the actuators' ctrlrange); None: none
-    terrain : the ground (default level at z = 0)
+    terrain : the ground (default flat)
     """
 
     def __init__(self, params: RobotParams, knee: str, torque_bound: float | None = 200.0,
                  terrain: Terrain = Terrain()) -> None:
-        self.params, self.knee = params, knee
+        self.params, self.knee, self.terrain = params, knee, terrain
         self.xml = mjcf_xml(params, knee, torque_bound, terrain=terrain)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
@@ -105,25 +105,40 @@ class MjBiped:
         return self.J.T @ self.data.qfrc_actuator
 
     # ---------------------------------------------------------- contact
+    @cached_property
+    def ground(self) -> frozenset[int]:
+        """Geom ids of the ground (the only geoms with ``contype`` 1, ``models.mjcf``)."""
+        return frozenset(int(g) for g in np.flatnonzero(self.model.geom_contype == 1))
+
+    @cached_property
+    def geom_names(self) -> list[str]:
+        """Every geom's name, by id (MuJoCo's named accessors are slow in a control loop)."""
+        return [self.model.geom(i).name for i in range(self.model.ngeom)]
+
+    @cached_property
+    def site_ids(self) -> dict[str, int]:
+        return {self.model.site(i).name: i for i in range(self.model.nsite)}
+
     def floor_contacts(self) -> dict[str, float]:
-        """Normal force [N] on each robot geom touching the ground (the plane and a stepped
-        ground's boxes), summed over its contacts."""
+        """Normal force [N] on each robot geom touching the ground, summed over its contacts."""
         out: dict[str, float] = {}
-        ground = {i for i in range(self.model.ngeom) if self.model.geom(i).name.split("_")[0] == FLOOR}
+        n = self.data.ncon
+        if n == 0:
+            return out
         f = np.zeros(6)
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            if not ground & {c.geom1, c.geom2}:
+        first, second = self.data.contact.geom1, self.data.contact.geom2
+        for i in range(n):
+            a, b = int(first[i]), int(second[i])
+            if a not in self.ground and b not in self.ground:
                 continue
-            other = c.geom2 if c.geom1 in ground else c.geom1
             mujoco.mj_contactForce(self.model, self.data, i, f)
-            name = self.model.geom(other).name
+            name = self.geom_names[b if a in self.ground else a]
             out[name] = out.get(name, 0.0) + float(f[0])
         return out
 
     def site(self, name: str) -> np.ndarray:
         """(x, z) of a site [m]."""
-        return self.data.site(name).xpos[[0, 2]].copy()
+        return self.data.site_xpos[self.site_ids[name]][[0, 2]]
 
     def site_velocity(self, name: str) -> np.ndarray:
         """(ẋ, ż) of a site in the world frame [m/s]."""
