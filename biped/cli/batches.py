@@ -1,5 +1,5 @@
-"""The batch commands: ``compare`` (CK vs RK over speeds), ``sweep`` (one robot parameter)
-and ``codesign`` (the best knee design per speed), each with the function that adds its
+"""The batch commands: ``compare`` (CK vs RK over speeds), ``sweep`` (one robot parameter),
+``codesign`` (the best knee design per speed) and ``library`` (a grid of gaits), each with the function that adds its
 parser; the jobs themselves are :mod:`biped.batch`'s.
 
 The figures are imported inside the commands that draw them: matplotlib.pyplot and PIL
@@ -13,15 +13,16 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from biped.batch import codesign, compare, executor, summary, sweep
+from biped.batch import codesign, compare, executor, library, summary, sweep
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
                             positive_float, value_list, worker_count)
-from biped.cli.common import UsageError, check_out_dir, load_params
+from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
 from biped.cli.design import codesign_task
 from gaits.files import resolve_gait
 from gaits.refine import MODES
-from models import KNEES
+from gaits.definitions import COSTS
+from models import KNEES, ParameterError
 
 #: ``--speeds``' default, a,b,c or start:stop:step [m/s]
 SPEEDS = "0.3:1.2:0.1"
@@ -170,3 +171,47 @@ def add_codesign(sub) -> None:
                    help="landscape points per radius (default 5: a 5×5 grid over the bounds)")
     add_batch_options(s, "results/codesign", parallel=False)
     s.set_defaults(func=cmd_codesign)
+
+
+def cmd_library(args: argparse.Namespace) -> int:
+    """The gait library of ``--speeds`` × ``--steps`` (:mod:`biped.batch.library`), one file;
+    exit 0 when every point entered it, else the worst code of the points."""
+    library.check_grid(args.speeds, args.steps)
+    try:
+        params = load_params(args.params)
+    except ParameterError as exc:
+        raise UsageError(f"--params: {exc}") from None
+    resolve_gait(args.gait, clearance=args.clearance)  # validated before solving
+    name = file_stem(args.name or f"{args.knee}_{Path(args.gait).stem}_{args.cost}_library")
+    path = check_out_dir(Path(args.out)) / f"{name}.json"
+    task = library.LibraryTask(args.knee, tuple(params.as_dict().items()), args.gait, args.cost,
+                               tuple(args.speeds), tuple(args.steps), args.intervals,
+                               (("clearance", args.clearance),), args.refine)
+    lib = library.run_library(task, args.workers, args.dask, command=args.command_line)
+    lib.save(path)
+    print("\n".join(library.library_lines(lib)))
+    print(f"  wrote {path}")
+    return exitcodes.worst(exitcodes.solution_code(e.success, e.verified) for e in lib.entries)
+
+
+def add_library(sub) -> None:
+    about = ("solve and verify a grid of gaits (speeds × steps) for one robot, knee, gait and cost; "
+             "write one library file DIR/NAME.json (for biped replay --control library)")
+    s = sub.add_parser("library", help=about, description=about)
+    s.add_argument("--knee", choices=KNEES, default="CK")
+    s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
+    add_gait_option(s)
+    s.add_argument("--cost", choices=COSTS, default="torque")
+    for option, default, unit in (("--speeds", library.DEFAULT_SPEEDS, "m/s"), ("--steps", library.DEFAULT_STEPS, "m")):
+        s.add_argument(option, type=value_list(option), default=value_list(option)(default),
+                       help=f"a,b,c or start:stop:step [{unit}] (default {default})")
+    add_intervals_option(s, "mesh intervals per step of every point (default: the largest that biped "
+                            "solve would use over the grid, at its longest step time)")
+    add_clearance_option(s)
+    s.add_argument("--refine", choices=MODES, default="auto",
+                   help="mesh refinement of a point whose optimum fails its verification (default auto)")
+    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    s.add_argument("--out", default="results/library", metavar="DIR", help="output folder")
+    s.add_argument("--name", help="file stem (default KNEE_GAIT_COST_library)")
+    s.set_defaults(func=cmd_library)

@@ -96,6 +96,7 @@ def add_resample(sub) -> None:
 def cmd_replay(args: argparse.Namespace) -> int:
     """Simulate a solved gait in MuJoCo (biped/replay/walk.py); exit 0 only if every step completed."""
     from biped.replay.report import report, summary_lines, write_report
+    from biped.replay.library import controller_parts
     from biped.replay.walk import Controller, Plan, simulate
     from biped.robustness.perturb import PushHook, disturbance, disturbance_fields, make_sim
 
@@ -106,15 +107,18 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     out = check_out_dir(Path(args.out))
-    ctrl = Controller(control=args.control, velocity=args.velocity, index=args.index,
-                      torque_bound=args.torque_bound)
+    law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
+    ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound)
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
                                 record=None if frames is None else lambda s: frames.append(s.state()[0]),
-                                sim=make_sim(plan, ctrl, dist), hooks=(PushHook(dist, plan.duration),))
+                                sim=make_sim(plan, ctrl, dist),
+                                hooks=(PushHook(dist, plan.duration),) + ((chooser,) if chooser else ()))
     rep = report(plan, walk, args.steps, ctrl, sim, probe)
     rep["result"], rep["disturbance"] = str(csv_path), disturbance_fields(dist, plan)
+    if chooser is not None:
+        rep.update(control="library", library=dict(chooser.report(), file=str(args.library)))
     path = out / f"{name}.json"
     write_report(rep, path)
     print("\n".join(summary_lines(rep)))
@@ -131,8 +135,13 @@ def add_replay(sub) -> None:
     s = sub.add_parser("replay", help="simulate a solved gait in MuJoCo; write DIR/NAME.json")
     add_result_arguments(s)
     s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
-    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
-                   help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py)")
+    s.add_argument("--control", choices=("pd", "computed-torque", "library"), default="pd",
+                   help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py); "
+                        "library: each step's plan picked at touchdown from --library (biped/replay/library.py)")
+    s.add_argument("--library", metavar="LIBRARY.json", help="a gait library (biped library) for --control library")
+    s.add_argument("--library-rule", choices=("speed", "state"), default="speed",
+                   help="how --control library picks each step's gait: speed (default: the plan's speed and step "
+                        "scaled by the measured hip rate) or state (the nearest start state)")
     s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
                    help="reference velocity: the plan's at the current phase (default, a velocity "
                         "field), or scaled by the measured phase rate")

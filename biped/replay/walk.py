@@ -329,6 +329,7 @@ def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = Non
     sim, plan, terms, walk = run.sim, run.plan, run.terms, run.walk
     every = max(1, int(round(RECORD_EVERY / sim.model.opt.timestep)))
     while len(walk.touchdowns) < steps:
+        plan = run.plan  # a hook may switch it at a touchdown (biped.replay.library)
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
         run.probe.update(sim, dX, run.contacts)
         s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX)
