@@ -113,7 +113,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
                                 record=None if frames is None else lambda s: frames.append(s.state()[0]),
-                                sim=make_sim(plan, ctrl, dist),
+                                sim=make_sim(plan, ctrl, dist, args.steps),
                                 hooks=(PushHook(dist, plan.duration),) + ((chooser,) if chooser else ()))
     rep = report(plan, walk, args.steps, ctrl, sim, probe)
     rep["result"], rep["disturbance"] = str(csv_path), disturbance_fields(dist, plan)

@@ -33,6 +33,7 @@ from biped.replay.mj import MjBiped
 from biped.replay.walk import Controller, Plan, Run, advance, start
 from biped.replay.control import Gains
 from biped.replay.impacts import ImpactProbe
+from models import ParameterError
 from models.mjcf import MU
 from models.terrain import Terrain
 
@@ -86,10 +87,14 @@ class Disturbance:
         toe, heel = (k - 1) * plan.step + float(p.Lp - p.lp), k * plan.step - float(p.lp)
         return 0.5 * (toe + heel)
 
-    def terrain(self, plan: Plan) -> Terrain:
-        """Flat, or one riser of ``step_height`` at :meth:`riser_x`."""
+    def terrain(self, plan: Plan, steps: int) -> Terrain:
+        """The plan's ground built for ``steps`` steps (level, a slope or stairs), or on level
+        ground one unexpected riser of ``step_height`` at :meth:`riser_x`."""
+        ground = plan.terrain(steps)
         if not self.step_height:
-            return Terrain.flat()
+            return ground
+        if not ground.is_flat:
+            raise ParameterError("--step-height: an unexpected step is only built on a level plan's ground")
         return Terrain.single_step(self.riser_x(plan), self.step_height)
 
     def replay_args(self) -> list[str]:
@@ -108,9 +113,10 @@ class Disturbance:
         return out
 
 
-def make_sim(plan: Plan, ctrl: Controller, dist: Disturbance) -> MjBiped:
-    """The plan's robot in MuJoCo on the disturbance's ground, with its trunk and friction."""
-    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound, dist.terrain(plan))
+def make_sim(plan: Plan, ctrl: Controller, dist: Disturbance, steps: int | None = None) -> MjBiped:
+    """The plan's robot in MuJoCo on the disturbance's ground (built for ``steps`` steps,
+    default the disturbance's), with its trunk and friction."""
+    sim = MjBiped(plan.params, plan.knee, ctrl.torque_bound, dist.terrain(plan, steps or dist.steps()))
     if dist.mass_scale != 1.0:
         trunk = sim.model.body("trunk").id
         sim.model.body_mass[trunk] *= dist.mass_scale
@@ -244,7 +250,7 @@ class Prefix:
 
     def trial(self, dist: Disturbance) -> Outcome:
         """:func:`trial` for ``dist`` (pushes only, in this prefix's step), from the prefix."""
-        assert dist.push_step == self.push_step and dist.terrain(self.plan).is_flat
+        assert dist.push_step == self.push_step and not dist.step_height
         assert dist.mass_scale == 1.0 and dist.mu == MU
         if self.failed is not None:  # fell before the push
             return self.failed
