@@ -13,7 +13,7 @@ of a gait (``charts``, ``builder``, ``design``, ``guess``), the solver (``solve`
 ``solution``, ``rows``, ``refine``), checks and results (``verify``, ``margins``,
 ``postprocess``, ``trajectory``, ``results``, ``resample``); a gait library over a grid of
 speeds and steps, as data (``library``).  It imports ``models``,
-``ocp`` and ``fileio``, never ``biped``.
+``ocp`` and ``biped_fileio``, never ``biped``.
 
 Importing it never imports matplotlib; the figures are :mod:`biped.figures`.
 """

@@ -35,7 +35,7 @@ import numpy as np
 from gaits.definitions import Gait, GaitError
 from gaits.trajectory import InputFileError, Trajectory
 from models import RobotParams
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 
 FORMAT = "biped-gait-library"
 FORMAT_VERSION = 1

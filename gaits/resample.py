@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 from gaits.trajectory import Trajectory
 from models import COORDINATES, JOINTS
 from models.kinematics import NQ, NU, RELABEL, TRUNK, joint_angles

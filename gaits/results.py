@@ -17,7 +17,7 @@ from pathlib import Path
 import casadi
 import numpy as np
 
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 from gaits.definitions import Gait
 from gaits.guess import phase_guess
 from gaits.solve import GaitSolution, cost_shares, estimate_impulses, impacts

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 from gaits.rows import ROW_FIELDS
 from models import COORDINATES, BipedModel, RobotParams
 

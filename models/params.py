@@ -256,7 +256,7 @@ class RobotParams:
 
     def to_toml(self, path: str | Path) -> None:
         """Write all fields as a flat TOML table, atomically (temporary file, then rename)."""
-        from fileio import atomic_write_text
+        from biped_fileio import atomic_write_text
 
         lines = ["# Biped robot parameters, SI units (report notation)"]
         lines += [f"{k} = {v!r}" for k, v in self.as_dict().items()]

@@ -8,7 +8,7 @@ Modules: ``phase`` and ``static`` (what a problem is made of), ``transcription``
 schemes and the Lagrange interpolant), ``mesh`` (meshes as data), ``problem`` (the NLP),
 ``assembly``, ``entries`` and ``compiled`` (its derivatives, cached on disk and compiled),
 ``ipopt`` (how Ipopt is run and when a stop is solved again), ``solution``.  It imports
-only ``fileio`` of this project, never ``models``, ``gaits`` or ``biped``.
+only ``biped_fileio`` of this project, never ``models``, ``gaits`` or ``biped``.
 """
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import MultiPhaseProblem

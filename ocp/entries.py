@@ -17,7 +17,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 
 #: Format of the disk cache's entries (bump it to retire them all).
 CACHE_FORMAT = 1

@@ -8,7 +8,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = {"models": {"ocp", "gaits", "biped"}, "ocp": {"models", "gaits", "biped"},
-             "fileio": {"models", "ocp", "gaits", "biped"}}
+             "biped_fileio": {"models", "ocp", "gaits", "biped"}}
 
 
 def imported_packages(path: Path) -> set[str]:
@@ -44,7 +44,7 @@ def test_nothing_depends_on_shared_folder():
 
 
 # ------------------------------------------------------------------ the import graph
-PACKAGES = ("fileio", "models", "ocp", "gaits", "biped")
+PACKAGES = ("biped_fileio", "models", "ocp", "gaits", "biped")
 
 
 def module_name(path: Path) -> str:

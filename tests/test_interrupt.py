@@ -47,12 +47,12 @@ def test_refine_prints_table_and_keeps_finest(tmp_path, capsys):
 
 
 # ------------------------------------------------------ a kill in the middle of a write
-#: Runs ``biped`` with the atomic writer of fileio slowed down: each file's first KiB is
+#: Runs ``biped`` with the atomic writer of biped_fileio slowed down: each file's first KiB is
 #: written and flushed, a marker goes to stdout, and the write then blocks, so the parent
 #: kills the process while the temporary file of NAME.csv is half written.
 SLOW_WRITER = r'''
 import os, sys, time
-import fileio.atomic as io
+import biped_fileio.atomic as io
 
 class SlowFile:
     def __init__(self, fh):

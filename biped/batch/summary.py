@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from models import JOINTS
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 
 SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "intervals", "status",
                     "success",

@@ -27,7 +27,7 @@ from gaits.verify import THRESHOLDS, verify
 from models import KNEES, BipedModel, ParameterError
 from models.kinematics import other_side
 from models.mjcf import mjcf_xml
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 from ocp.budget import BudgetExceeded, describe, monitored
 from ocp.transcription import TRANSCRIPTIONS
 

@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from fileio import atomic_write_bytes
+from biped_fileio import atomic_write_bytes
 from gaits.contacts import ON_GROUND
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel

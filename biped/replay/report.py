@@ -11,7 +11,7 @@ from biped.replay.mj import MjBiped
 from biped.replay.walk import Controller, Plan, Walk
 from biped.replay.impacts import ImpactProbe
 from models import COORDINATES
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 
 #: names of Γ1 … Γ6 in the plan frame: the stance leg is the plan's left leg
 ROLES = ("stance_ankle", "stance_knee", "stance_hip", "swing_hip", "swing_knee", "swing_ankle")

@@ -17,7 +17,7 @@ from biped.robustness.floquet import CONVERGE_STEPS, floquet
 QUICK_CONVERGE_STEPS = 6  # --quick: steps walked to the orbit before the linearization [1]
 from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
                                       Disturbance)
-from fileio import atomic_write_text
+from biped_fileio import atomic_write_text
 
 
 def controller_fields(case: Case) -> dict:

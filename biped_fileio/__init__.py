@@ -4,6 +4,6 @@ It lives below the four packages because both ``models`` (a robot's TOML) and ``
 disk cache of derivatives) write files, and neither may import the other; this package
 imports nothing of the project.
 """
-from fileio.atomic import atomic_write_bytes, atomic_write_text
+from biped_fileio.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["atomic_write_bytes", "atomic_write_text"]
