@@ -1,5 +1,5 @@
 # Two entry points: `make run` (the main job) and `make test`. Each creates .venv if needed.
-# `make test-fast` leaves out the tests marked slow (more than about 3 s each).
+# `make test-fast` leaves out the tests marked slow (more than about 3 s each). Both run on every core.
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
@@ -90,11 +90,15 @@ robustness: $(STAMP)
 	  done; done; done; done
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
 
+# the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
+# worker at a time so that a file's module fixtures (a solved gait, a replay) are built once
+TEST_WORKERS ?= auto
+PYTEST = $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # the default solve (CK and RK, warm and cold cache, medians of 5) and `make run` (median of 3)
 bench: $(STAMP)

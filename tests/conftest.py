@@ -11,8 +11,16 @@ import pytest
 from models import BipedModel, RobotParams
 
 # the cache of built derivatives (gaits.solve.CACHE_ENV) in a folder of this session, for the
-# processes the tests start too: never the user's ~/.cache
-os.environ["BIPED_CACHE_DIR"] = tempfile.mkdtemp(prefix="biped-test-cache-")
+# processes the tests start too:
+# never the user's ~/.cache.  Under pytest-xdist (`make test` runs `-n auto`) the workers of one
+# run share one folder, named by the run's id: the cache is content-keyed and safe for
+# concurrent readers and writers (tests/test_cache_cap.py), so a derivative is built once.
+_RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+if _RUN:
+    os.environ["BIPED_CACHE_DIR"] = os.path.join(tempfile.gettempdir(), f"biped-test-cache-{_RUN}")
+    os.makedirs(os.environ["BIPED_CACHE_DIR"], exist_ok=True)
+else:
+    os.environ["BIPED_CACHE_DIR"] = tempfile.mkdtemp(prefix="biped-test-cache-")
 # no background compiles of the many robots the tests build (tests/test_compiled.py turns
 # them on where it tests them)
 os.environ["BIPED_COMPILE"] = "off"
