@@ -401,8 +401,16 @@ class MultiPhaseProblem:
         if budget.active() is not None:  # kept alive with the problem: Ipopt calls it
             self._callbacks.append(budget.IterationCallback(self.n_variables, self.n_constraints, self._nlp.n_p))
             opts["iteration_callback"] = self._callbacks[-1]
-        nlp = {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
-        return ca.nlpsol("nlp", "ipopt", nlp, opts)
+        return ca.nlpsol("nlp", "ipopt", self.casadi_nlp(), opts)
+
+    def casadi_nlp(self) -> dict:
+        """The NLP as CasADi's ``nlpsol`` takes it, {x, p, f, g}, for another solver plugin
+        (e.g. benchmarks/fatrop_probe.py); its bounds are :meth:`bounds`."""
+        return {"x": self._nlp.x, "p": self._nlp.p, "f": self._f, "g": self._g}
+
+    def bounds(self) -> dict[str, np.ndarray]:
+        """lbx, ubx, lbg, ubg, as ``nlpsol``'s call takes them."""
+        return {"lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
 
     def solve(self, guess: Guess, p=(), options: dict | None = None,
               solver: ca.Function | None = None) -> Result:
@@ -421,7 +429,7 @@ class MultiPhaseProblem:
             monitor.begin(f"{guess.label}, {sum(ph.intervals for ph in self.phases)} intervals")
         t0 = time.perf_counter()
         with interruptible():
-            sol = solver(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm)
+            sol = solver(x0=x0, p=p, **self.bounds(), **warm)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
         res = self._result(np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel(), p, stats,
