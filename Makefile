@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness discover
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -89,6 +89,15 @@ robustness: $(STAMP)
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
 	  done; done; done; done
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
+
+# gait discovery (docs/discovery.md): every contact sequence of 1 to 3 phases screened on a
+# 12-interval mesh at 0.75, 1.5 and 2.5 m/s for CK and RK, the 3 cheapest per speed and knee
+# solved and verified on the default mesh (results/gaits/discovery; budget 60 min on 2 cores)
+DISCOVER_OUT ?= results/gaits/discovery
+discover: $(STAMP)
+	rm -rf $(DISCOVER_OUT)
+	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases 3 --screen-intervals 12 \
+	  --screen-max-time 8 --refine-best 3 --refine-max-time 300 --workers 2 --out $(DISCOVER_OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -209,6 +209,9 @@ def classify(name: str, before: ContactSet, after: ContactSet, kind: str,
                            "it can only keep its contact or leave")
     if closing and side != "R":
         raise ContactError(f"{name}: the step must end with the right foot touching down")
+    if closing and before.mode(side) != "none":
+        raise ContactError(f"{name}: the step must end with the right foot landing from the air at its "
+                           f"new footprint +d, but it is on the ground ({before}) before the landing")
     was, now = changes[side]
     landing_points = tuple(n for n in ON_GROUND[now] if n not in ON_GROUND[was])
     leaving = ON_GROUND[rest[0]] if rest[1] == "none" else ()
