@@ -25,19 +25,23 @@ passes the verification; every other row says why not (:func:`status_of`).
 from __future__ import annotations
 
 import functools
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from biped.batch.executor import PMap
+from tqdm import tqdm
+
+from biped.batch.executor import PMap, executor
+from gaits.builder import StepTask
 from gaits.definitions import GAITS, Gait
-from gaits.discovery import Candidate, candidate, enumerate_sequences, parse_sequence
+from gaits.discovery import (Candidate, builtin_match, candidate, enumerate_sequences, parse_sequence,
+                             valid_sequences)
 from gaits.guess import STARTS, guess_from_rows, kinematic_guess, seed_durations
 from gaits.refine import Verified, verify_and_refine
 from gaits.results import write_outputs
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals
-from gaits.builder import StepTask
 from models import JOINTS, BipedModel, RobotParams
 from ocp.budget import BudgetExceeded, monitored
 from ocp.problem import Guess, Result
@@ -281,8 +285,6 @@ REFUSED_COLUMNS = ("sequence", "phases", "refusal", "reason")
 def summary_rows(rows: list[dict]) -> list[dict]:
     """The rows as ``summary.csv`` writes them (:data:`SUMMARY_COLUMNS`), cheapest verified
     first within each speed and knee, then by screened cost."""
-    from gaits.discovery import builtin_match
-
     out = [{**{k: r.get(k) for k in SUMMARY_COLUMNS}, "builtin": builtin_match(parse_sequence(r["sequence"]))}
            for r in rows]
     inf = float("inf")
@@ -299,3 +301,27 @@ def cheapest(rows: list[dict], knee: str, speed: float, count: int = 3) -> list[
     """The ``count`` cheapest ranked (verified) rows of a knee and speed, cheapest first."""
     ranked = [r for r in rows if r["knee"] == knee and r["speed"] == speed and r.get("rank")]
     return sorted(ranked, key=lambda r: r["rank"])[:count]
+
+
+def run_discover(task: DiscoverTask, workers: int | None, dask: str | None) -> tuple[list, list]:
+    """Both stages through the batch executor, with a progress bar each."""
+    n_valid = len(valid_sequences(task.max_phases))
+    n_refine = len(task.knees) * len(task.speeds) * task.refine_best
+    with executor(workers, dask) as pmap, \
+            tqdm(total=n_valid * len(task.knees), desc="screened", unit="sequence", position=0) as first, \
+            tqdm(total=n_refine, desc="refined", unit="solve", position=1) as second:
+        return run_discovery(task, pmap, first.update, second.update)
+
+
+def run_record(task: DiscoverTask, rows: list[dict], refused: list, wall: float,
+               load: tuple[tuple[float, ...], tuple[float, ...]], workers: int | None) -> dict:
+    """What run.json holds: the wall time [s], the counts, the load averages, the options."""
+    count = lambda pred: sum(1 for r in rows if pred(r))  # noqa: E731
+    return dict(wall_time=wall, sequences_valid=len({r["sequence"] for r in rows}),
+                sequences_refused=len(refused), screened=len(rows),
+                screened_converged=count(lambda r: r["screened_cost"] is not None),
+                refined=count(lambda r: "refine_status" in r), ranked=count(lambda r: r["rank"]),
+                load_average_start=load[0], load_average_end=load[1], workers=workers,
+                cpu_count=os.cpu_count(),
+                options={k: v for k, v in vars(task).items() if k not in ("params", "command")},
+                command=list(task.command))

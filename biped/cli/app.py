@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from biped.cli import batches, discovery, exitcodes, solving, tools
+from biped.cli import batches, exitcodes, solving, tools
 from biped.cli.common import Parser, UsageError
 from gaits.cache import CacheSettingError
 from gaits.definitions import GaitError
@@ -16,7 +16,7 @@ from models import ParameterError
 #: Each command's parser, added by a function next to the command, in the order of ``--help``.
 COMMANDS = (solving.add_gaits, solving.add_summary, solving.add_solve, solving.add_verify, solving.add_export,
             tools.add_replay, tools.add_robustness, batches.add_compare, batches.add_sweep,
-            batches.add_codesign, batches.add_library, discovery.add_discover, tools.add_plot, tools.add_resample, tools.add_cache)
+            batches.add_codesign, batches.add_library, batches.add_discover, tools.add_plot, tools.add_resample, tools.add_cache)
 #: Optional dependencies: a command that needs a missing one exits 2 with one line.
 OPTIONAL = ("mujoco",)
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import os
 import sys
+import time
 from pathlib import Path
 
-from biped.batch import codesign, compare, executor, library, summary, sweep
+from biped.batch import codesign, compare, discover, executor, library, summary, sweep
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
                             positive_float, value_list, worker_count)
@@ -22,6 +25,7 @@ from biped.cli.design import codesign_task
 from gaits.files import resolve_gait
 from gaits.refine import MODES
 from gaits.definitions import COSTS
+from biped_fileio import atomic_write_text
 from models import KNEES, ParameterError
 
 #: ``--speeds``' default, a,b,c or start:stop:step [m/s]
@@ -215,3 +219,83 @@ def add_library(sub) -> None:
     s.add_argument("--out", default="results/library", metavar="DIR", help="output folder")
     s.add_argument("--name", help="file stem (default KNEE_GAIT_COST_library)")
     s.set_defaults(func=cmd_library)
+
+
+# ------------------------------------------------ gait discovery (issue 21; biped/batch/discover.py)
+#: ``biped discover``'s defaults
+DISCOVER_SPEEDS, SCREEN_INTERVALS, SCREEN_MAX_TIME, REFINE_BEST, REFINE_MAX_TIME = "0.75,1.5,2.5", 12, 8.0, 3, 300.0
+
+
+def knee_list(text: str) -> list[str]:
+    """Parse ``--knees`` CK,RK: distinct names of :data:`models.KNEES`."""
+    knees = [k.strip() for k in text.split(",") if k.strip()]
+    bad = [k for k in knees if k not in KNEES]
+    if not knees or bad or len(set(knees)) != len(knees):
+        raise argparse.ArgumentTypeError(f"--knees: expected distinct names of {', '.join(KNEES)}, got {text!r}")
+    return knees
+
+
+def discover_task(args: argparse.Namespace) -> discover.DiscoverTask:
+    """The discovery task of the command line (bad values: UsageError naming the option)."""
+    if any(v <= 0 for v in args.speeds) or len(set(args.speeds)) != len(args.speeds):
+        raise UsageError(f"--speeds: expected distinct speeds > 0, got {args.speeds}")
+    params = load_params(args.params)
+    out = check_out_dir(Path(args.out))
+    return discover.DiscoverTask(tuple(args.speeds), tuple(args.knees), args.phases, args.step,
+                                 tuple(params.as_dict().items()), str(out), args.screen_intervals,
+                                 args.screen_max_time, args.refine_best, args.refine_max_time,
+                                 command=tuple(args.command_line))
+
+
+def cmd_discover(args: argparse.Namespace) -> int:
+    """Screen, refine and rank every sequence (:mod:`biped.batch.discover`); write
+    OUT/summary.csv, refused.csv, run.json, trajectories/ and figures/; exit 0 when every
+    speed and knee has a verified gait, else 1 (the rows say why)."""
+    from biped.figures.discovery import discovery_figures
+
+    task = discover_task(args)
+    t0, load0 = time.perf_counter(), os.getloadavg()
+    rows, refused = discover.run_discover(task, args.workers, args.dask)
+    out = Path(task.out)
+    summary.write_rows(discover.summary_rows(rows), out / "summary.csv", discover.SUMMARY_COLUMNS)
+    summary.write_rows(discover.refused_rows(refused), out / "refused.csv", discover.REFUSED_COLUMNS)
+    figs = discovery_figures(task, rows)
+    record = discover.run_record(task, rows, refused, time.perf_counter() - t0, (load0, os.getloadavg()), args.workers)
+    atomic_write_text(out / "run.json", json.dumps(record, indent=2) + "\n")
+    print(f"wrote {out / 'summary.csv'}: {record['screened']} screened, {record['refined']} refined, "
+          f"{record['ranked']} ranked; {len(refused)} sequences refused (refused.csv); {len(figs)} figures; "
+          f"{record['wall_time']:.0f} s")
+    missing = []
+    for v in task.speeds:
+        for knee in task.knees:
+            best = discover.cheapest(rows, knee, v)
+            print(f"  {knee} {v:g} m/s: " + (", ".join(f"{r['sequence']} {r['cost']:.1f}" for r in best) or "none verified"))
+            missing += [] if best else [f"{knee} {v:g}"]
+    return exitcodes.SOLVE_FAILED if missing else exitcodes.OK
+
+
+def add_discover(sub) -> None:
+    about = ("gait discovery: every contact sequence of 1 to --phases phases (flight included) screened "
+             "on a coarse mesh, the cheapest few per speed and knee solved and verified on the default mesh")
+    s = sub.add_parser("discover", help=about, description=about)
+    s.add_argument("--speeds", type=value_list("--speeds"), default=value_list("--speeds")(DISCOVER_SPEEDS),
+                   help=f"a,b,c or start:stop:step [m/s] (default {DISCOVER_SPEEDS})")
+    s.add_argument("--knees", type=knee_list, default=list(KNEES), metavar="CK,RK",
+                   help="the knees, comma-separated (default both)")
+    s.add_argument("--phases", type=bounded_int("--phases", 1, 3), default=3,
+                   help="sequences of 1 to PHASES phases (1..3, default 3)")
+    s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m] (default 0.5)")
+    s.add_argument("--params", metavar="FILE.toml", help="robot parameters (missing fields: defaults)")
+    s.add_argument("--screen-intervals", type=bounded_int("--screen-intervals", 6, 60), default=SCREEN_INTERVALS,
+                   help=f"mesh intervals per step of the screen (6..60, default {SCREEN_INTERVALS})")
+    s.add_argument("--screen-max-time", type=positive_float("--screen-max-time"), default=SCREEN_MAX_TIME,
+                   metavar="S", help=f"each screening solve stopped after S seconds (default {SCREEN_MAX_TIME:g})")
+    s.add_argument("--refine-best", type=bounded_int("--refine-best", 0), default=REFINE_BEST, metavar="K",
+                   help=f"refine the K cheapest screened sequences per speed and knee (default {REFINE_BEST})")
+    s.add_argument("--refine-max-time", type=positive_float("--refine-max-time"), default=REFINE_MAX_TIME,
+                   metavar="S", help=f"each refined solve and its verification stopped after S seconds "
+                                     f"(default {REFINE_MAX_TIME:g})")
+    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    s.add_argument("--out", default="results/discovery", metavar="DIR", help="output folder")
+    s.set_defaults(func=cmd_discover)
