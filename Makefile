@@ -97,7 +97,7 @@ DISCOVER_OUT ?= results/gaits/discovery
 discover: $(STAMP)
 	rm -rf $(DISCOVER_OUT)
 	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases 3 --screen-intervals 12 \
-	  --screen-max-time 8 --refine-best 3 --refine-max-time 300 --workers 2 --out $(DISCOVER_OUT)
+	  --screen-max-time 3 --refine-best 3 --refine-max-time 90 --workers 2 --out $(DISCOVER_OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -36,7 +36,10 @@ class Monitor:
 
     Attributes
     ----------
-    seconds : the budget [s] of wall time from ``start`` (time.perf_counter()), None for none
+    seconds : the budget [s] of ``clock`` time from ``start`` (``clock()`` when the run
+        began), None for none
+    clock : the clock, wall time (``time.perf_counter``, the default) or this process's CPU
+        time (``time.process_time``: a limit that the machine's load does not shorten)
     report : called with (attempt, iteration, seconds since the run started), or None
     attempt : label of the running attempt; iteration : its Ipopt iteration
     records : (problem, result) of every solve of the run, in order
@@ -45,12 +48,17 @@ class Monitor:
 
     seconds: float | None
     report: Report | None
-    start: float = field(default_factory=time.perf_counter)
+    clock: Callable[[], float] = time.perf_counter
+    start: float = field(default=None)  # type: ignore[assignment]  # clock() at creation
     attempt: str = ""
     iteration: int = -1
     records: list = field(default_factory=list)
     expired: bool = False
     _last_report: float = -float("inf")
+
+    def __post_init__(self) -> None:
+        if self.start is None:
+            self.start = self.clock()
 
     def begin(self, attempt: str) -> None:
         """A new attempt starts: raises :class:`BudgetExceeded` if the budget is spent."""
@@ -59,14 +67,14 @@ class Monitor:
             raise BudgetExceeded(self, None)
 
     def spent(self) -> bool:
-        if self.seconds is not None and time.perf_counter() >= self.start + self.seconds:
+        if self.seconds is not None and self.clock() >= self.start + self.seconds:
             self.expired = True
         return self.expired
 
     def step(self) -> bool:
         """One Ipopt iteration of the running attempt; True to stop Ipopt."""
         self.iteration += 1
-        now = time.perf_counter()
+        now = self.clock()
         if self.report is not None and now - self._last_report >= REPORT_EVERY:
             self._last_report = now
             self.report(self.attempt, self.iteration, now - self.start)
@@ -100,10 +108,11 @@ _ACTIVE: list[Monitor] = []
 
 
 @contextmanager
-def monitored(seconds: float | None = None, report: Report | None = None) -> Iterator[Monitor]:
-    """Run the solves of the block under a budget of ``seconds`` [s] of wall time (None: no
-    budget), reporting the running attempt's iterations to ``report``."""
-    monitor = Monitor(seconds, report)
+def monitored(seconds: float | None = None, report: Report | None = None,
+              clock: Callable[[], float] = time.perf_counter) -> Iterator[Monitor]:
+    """Run the solves of the block under a budget of ``seconds`` [s] of ``clock`` time (wall
+    time by default; None: no budget), reporting the running attempt's iterations to ``report``."""
+    monitor = Monitor(seconds, report, clock)
     _ACTIVE.append(monitor)
     try:
         yield monitor

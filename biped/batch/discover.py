@@ -12,12 +12,16 @@ the wall time):
    (:func:`gaits.guess.guess_from_rows`: ``run`` for a sequence with a flight phase, ``ss``
    otherwise, solved on the same coarse mesh), then the previous speed's optimum
    (continuation); the first to reach an Ipopt optimum gives the screened cost.  Each of
-   these solves is stopped at ``screen_max_time`` seconds (:func:`ocp.budget.monitored`), so
-   a screen takes at most three times that.
+   these solves is stopped at ``screen_max_time`` seconds of the worker's CPU time
+   (:func:`ocp.budget.monitored` with :data:`CPU`), so a screen takes at most three times that.
 2. **Refine**, one job per knee, speed and one of the ``refine_best`` cheapest screened
    sequences: the sequence on the default mesh (:func:`gaits.solve.default_intervals`), started
    from its coarse optimum, then from the kinematic starts if that fails, verified and
-   refined (:func:`gaits.refine.verify_and_refine`), under a limit of ``refine_max_time``.
+   refined (:func:`gaits.refine.verify_and_refine`), under a limit of ``refine_max_time``
+   CPU seconds.
+
+The limits are in CPU time, not wall time, so that the results do not depend on the
+machine's load (only on its speed); the wall time does.
 
 A sequence is *ranked* at a speed and knee only if its refined solve is an Ipopt optimum that
 passes the verification; every other row says why not (:func:`status_of`).
@@ -48,6 +52,9 @@ from ocp.problem import Guess, Result
 
 #: the kinematic start of the screen (:data:`gaits.guess.STARTS`)
 SCREEN_START = STARTS[0]
+#: the clock of the time limits: this process's CPU time, so that a loaded machine (other
+#: processes on the cores) does not cut the solves short and change the results
+CPU = time.process_time
 
 
 @dataclass(frozen=True)
@@ -60,9 +67,9 @@ class DiscoverTask:
     step : step length d [m];  params : ``RobotParams.as_dict()`` items [SI]
     out : the results folder (trajectories under ``out/trajectories``)
     screen_intervals : mesh intervals per step of the screen
-    screen_max_time : time limit of each sequence's screen at one speed and knee [s]
+    screen_max_time : limit of each screening Ipopt solve [s of CPU time]
     refine_best : how many of the cheapest screened sequences are refined per speed and knee
-    refine_max_time : time limit of each refined solve, its verification included [s]
+    refine_max_time : limit of each refined solve, its verification included [s of CPU time]
     cost : the criterion (``gaits.definitions.COSTS``)
     command : the command line recorded in each trajectory's provenance
     """
@@ -97,7 +104,7 @@ def seed_rows(task: DiscoverTask, knee: str, seed: str, speed: float) -> dict | 
     """The rows of the built-in gait ``seed``'s optimum on the screen mesh (None if it
     fails or runs past five screen limits), solved once per process."""
     solver = GaitSolver(_model(knee, task.params), GAITS[seed], task.cost, intervals=task.screen_intervals)
-    with monitored(5 * task.screen_max_time):
+    with monitored(5 * task.screen_max_time, clock=CPU):
         try:
             sol = solver.solve(speed, task.step)
         except BudgetExceeded:
@@ -131,7 +138,7 @@ def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float
         if guess is None:
             guess = previous.as_guess()
             guess.label = "previous speed"
-        with monitored(task.screen_max_time):
+        with monitored(task.screen_max_time, clock=CPU):
             try:
                 res = solver.solve_on(task.screen_intervals, speed, task.step, guess, task.cost).result
             except BudgetExceeded as exc:
@@ -186,7 +193,7 @@ def refine_job(job: tuple[DiscoverTask, str, str, float, Result]) -> dict:
     solver = GaitSolver(_model(knee, task.params), gait, task.cost,
                         intervals=default_intervals(speed, task.step))
     t0 = time.perf_counter()
-    with monitored(task.refine_max_time):
+    with monitored(task.refine_max_time, clock=CPU):
         try:
             done = _refined(task, solver, speed, coarse)
         except BudgetExceeded as exc:

@@ -223,7 +223,7 @@ def add_library(sub) -> None:
 
 # ------------------------------------------------ gait discovery (issue 21; biped/batch/discover.py)
 #: ``biped discover``'s defaults
-DISCOVER_SPEEDS, SCREEN_INTERVALS, SCREEN_MAX_TIME, REFINE_BEST, REFINE_MAX_TIME = "0.75,1.5,2.5", 12, 8.0, 3, 300.0
+DISCOVER_SPEEDS, SCREEN_INTERVALS, SCREEN_MAX_TIME, REFINE_BEST, REFINE_MAX_TIME = "0.75,1.5,2.5", 12, 3.0, 3, 90.0
 
 
 def knee_list(text: str) -> list[str]:
@@ -289,11 +289,11 @@ def add_discover(sub) -> None:
     s.add_argument("--screen-intervals", type=bounded_int("--screen-intervals", 6, 60), default=SCREEN_INTERVALS,
                    help=f"mesh intervals per step of the screen (6..60, default {SCREEN_INTERVALS})")
     s.add_argument("--screen-max-time", type=positive_float("--screen-max-time"), default=SCREEN_MAX_TIME,
-                   metavar="S", help=f"each screening solve stopped after S seconds (default {SCREEN_MAX_TIME:g})")
+                   metavar="S", help=f"each screening solve stopped after S seconds of CPU time (default {SCREEN_MAX_TIME:g})")
     s.add_argument("--refine-best", type=bounded_int("--refine-best", 0), default=REFINE_BEST, metavar="K",
                    help=f"refine the K cheapest screened sequences per speed and knee (default {REFINE_BEST})")
     s.add_argument("--refine-max-time", type=positive_float("--refine-max-time"), default=REFINE_MAX_TIME,
-                   metavar="S", help=f"each refined solve and its verification stopped after S seconds "
+                   metavar="S", help=f"each refined solve and its verification stopped after S seconds of CPU time "
                                      f"(default {REFINE_MAX_TIME:g})")
     s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
     s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
