@@ -60,6 +60,20 @@ def test_a_solve_past_the_budget_does_not_start():
     assert caught.value.result is None and caught.value.monitor.records == []
 
 
+def test_a_cpu_time_budget_is_not_spent_by_waiting():
+    """With ``clock=time.process_time`` (``biped discover``'s limits) the budget counts this
+    process's CPU time: sleeping, as a solve waits for a core on a loaded machine, spends none
+    of it, while the default wall-time budget is spent by the same wait."""
+    problem = pendulum_problem("trapezoidal", 10)
+    with B.monitored(0.05, clock=time.process_time) as cpu:
+        time.sleep(0.1)  # wall time passes, almost no CPU time
+        assert problem.solve(_guess()).success and not cpu.expired
+    with pytest.raises(B.BudgetExceeded):
+        with B.monitored(0.05):
+            time.sleep(0.1)
+            problem.solve(_guess())
+
+
 class _Terminal(io.StringIO):
     def isatty(self) -> bool:
         return True
