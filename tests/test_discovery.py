@@ -152,3 +152,34 @@ def test_a_tiny_discovery_ranks_verified_gaits_and_says_why_of_the_others(tmp_pa
     run = json.loads((tmp_path / "run.json").read_text())
     assert run["screened"] == 3 and run["refined"] == 1 and run["ranked"] == 1 and run["wall_time"] > 0
     assert (tmp_path / "figures" / f"v0.75_CK_1_{ranked[0]['sequence']}_chronophotography.png").exists()
+
+
+def _row(knee, sequence, cost, screened, verified=True, success=True):
+    """A screened (and, with a cost, refined) record as the discovery's stages leave it."""
+    r = dict(sequence=sequence, knee=knee, speed=1.0, phases=len(sequence.split(".")), screened_cost=screened,
+             result=object() if screened is not None else None, screen_status="Solve_Succeeded")
+    if cost is not None:
+        r.update(refine_status="Solve_Succeeded" if success else "Maximum_Iterations_Exceeded", success=success,
+                 verified=verified, cost=cost, failures="" if verified else "local_error 2e-3 > 1e-4")
+    return r
+
+
+def test_rows_are_ranked_among_the_verified_and_rk_ck_is_taken_from_verified_pairs():
+    rows = [_row("CK", "F-", 100.0, 90.0), _row("RK", "F-", 120.0, 95.0),
+            _row("CK", "T-", 80.0, 70.0), _row("RK", "T-", 99.0, 60.0, verified=False),
+            _row("CK", "H-", None, 200.0), _row("RK", "H-", 150.0, 140.0, success=False),
+            _row("CK", "FF.F-", None, None)]
+    from biped.batch.discover import rank_rows, summary_rows
+    rank_rows(rows)
+    by = {(r["knee"], r["sequence"]): r for r in rows}
+    assert [by["CK", s]["rank"] for s in ("T-", "F-", "H-")] == [1, 2, None]
+    assert by["RK", "F-"]["rank"] == 1 and by["RK", "T-"]["rank"] is None
+    assert by["RK", "F-"]["rk_ck"] == pytest.approx(1.2) and by["CK", "F-"]["rk_ck"] == pytest.approx(1.2)
+    assert by["RK", "T-"]["rk_ck"] is None and by["RK", "T-"]["rk_ck_screened"] == pytest.approx(60 / 70)
+    assert by["RK", "T-"]["status"].startswith("unverified: local_error")
+    assert by["RK", "H-"]["status"] == "solver failed: Ipopt returned Maximum_Iterations_Exceeded"
+    assert by["CK", "H-"]["status"].startswith("screened only")
+    assert by["CK", "FF.F-"]["status"].startswith("screen failed")
+    table = summary_rows(rows)
+    assert [(r["knee"], r["sequence"]) for r in table][:3] == [("CK", "T-"), ("CK", "F-"), ("CK", "H-")]
+    assert {r["builtin"] for r in table if r["sequence"] == "F-"} == {"ss"}
