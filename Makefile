@@ -94,9 +94,10 @@ robustness: $(STAMP)
 # 12-interval mesh at 0.75, 1.5 and 2.5 m/s for CK and RK, the 3 cheapest per speed and knee
 # solved and verified on the default mesh (results/gaits/discovery; budget 60 min on 2 cores)
 DISCOVER_OUT ?= results/gaits/discovery
+DISCOVER_PHASES ?= 3
 discover: $(STAMP)
 	rm -rf $(DISCOVER_OUT)
-	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases 3 --screen-intervals 12 \
+	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases $(DISCOVER_PHASES) --screen-intervals 12 \
 	  --screen-max-time 3 --refine-best 3 --refine-max-time 90 --workers 2 --out $(DISCOVER_OUT)
 
 test: $(STAMP)
