@@ -228,7 +228,7 @@ def test_why_ds_ss_lands_softly(solutions, knee):
     ((("ds", "heel", "flat"), ("ss", "flat", "toe")), ("impact", "impact"), "can only keep its contact"),
     # a foot that left does not come back within the step
     ((("ds", "flat", "toe"), ("ss", "toe", "none"), ("ds2", "toe", "toe")),
-     ("continuous", "impact", "impact"), "touches down again"),
+     ("continuous", "impact", "impact"), "touches down again|landing from the air"),  # R on its toe at the end
     # a step starts on the left foot, not in flight
     ((("fly", "none", "none"),), ("impact",), "stance foot of the first phase"),
     # a foot that takes off and lands again within the step
