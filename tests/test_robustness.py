@@ -262,3 +262,35 @@ def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
     assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 4
     assert len(rep["floquet"]["multipliers"]) == 12 and rep["floquet"]["max_modulus"] >= 0
     assert all(b["last_survived"]["command"].startswith("biped replay ") for b in rep["bisections"])
+
+
+# ------------------------------------------------------------------ the replay loop's speed
+@pytest.mark.parametrize("knee", ["ck", "rk"])
+def test_the_fast_replay_loop_walks_the_recorded_trajectory(knee):
+    """The replay loop made faster (tests/golden/replay_ss_v0.75.json: the touchdowns and the
+    MuJoCo state at each, recorded with the loop as it was at commit dd1787d, 3 steps of the
+    committed ss gaits under PD) walks the same replay: the same touchdown times to the bit
+    (one time step is 0.2 ms) and the same states to 1e-4 (G⁻ᵀ precomputed instead of a solve
+    per step rounds differently: 3.5e-5 after 12 steps, measured)."""
+    require("mujoco")
+    from pathlib import Path
+
+    from biped.replay.walk import Controller, Plan, advance, start
+    root = Path(__file__).resolve().parents[1]
+    want = json.loads((root / "tests/golden/replay_ss_v0.75.json").read_text())
+    csv = root / f"results/robustness/gaits/{knee}_ss_v0.75.csv"
+    plan = Plan.load(csv, csv.with_suffix(".json"))
+    states = []
+
+    class Record:
+        def before(self, run):
+            pass
+
+        def after(self, run):
+            if len(run.walk.touchdowns) > len(states):
+                states.append(np.concatenate([run.sim.data.qpos, run.sim.data.qvel]))
+            return False
+
+    run = advance(start(plan, Controller(), steps=want["steps"]), want["steps"], hooks=(Record(),))
+    assert run.walk.touchdowns == want[knee]["touchdowns"] and run.k == want[knee]["mujoco_steps"]
+    np.testing.assert_allclose(np.array(states), np.array(want[knee]["qpos_qvel_at_touchdowns"]), rtol=0, atol=1e-4)

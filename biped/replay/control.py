@@ -37,6 +37,7 @@ RATE_LIMITS = (0.0, 2.0)  # clip of the measured phase rate r = ẋH / ẋH_plan
 #: (models.mjcf.CONTACT_SOLREF); the joint rates settle to their post-impact values in 1.2 ms
 IMPACT_WINDOW = 2e-3
 NQ = len(COORDINATES)  # coordinates of Xe (9)
+XH = COORDINATES.index("xH")
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,8 @@ class Reference:
 def reference(at: dict[str, np.ndarray], rate: float, phase: float = 0.0) -> Reference:
     """A :class:`Reference` from the plan's interpolated blocks ``at`` (``Plan.at``) at
     ``phase``."""
+    if rate == 1.0:  # x·1 = x: the plan's own arrays (the velocity field, every PD step)
+        return Reference(at["X"], at["dX"], at["ddX"], at["G"], {"L": at["FL"], "R": at["FR"]}, rate, phase)
     return Reference(at["X"], at["dX"] * rate, at["ddX"] * rate ** 2, at["G"],
                      {"L": at["FL"], "R": at["FR"]}, rate, phase)
 
@@ -93,6 +96,7 @@ class Terms:
         self.R = self.T @ self.P @ np.linalg.pinv(self.T)  # θ(P·X) = R·θ(X): joints reversed
         B0 = np.array(model.B(np.zeros(NQ)))
         self.G = B0.T @ np.linalg.pinv(self.T)  # φ = G·θ (constant: φ linear in X)
+        self.G_inv_T = np.linalg.inv(self.G.T)  # G⁻ᵀ, once (pd_law's every step)
         self.contacts = [(side, mode) for side in SIDES for mode in CONTACT_MODES]
         self.point_names = [f"{n}_{side}" for side in SIDES for n in ("ankle", "heel", "toe")]
         pts = model.points(X)
@@ -124,13 +128,13 @@ class Terms:
         """World (X, Ẋ) → plan frame: legs relabeled when the right foot is in stance, and
         the hip's x measured from the stance footprint [m]."""
         if stance == "R":
-            X, dX = self.P @ X, self.P @ dX
+            X, dX = self.P.dot(X), self.P.dot(dX)
         X = X.copy()
-        X[COORDINATES.index("xH")] -= footprint
+        X[XH] -= footprint
         return X, dX
 
     def torques_to_world(self, G: np.ndarray, stance: str) -> np.ndarray:
-        return self.R @ G if stance == "R" else G
+        return self.R.dot(G) if stance == "R" else G
 
 
 def damping_weight(since_touchdown: float | None, window: float) -> float:
@@ -138,12 +142,12 @@ def damping_weight(since_touchdown: float | None, window: float) -> float:
     touchdown (None: none yet): 0 for t < window, (t − window)/window up to 2·window, then 1."""
     if since_touchdown is None or window <= 0:
         return 1.0
-    return float(np.clip(since_touchdown / window - 1.0, 0.0, 1.0))
+    return min(max(since_touchdown / window - 1.0, 0.0), 1.0)
 
 
 def pd_law(terms: Terms, ref: Reference, X: np.ndarray, dX: np.ndarray, contacts: dict[str, str],
            gains: Gains, damp: float = 1.0) -> np.ndarray:
     """Γ = Γ_ref + G⁻ᵀ·(Kp·T·(X_ref − X) + w·Kd·T·(Ẋ_ref − Ẋ)) [N·m], w = ``damp``;
     ``contacts`` unused."""
-    fb = gains.kp * (terms.T @ (ref.X - X)) + damp * gains.kd * (terms.T @ (ref.dX - dX))
-    return ref.G + np.linalg.solve(terms.G.T, fb)
+    fb = gains.kp * terms.T.dot(ref.X - X) + damp * gains.kd * terms.T.dot(ref.dX - dX)
+    return ref.G + terms.G_inv_T.dot(fb)

@@ -76,6 +76,11 @@ class MjBiped:
         by_torque = {m.torque: self.model.actuator(m.name).id for m in self.motors}
         return np.array([by_torque[name] for name in JOINTS])
 
+    @cached_property
+    def hip_z_address(self) -> int:
+        """qpos index of the hip's height."""
+        return int(self.model.joint("hip_z").qposadr[0])
+
     def geom_id(self, name: str) -> int:
         return self.model.geom(name).id
 
@@ -88,7 +93,7 @@ class MjBiped:
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(Xe, Ẋe) of the current MuJoCo state [rad, m, rad/s, m/s]."""
-        return self.J_pinv @ self.data.qpos, self.J_pinv @ self.data.qvel
+        return self.J_pinv.dot(self.data.qpos), self.J_pinv.dot(self.data.qvel)
 
     def set_torques(self, G: np.ndarray) -> None:
         """ctrl of the six motors from the model's Γ1 … Γ6 [N·m] (ctrlrange clips them)."""
@@ -119,21 +124,38 @@ class MjBiped:
     def site_ids(self) -> dict[str, int]:
         return {self.model.site(i).name: i for i in range(self.model.nsite)}
 
+    @cached_property
+    def _pyramidal(self) -> bool:
+        return self.model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+
     def floor_contacts(self) -> dict[str, float]:
-        """Normal force [N] on each robot geom touching the ground, summed over its contacts."""
+        """Normal force [N] on each robot geom touching the ground, summed over its contacts.
+
+        A contact's normal force is ``mj_contactForce``'s: with MuJoCo's pyramidal friction
+        cone (the model's) f_n = Σ_k f_k over the 2·(dim − 1) pyramid edges' constraint
+        forces ``efc_force``, summed in the same order as MuJoCo does (so the same bits), read
+        here without one MuJoCo call per contact; other cones call ``mj_contactForce``.
+        """
         out: dict[str, float] = {}
         n = self.data.ncon
         if n == 0:
             return out
+        contact, ground = self.data.contact, self.ground
+        pairs, address, dims = contact.geom.tolist(), contact.efc_address.tolist(), contact.dim.tolist()
+        pyramid, efc = self._pyramidal, self.data.efc_force.tolist()
         f = np.zeros(6)
-        first, second = self.data.contact.geom1, self.data.contact.geom2
-        for i in range(n):
-            a, b = int(first[i]), int(second[i])
-            if a not in self.ground and b not in self.ground:
+        for i, ((a, b), adr, dim) in enumerate(zip(pairs, address, dims)):
+            if a not in ground and b not in ground:
                 continue
-            mujoco.mj_contactForce(self.model, self.data, i, f)
-            name = self.geom_names[b if a in self.ground else a]
-            out[name] = out.get(name, 0.0) + float(f[0])
+            if adr < 0:
+                force = 0.0
+            elif pyramid and dim > 1:
+                force = sum(efc[adr:adr + 2 * (dim - 1)])
+            else:
+                mujoco.mj_contactForce(self.model, self.data, i, f)
+                force = float(f[0])
+            name = self.geom_names[b if a in ground else a]
+            out[name] = out.get(name, 0.0) + force
         return out
 
     def site(self, name: str) -> np.ndarray:

@@ -52,6 +52,7 @@ TOUCHDOWN_MIN_TIME = 0.3  # ... nor sooner than this many planned step times [1]
 FALL_HEIGHT = 0.6  # fell when the hip drops below this fraction of the plan's highest hip [1]
 STALL_FACTOR = 3.0  # a step taking this many planned step times has stalled [1]
 RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
+XH = COORDINATES.index("xH")
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ class Plan:
         return cls(tr.knee, tr.gait.name, tr.params or RobotParams.default(), float(tr.step),
                    float(tr.speed), (closing.mode, closing.other_mode), s, cols, contacts, tr.gait.ground)
 
-    @property
+    @cached_property
     def run(self) -> float:
         """The hip's planned horizontal progress per step [m]: d, or d·cos α on a slope."""
         return float(self.ground.footprint(1, self.step)[0])
@@ -129,7 +130,7 @@ class Plan:
         """The ground of a replay of ``steps`` steps: the plan's, a riser ahead of each."""
         return self.ground.terrain(self.params, self.step, count=steps + 2)
 
-    @property
+    @cached_property
     def hip_x0(self) -> float:
         """xH at the step's start, from the stance ankle [m]."""
         return float(self.columns["X"][0, COORDINATES.index("xH")])
@@ -211,17 +212,19 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
     ``TOUCHDOWN_FORCE``, late enough in the step (phase and time) and a step ahead of the
     stance foot, so that a skimming swing foot or a shuffle is never counted as a step."""
     swing = other_side(walk.stance)
+    if not (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE):  # the cheap tests first
+        return False
+    if not (sim.data.time - walk.t_step) / plan.duration > TOUCHDOWN_MIN_TIME:
+        return False
     ahead = (sim.site(f"ankle_{swing}")[0] - sim.site(f"ankle_{walk.stance}")[0]) / plan.step
-    late = (sim.data.time - walk.t_step) / plan.duration
-    return (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE and ahead > TOUCHDOWN_MIN_STEP
-            and late > TOUCHDOWN_MIN_TIME)
+    return ahead > TOUCHDOWN_MIN_STEP
 
 
 def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Controller,
                   law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray) -> float:
     """Set the motors for the plan-frame state (X, Ẋ); returns the phase s."""
     if ctrl.index == "phase":
-        s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.run
+        s = (X[XH] - plan.hip_x0) / plan.run
     else:
         s = (sim.data.time - walk.t_step) / plan.duration
     at = plan.at(s)
@@ -229,12 +232,13 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
-    G = np.clip(demand, -ctrl.torque_bound, ctrl.torque_bound)
+    G = np.maximum(np.minimum(demand, ctrl.torque_bound), -ctrl.torque_bound)  # np.clip, cheaper
     over = np.abs(demand) >= ctrl.torque_bound * (1 - 1e-9)  # at the bound (QP) or over it
-    walk.clipped += over
-    walk.clipped_steps += bool(over.any())
+    if over.any():
+        walk.clipped += over
+        walk.clipped_steps += 1
     walk.control_steps += 1
-    error = np.abs(terms.T @ (ref.X - X))
+    error = np.abs(terms.T.dot(ref.X - X))
     walk.worst_error = np.maximum(walk.worst_error, error)
     walk.current_error = max(walk.current_error, float(error.max()))
     walk.peak_torque = np.maximum(walk.peak_torque, np.abs(G))
@@ -308,7 +312,7 @@ def _failure(run: Run) -> str | None:
     """Why the replay stops after a MuJoCo step (fell or stalled), or None."""
     walk, sim = run.walk, run.sim
     # the hip above the stance sole's height when it landed (the plan's footprint is at z = 0)
-    reason = _fall(run.contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]] - walk.footprint_z, run.low)
+    reason = _fall(run.contacts, sim.data.qpos[sim.hip_z_address] - walk.footprint_z, run.low)
     t = float(sim.data.time)
     if reason is None and t - walk.t_step > STALL_FACTOR * run.plan.duration:
         reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
