@@ -73,19 +73,27 @@ replay: $(STAMP)
 # docs/robustness.md): ss and heel-toe at ROBUST_SPEEDS, CK and RK, each solved at its
 # defaults, under every law of ROBUST_LAWS; then summary.csv.  A subset, e.g.
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
-# The step-to-step controller of issue 19 part 2 joins by adding its --control name
-# (`library`) to ROBUST_LAWS once `biped robustness --control` accepts it.
+# A law is a --control name, or `placement`: PD with swing-foot placement of gain
+# ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py).  ROBUST_GAITS
+# selects the gaits, ROBUST_WORKERS the processes, ROBUST_OPTS more options (e.g.
+# --pushes-only: the push envelope alone).
 ROBUST_SPEEDS ?= 0.5 0.75 1.0
-ROBUST_LAWS ?= pd computed-torque
+ROBUST_GAITS ?= ss heel-toe
+ROBUST_LAWS ?= pd placement
+ROBUST_PLACEMENT ?= 0.3
+ROBUST_WORKERS ?= 2
+ROBUST_OPTS ?=
 ROBUST_OUT ?= results/robustness
 robustness: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/gaits
-	for v in $(ROBUST_SPEEDS); do for gait in ss heel-toe; do for knee in CK RK; do \
+	for v in $(ROBUST_SPEEDS); do for gait in $(ROBUST_GAITS); do for knee in CK RK; do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$${gait}_v$$v; \
 	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --speed $$v --out $(ROBUST_OUT)/gaits \
 	    --name $$stem > $(ROBUST_OUT)/gaits/$$stem.txt || exit $$?; \
 	  for law in $(ROBUST_LAWS); do \
-	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv --control $$law \
+	    case $$law in placement) opts="--control pd --foot-placement $(ROBUST_PLACEMENT)";; \
+	      *) opts="--control $$law";; esac; \
+	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
 	  done; done; done; done
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"

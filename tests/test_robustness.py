@@ -157,13 +157,14 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     require("mujoco")
     from biped.replay.walk import Controller
     from biped.robustness.perturb import Case, Disturbance, Push, disturbance
-    case = Case(str(small_gait), str(small_gait.with_suffix(".json")), Controller(control="computed-torque"))
+    case = Case(str(small_gait), str(small_gait.with_suffix(".json")),
+                Controller(control="computed-torque", placement=0.25))
     for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
                  Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2)):
         argv = shlex.split(case.command(dist))
         assert argv[:2] == ["biped", "replay"]
         args = build_parser().parse_args(argv[1:])
-        assert disturbance(args) == dist and args.control == "computed-torque"
+        assert disturbance(args) == dist and args.control == "computed-torque" and args.foot_placement == 0.25
         assert args.steps == dist.steps()
 
 
@@ -269,7 +270,8 @@ def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
 def test_the_fast_replay_loop_walks_the_recorded_trajectory(knee):
     """The replay loop made faster (tests/golden/replay_ss_v0.75.json: the touchdowns and the
     MuJoCo state at each, recorded with the loop as it was at commit dd1787d, 3 steps of the
-    committed ss gaits under PD) walks the same replay: the same touchdown times to the bit
+    ss gaits of tests/golden/replay/ under PD, copies of results/robustness/gaits/ at c3bea85)
+    walks the same replay: the same touchdown times to the bit
     (one time step is 0.2 ms) and the same states to 1e-4 (G⁻ᵀ precomputed instead of a solve
     per step rounds differently: 3.5e-5 after 12 steps, measured)."""
     require("mujoco")
@@ -278,7 +280,7 @@ def test_the_fast_replay_loop_walks_the_recorded_trajectory(knee):
     from biped.replay.walk import Controller, Plan, advance, start
     root = Path(__file__).resolve().parents[1]
     want = json.loads((root / "tests/golden/replay_ss_v0.75.json").read_text())
-    csv = root / f"results/robustness/gaits/{knee}_ss_v0.75.csv"
+    csv = root / f"tests/golden/replay/{knee}_ss_v0.75.csv"
     plan = Plan.load(csv, csv.with_suffix(".json"))
     states = []
 
@@ -294,3 +296,57 @@ def test_the_fast_replay_loop_walks_the_recorded_trajectory(knee):
     run = advance(start(plan, Controller(), steps=want["steps"]), want["steps"], hooks=(Record(),))
     assert run.walk.touchdowns == want[knee]["touchdowns"] and run.k == want[knee]["mujoco_steps"]
     np.testing.assert_allclose(np.array(states), np.array(want[knee]["qpos_qvel_at_touchdowns"]), rtol=0, atol=1e-4)
+
+
+# ------------------------------------------------------------------ swing-foot placement
+def test_placement_columns_move_the_ankle_forward(plan):
+    """The tabulated (Δq3, Δq4) per metre (biped/replay/placement.py) against the definition:
+    J by central differences of the model's ankle position (not CasADi's Jacobian), and the
+    damped least-squares step as the least-squares solution of the stacked system
+    [J; λI]·Δq = [e_x; 0] (numpy's lstsq, another algorithm); where the knee is bent (J well
+    conditioned) the ankle really moves by (Δx, 0) to first order."""
+    from biped.replay.placement import DAMPING, SWING, ankle_columns
+    from models import BipedModel
+    model = BipedModel(plan.knee, plan.params)
+    ankle = model.point("ankle_R")
+    columns = ankle_columns(model, plan.columns["X"])
+    h, bent = 1e-6, 0
+    for X, col in zip(plan.columns["X"], columns):
+        J = np.zeros((2, 2))
+        for j, i in enumerate(SWING):
+            dq = np.zeros(len(X))
+            dq[i] = h
+            J[:, j] = (np.array(ankle(X + dq)).ravel() - np.array(ankle(X - dq)).ravel()) / (2 * h)
+        want = np.linalg.lstsq(np.vstack([J, DAMPING * np.eye(2)]), [1.0, 0.0, 0.0, 0.0], rcond=None)[0]
+        np.testing.assert_allclose(col, want, rtol=1e-6, atol=1e-8)
+        if np.linalg.cond(J) < 5:  # knee bent: the ankle moves by (1 cm, 0) to first order
+            bent += 1
+            dq = np.zeros(len(X))
+            dq[list(SWING)] = 0.01 * col
+            moved = np.array(ankle(X + dq)).ravel() - np.array(ankle(X)).ravel()
+            assert moved[0] == pytest.approx(0.01 * (1 - DAMPING ** 2 / np.linalg.svd(J)[1][-1] ** 2), rel=0.2)
+            assert abs(moved[1]) < 0.3 * moved[0]
+    assert bent > 0
+
+
+def test_placement_lands_the_pushed_step_further(plan):
+    """After a forward push in step 2, the foot that ends step 2 lands further ahead with
+    swing-foot placement than without (measured in MuJoCo: the new stance ankle's x)."""
+    from biped.replay.walk import Controller, advance, start
+    from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
+    dist = Disturbance(pushes=(Push(15.0, 0.3),), push_step=2, steps_after=1)
+    landed = {}
+    for gain in (0.0, 0.3):
+        ctrl = Controller(placement=gain)
+        run = start(plan, ctrl, make_sim(plan, ctrl, dist))
+        advance(run, 2, hooks=(PushHook(dist, plan.duration),))
+        assert len(run.walk.touchdowns) == 2
+        landed[gain] = run.walk.footprint
+    assert landed[0.3] - landed[0.0] > 0.02, landed
+
+
+def test_foot_placement_bad_input_exits_2(small_gait, tmp_path, capsys):
+    for cmd in ("replay", "robustness"):
+        assert main([cmd, str(small_gait), "--foot-placement", "-0.1", "--out", str(tmp_path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "--foot-placement" in err and len(err.splitlines()) == 1

@@ -37,6 +37,20 @@ def optional_positive(name: str):
 optional_bound = optional_positive("--torque-bound")
 
 
+def nonnegative_float(name: str):
+    """Parse a finite number ≥ 0 for option ``name``."""
+    def parse(text: str) -> float:
+        return 0.0 if text.strip() in ("0", "0.0") else positive_float(name, "0")(text)
+    return parse
+
+
+def add_placement_option(s: argparse.ArgumentParser) -> None:
+    """``--foot-placement K``: the swing-foot placement gain of the replay's law."""
+    s.add_argument("--foot-placement", type=nonnegative_float("--foot-placement"), default=0.0, metavar="K",
+                   help="swing-foot placement gain [s]: the swing foot's reference moved forward by "
+                        "K × the hip's speed error (biped/replay/placement.py; default 0: off)")
+
+
 def interval_count(text: str) -> int:
     """Mesh intervals per step (argparse names the option in its message)."""
     try:

@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import add_disturbance_options, positive_float, step_count, worker_count
+from biped.cli.args import add_disturbance_options, add_placement_option, positive_float, step_count, worker_count
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
@@ -108,7 +108,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     out = check_out_dir(Path(args.out))
     law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
-    ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound)
+    ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound,
+                      placement=args.foot_placement)
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
@@ -149,6 +150,7 @@ def add_replay(sub) -> None:
                    help="what indexes the reference: the hip's progress (default) or the time")
     s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
                    help="|torque| clip of every motor [N·m] (default 200)")
+    add_placement_option(s)
     add_disturbance_options(s)
     s.add_argument("--out", default="results", metavar="DIR", help="output folder")
     s.add_argument("--name", help="report file stem (default RESULT_replay)")
@@ -218,10 +220,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     name = file_stem(args.name or f"{csv_path.stem}_{args.control}_robustness")
     out = check_out_dir(Path(args.out))
-    case = Case(str(csv_path), str(json_path), Controller(control=args.control))
+    case = Case(str(csv_path), str(json_path), Controller(control=args.control, placement=args.foot_placement))
     with executor(args.workers, args.dask) as pmap, \
-            tqdm(total=len(specs(args.quick)), desc="bisections", unit="bisection") as bar:
-        rep = robustness(case, pmap, args.quick, bar.update)
+            tqdm(total=len(specs(args.quick, args.pushes_only)), desc="bisections", unit="bisection") as bar:
+        rep = robustness(case, pmap, args.quick, bar.update, args.pushes_only)
     rep["command"] = " ".join(getattr(args, "command_line", []) or [])
     write_json(rep, out / f"{name}.json")
     png = figure(rep, out / f"{name}.png")
@@ -240,7 +242,10 @@ def add_robustness(sub) -> None:
     # library file carried by biped.robustness.perturb.Case into every trial's Controller
     s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
                    help="feedback law of the replays (default pd)")
+    add_placement_option(s)
     s.add_argument("--quick", action="store_true", help="fewer instants, coarser bisections (tests)")
+    s.add_argument("--pushes-only", action="store_true",
+                   help="the push envelope and its noise only (no multipliers, terrain or model-error figures)")
     s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
     s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
     s.add_argument("--out", default="results/robustness", metavar="DIR", help="output folder")

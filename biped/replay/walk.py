@@ -37,6 +37,7 @@ from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
+from biped.replay.placement import FootPlacement
 from gaits.ground import LEVEL, Ground
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
@@ -68,6 +69,7 @@ class Controller:
     impact_window : velocity feedback off after a touchdown for this long, then ramped in
         over as long again [s]
     torque_bound : |Γ| clip of every motor [N·m]
+    placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
     """
 
     control: str = "pd"
@@ -76,6 +78,7 @@ class Controller:
     index: str = "phase"
     impact_window: float = IMPACT_WINDOW
     torque_bound: float = 200.0
+    placement: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -221,14 +224,18 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
 
 
 def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Controller,
-                  law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray) -> float:
-    """Set the motors for the plan-frame state (X, Ẋ); returns the phase s."""
+                  law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray,
+                  placement: FootPlacement | None = None) -> float:
+    """Set the motors for the plan-frame state (X, Ẋ) (the swing foot's reference moved by
+    ``placement`` if given); returns the phase s."""
     if ctrl.index == "phase":
         s = (X[XH] - plan.hip_x0) / plan.run
     else:
         s = (sim.data.time - walk.t_step) / plan.duration
     at = plan.at(s)
     ref = reference(at, phase_rate(at, dX, ctrl.velocity), s)
+    if placement is not None:
+        ref = placement(plan, ref, at, dX, s, plan.contacts_at(s))
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
@@ -292,6 +299,7 @@ class Run:
     low: float  # the fall height [m]
     k: int = 0  # MuJoCo steps taken
     contacts: dict[str, float] = field(default_factory=dict)  # the ground's normal forces [N]
+    placement: FootPlacement | None = None  # the swing foot's shift (Controller.placement)
 
 
 def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = None, steps: int = 10) -> Run:
@@ -304,8 +312,9 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].max())
+    placement = FootPlacement(terms.model, ctrl.placement) if ctrl.placement else None
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU),
-               probe, weight, low, 0, sim.floor_contacts())
+               probe, weight, low, 0, sim.floor_contacts(), placement)
 
 
 def _failure(run: Run) -> str | None:
@@ -336,7 +345,7 @@ def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = Non
         plan = run.plan  # a hook may switch it at a touchdown (biped.replay.library)
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
         run.probe.update(sim, dX, run.contacts)
-        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX)
+        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX, run.placement)
         for hook in hooks:
             hook.before(run)
         mujoco.mj_step(sim.model, sim.data)

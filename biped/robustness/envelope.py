@@ -73,11 +73,12 @@ class Bisection:
         return d.mass_scale if self.kind.startswith("mass") else d.mu
 
 
-def specs(quick: bool) -> list[Bisection]:
-    """Every bisection of an envelope, pushes first (the longest jobs)."""
+def specs(quick: bool, pushes_only: bool = False) -> list[Bisection]:
+    """Every bisection of an envelope, pushes first (the longest jobs); ``pushes_only``: the
+    pushes alone."""
     out = [Bisection("push", f, sgn, quick) for f in (QUICK_FRACTIONS if quick else FRACTIONS)
            for sgn in (1, -1)]
-    return out + [Bisection(k, quick=quick) for k in SEARCH if k != "push"]
+    return out + ([] if pushes_only else [Bisection(k, quick=quick) for k in SEARCH if k != "push"])
 
 
 @functools.lru_cache(maxsize=8)
@@ -158,8 +159,12 @@ def summarize(results: list[dict]) -> dict:
     for r in results:
         if r["kind"] == "push":
             push["forward" if r["direction"] > 0 else "backward"][repr(float(r["fraction"]))] = r["limit"]
-    return {"push": push, "step_down": by["step_down"]["limit"], "step_up": by["step_up"]["limit"],
-            "mass_scale": [by["mass_low"]["limit"], by["mass_high"]["limit"]], "mu_min": by["mu"]["limit"]}
+    def limit(kind: str) -> float | None:  # None: not measured (--pushes-only)
+        return by[kind]["limit"] if kind in by else None
+
+    mass = [limit("mass_low"), limit("mass_high")]
+    return {"push": push, "step_down": limit("step_down"), "step_up": limit("step_up"),
+            "mass_scale": None if None in mass else mass, "mu_min": limit("mu")}
 
 
 #: the noise probe: the weakest instant's bisections repeated with the push this much later [s]

@@ -264,6 +264,8 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance) -> s
     argv = ["biped", "replay", str(result), "--control", ctrl.control, "--steps", str(dist.steps())]
     if ctrl.torque_bound != Controller.torque_bound:
         argv += ["--torque-bound", repr(ctrl.torque_bound)]
+    if ctrl.placement:
+        argv += ["--foot-placement", repr(ctrl.placement)]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())

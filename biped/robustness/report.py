@@ -10,6 +10,7 @@ from typing import Callable
 
 import numpy as np
 
+from biped.replay import placement
 from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
                                       specs, summarize)
 from biped.robustness.floquet import CONVERGE_STEPS, floquet
@@ -24,7 +25,16 @@ def controller_fields(case: Case) -> dict:
     """The law as ``--control`` names it, its gains and the replay's other settings."""
     c = case.ctrl
     return {"control": c.control, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
-            "impact_window": c.impact_window, "torque_bound": c.torque_bound}
+            "impact_window": c.impact_window, "torque_bound": c.torque_bound,
+            "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
+                               "damping": placement.DAMPING} if c.placement else None}
+
+
+def law_label(controller: dict) -> str:
+    """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
+    swing-foot placement ``pd+placement0.3`` (its gain [s])."""
+    fp = controller.get("foot_placement")
+    return controller["control"] + (f"+placement{fp['gain']:g}" if fp else "")
 
 
 def definitions(case: Case, quick: bool) -> dict:
@@ -38,22 +48,26 @@ def definitions(case: Case, quick: bool) -> dict:
 
 
 def robustness(case: Case, pmap, quick: bool = False,
-               tick: Callable[[], None] | None = None) -> dict:
+               tick: Callable[[], None] | None = None, pushes_only: bool = False) -> dict:
     """The whole report: the baseline replay, the Floquet multipliers and every bisection
     (JSON-ready).  ``pmap`` runs the jobs (``biped.batch.executor.executor``); ``tick()`` once per
-    finished bisection."""
+    finished bisection.  ``pushes_only``: the push envelope and its noise alone (the
+    multipliers, terrain and model-error figures are null)."""
     t0 = time.perf_counter()
     plan = case.plan()
     rep = {"result": case.result, "knee": plan.knee, "gait": plan.gait, "speed": plan.speed,
            "step": plan.step, "quick": quick, "controller": controller_fields(case),
            "definitions": definitions(case, quick), "baseline": baseline(case, quick)}
+    rep["pushes_only"] = pushes_only
     try:
+        if pushes_only:
+            raise RuntimeError("not measured (--pushes-only)")
         rep["floquet"] = floquet(case, pmap, check=not quick, steps=QUICK_CONVERGE_STEPS if quick else CONVERGE_STEPS)
     except RuntimeError as exc:
         rep["floquet"] = {"multipliers": None, "max_modulus": None, "error": str(exc)}
     t1 = time.perf_counter()
     if rep["baseline"]["survived"]:
-        bisections = pmap(bisection_job, [(case, s) for s in specs(quick)], tick)
+        bisections = pmap(bisection_job, [(case, s) for s in specs(quick, pushes_only)], tick)
         rep.update(summarize(bisections))
         if not quick:  # the noise of the envelope: the weakest instant, 1 ms later
             rep["noise"] = noise(bisections, pmap(bisection_job, [(case, s) for s in noise_specs(case, bisections)]))
@@ -81,7 +95,7 @@ def smallest_push(rep: dict) -> float | None:
 def summary_lines(rep: dict) -> list[str]:
     """A short summary for the terminal."""
     c = rep["controller"]
-    lines = [f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s under {c['control']}: "
+    lines = [f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s under {law_label(c)}: "
              f"baseline {'survives' if rep['baseline']['survived'] else 'FAILS'} "
              f"{rep['definitions']['survival_steps']} steps"]
     fq = rep["floquet"]
@@ -94,9 +108,10 @@ def summary_lines(rep: dict) -> list[str]:
     if rep.get("push"):
         for side in ("forward", "backward"):
             lines.append(f"  push {side} [N·s]: " + "  ".join(f"{k}: {v:g}" for k, v in rep["push"][side].items()))
-        lo, hi = rep["mass_scale"]
-        lines.append(f"  step down {100 * rep['step_down']:.2f} cm, up {100 * rep['step_up']:.2f} cm; "
-                     f"trunk mass × [{lo:.3g}, {hi:.3g}]; lowest μ {rep['mu_min']:.3g}")
+        if rep["mass_scale"] is not None:
+            lo, hi = rep["mass_scale"]
+            lines.append(f"  step down {100 * rep['step_down']:.2f} cm, up {100 * rep['step_up']:.2f} cm; "
+                         f"trunk mass × [{lo:.3g}, {hi:.3g}]; lowest μ {rep['mu_min']:.3g}")
     if rep.get("noise"):
         n = rep["noise"]
         lines.append(f"  noise: the weakest instant ({n['fraction']:g}) pushed 1 ms later moves its figures "
@@ -118,10 +133,11 @@ def figure(rep: dict, path: Path) -> Path:
         ax.bar(x, [rep["push"]["forward"][k] for k in keys], color="tab:blue", label="forward")
         ax.bar(x, [-rep["push"]["backward"][k] for k in keys], color="tab:orange", label="backward")
         ax.set_xticks(x, [f"{100 * float(k):g} %" for k in keys])
-        lo, hi = rep["mass_scale"]
-        ax.text(0.02, 0.02, f"step down {100 * rep['step_down']:.1f} cm, up {100 * rep['step_up']:.1f} cm\n"
-                f"trunk mass × {lo:.2f}–{hi:.2f}, μ ≥ {rep['mu_min']:.2f}",
-                transform=ax.transAxes, fontsize=8, va="bottom")
+        if rep["mass_scale"] is not None:
+            lo, hi = rep["mass_scale"]
+            ax.text(0.02, 0.02, f"step down {100 * rep['step_down']:.1f} cm, up {100 * rep['step_up']:.1f} cm\n"
+                    f"trunk mass × {lo:.2f}–{hi:.2f}, μ ≥ {rep['mu_min']:.2f}",
+                    transform=ax.transAxes, fontsize=8, va="bottom")
         ax.legend(loc="upper right", fontsize=8)
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel(f"push start in step {rep['definitions']['push_step']} [% of the step time]")
@@ -153,7 +169,7 @@ def summary_row(rep: dict) -> dict:
     summary = Path(rep["result"]).with_suffix(".json")
     cost = json.loads(summary.read_text()).get("cost") if summary.exists() else None
     row = {"knee": rep["knee"], "gait": rep["gait"], "speed": rep["speed"],
-           "control": rep["controller"]["control"], "cost": cost,
+           "control": law_label(rep["controller"]), "cost": cost,
            "max_modulus": rep["floquet"].get("max_modulus"), "push_smallest": smallest_push(rep),
            "step_down": rep["step_down"], "step_up": rep["step_up"], "mu_min": rep["mu_min"],
            "mass_low": (rep["mass_scale"] or [None, None])[0], "mass_high": (rep["mass_scale"] or [None, None])[1],
@@ -184,7 +200,7 @@ def write_summary(folder: Path | str) -> Path:
 
 def commands_markdown(rep: dict) -> str:
     """Every figure of a report with the replay commands that decided it (a markdown table)."""
-    lines = [f"`{rep['result']}`, {rep['controller']['control']}:", "",
+    lines = [f"`{rep['result']}`, {law_label(rep['controller'])}:", "",
              "| figure | value | last survived | first failed |", "|---|---|---|---|"]
     for b in rep["bisections"]:
         failed = b["first_failed"]

@@ -1,0 +1,97 @@
+"""Swing-foot placement: a step-to-step lever that acts within the step.
+
+The plan fixes where the swing foot lands.  After a push the hip moves faster (or slower)
+than the plan at the same phase, and a foot that lands where the plan says can only be
+tracked back by the stance ankle's little torque.  Here the swing foot's reference is moved
+along the ground by the capture-point rule of the linear inverted pendulum,
+
+    Δx(s) = w(s) · clip(k · (ẋH − ẋH_plan(s)), 0, Δx_max),
+
+with ẋH the measured hip speed [m/s], ẋH_plan(s) the plan's at the same phase s, k the gain
+``Controller.placement`` [s] (the pendulum's time constant √(zH/g) ≈ 0.31 s for the default
+robot), Δx_max = :data:`MAX_SHIFT`·d, and the ramp w(s) = clip((s − s_on)/(s_full − s_on), 0, 1)
+(:data:`RAMP`) so that nothing changes early in the swing and the foot is fully shifted
+before it lands.  The shift is applied only while the plan's swing foot (the plan frame's
+right foot) is in the air, and only forward: a step is lengthened when the hip runs fast,
+never shortened.  Shortened steps (the rule's other half) made backward pushes worse than
+plain PD (CK ss, pushed −40 N·s at 25 %: the pushed step stalled where PD walked on): a foot
+pulled back fails the touchdown test's "half a step ahead" and the step never ends.
+
+The swing leg's segment angles (q3 thigh, q4 shank) are changed so that its ankle moves by
+(Δx, 0), to first order:
+
+    (Δq3, Δq4) = (JᵀJ + λ²·I)⁻¹·Jᵀ · (Δx, 0),   J = ∂(x, z)_ankle_R / ∂(q3, q4)  at X_plan(s),
+
+the damped least-squares inverse (λ = :data:`DAMPING` [m]): the swing knee is straight over
+much of the swing and at the landing, where J is singular (both columns perpendicular to
+the leg) and the ankle cannot move along the leg; there the shift becomes a rotation of the
+whole leg about the hip, and a foot moved forward also rises a little (Δz ≈ Δx·tan of the
+leg's angle to the vertical).  J comes from the model's kinematics (CasADi), tabulated once
+per plan at its rows and interpolated like the plan.  The swing foot's own angle q5 is left to the plan (it lands at
+the plan's attitude); the knee and hip joints take up the change.  The reference velocities
+are not changed: the damping resists the shift's own rate, which keeps it smooth.
+"""
+from __future__ import annotations
+
+import bisect
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from biped.replay.control import NQ, XH, Reference
+from models import COORDINATES, BipedModel
+
+SWING = (COORDINATES.index("q3"), COORDINATES.index("q4"))  # plan frame: the right leg swings
+MAX_SHIFT = 0.5  # |Δx| ≤ this × the step length [1]
+RAMP = (0.2, 0.6)  # (s_on, s_full): the shift's ramp in the phase [1]
+DAMPING = 0.05  # λ of the damped least-squares inverse [m]
+
+
+def ankle_columns(model: BipedModel, X_rows: np.ndarray) -> np.ndarray:
+    """(n, 2): at each plan row, (Δq3, Δq4) that moves the right ankle by (1 m, 0) to first
+    order, (JᵀJ + λ²I)⁻¹·Jᵀ·e_x with J = ∂ankle_R/∂(q3, q4) [rad/m]."""
+    X = ca.SX.sym("X", NQ)
+    ankle = model.point("ankle_R")(X)
+    jac = ca.Function("J", [X], [ca.jacobian(ankle, X)[:, list(SWING)]])
+    out = []
+    for row in X_rows:
+        J = np.array(jac(row))
+        out.append(np.linalg.solve(J.T @ J + DAMPING ** 2 * np.eye(2), J.T @ [1.0, 0.0]))
+    return np.array(out)
+
+
+class FootPlacement:
+    """The shift of the swing foot's reference (the module's docstring) for gain ``gain`` [s]."""
+
+    def __init__(self, model: BipedModel, gain: float) -> None:
+        self.model, self.gain = model, gain
+        self._tables: dict[int, tuple[list[float], np.ndarray]] = {}
+        self.shift = 0.0  # the last Δx applied [m]
+
+    def _table(self, plan) -> tuple[list[float], np.ndarray]:
+        key = id(plan)  # a library hook may switch plans; each is tabulated once
+        if key not in self._tables:
+            self._tables[key] = (plan.s.tolist(), ankle_columns(self.model, plan.columns["X"]))
+        return self._tables[key]
+
+    def __call__(self, plan, ref: Reference, at: dict[str, np.ndarray], dX: np.ndarray,
+                 s: float, contacts: dict[str, str]) -> Reference:
+        """``ref`` with the swing leg's angles shifted so that its ankle moves by Δx(s)."""
+        s_on, s_full = RAMP
+        w = min(max((s - s_on) / (s_full - s_on), 0.0), 1.0)
+        if w == 0.0 or contacts.get("R", "none") != "none":
+            self.shift = 0.0
+            return ref
+        limit = MAX_SHIFT * plan.step
+        dx = w * min(max(self.gain * (dX[XH] - at["dX"][XH]), 0.0), limit)
+        phases, columns = self._table(plan)
+        sc = min(max(s, 0.0), 1.0)
+        i = min(max(bisect.bisect_left(phases, sc) - 1, 0), len(phases) - 2)
+        f = (sc - phases[i]) / (phases[i + 1] - phases[i])
+        dq = dx * ((1 - f) * columns[i] + f * columns[i + 1])
+        X = ref.X.copy()
+        X[SWING[0]] += dq[0]
+        X[SWING[1]] += dq[1]
+        self.shift = dx
+        return replace(ref, X=X)
