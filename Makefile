@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -74,11 +74,13 @@ replay: $(STAMP)
 # defaults, under every law of ROBUST_LAWS; then summary.csv.  A subset, e.g.
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
 # A law is a --control name, or `placement`: PD with swing-foot placement of gain
-# ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py).  ROBUST_GAITS
-# selects the gaits, ROBUST_WORKERS the processes, ROBUST_OPTS more options (e.g.
-# --pushes-only: the push envelope alone).
+# ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py).  ROBUST_GAITS and
+# ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
+# options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
+#   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
 ROBUST_SPEEDS ?= 0.5 0.75 1.0
 ROBUST_GAITS ?= ss heel-toe
+ROBUST_KNEES ?= CK RK
 ROBUST_LAWS ?= pd placement
 ROBUST_PLACEMENT ?= 0.3
 ROBUST_WORKERS ?= 2
@@ -86,7 +88,7 @@ ROBUST_OPTS ?=
 ROBUST_OUT ?= results/robustness
 robustness: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/gaits
-	for v in $(ROBUST_SPEEDS); do for gait in $(ROBUST_GAITS); do for knee in CK RK; do \
+	for v in $(ROBUST_SPEEDS); do for gait in $(ROBUST_GAITS); do for knee in $(ROBUST_KNEES); do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$${gait}_v$$v; \
 	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --speed $$v --out $(ROBUST_OUT)/gaits \
 	    --name $$stem > $(ROBUST_OUT)/gaits/$$stem.txt || exit $$?; \
@@ -96,6 +98,9 @@ robustness: $(STAMP)
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
 	  done; done; done; done
+	$(MAKE) robustness-summary ROBUST_OUT=$(ROBUST_OUT)
+
+robustness-summary: $(STAMP)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
 
 test: $(STAMP)

@@ -40,7 +40,7 @@ walk, sim, _ = simulate(plan, steps, ctrl)
 wall, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
 print(json.dumps({"wall": wall, "cpu": r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime,
                   "steps": len(walk.touchdowns), "mj_steps": walk.control_steps,
-                  "touchdowns": sum(walk.touchdowns)}))
+                  "touchdowns": sum(walk.touchdowns), "module": __import__("biped").__file__}))
 """
 
 
@@ -76,7 +76,7 @@ def main() -> None:
                 load = os.getloadavg()[0]
                 r = one(tree, a)
                 runs[name].append(r)
-                print(f"{name} run {i + 1}: CPU {r['cpu']:.2f} s, wall {r['wall']:.2f} s, {r['steps']} steps, "
+                print(f"{name} run {i + 1} ({r['module']}): CPU {r['cpu']:.2f} s, wall {r['wall']:.2f} s, {r['steps']} steps, "
                       f"{r['mj_steps']} MuJoCo steps, Σ touchdowns {r['touchdowns']:.6f} s "
                       f"(load average before: {load:.1f})", flush=True)
     med = {k: statistics.median(r["cpu"] for r in v) for k, v in runs.items()}

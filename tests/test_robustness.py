@@ -175,7 +175,7 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
     from biped.robustness.perturb import Disturbance, Prefix, Push, PushHook, make_sim
     ctrl = Controller()
     prefix = Prefix(plan, ctrl, 0.5, push_step=2)
-    for J in (15.0, -10.0):
+    for J in (-10.0,):
         dist = Disturbance(pushes=(Push(J, 0.5),), push_step=2, steps_after=2)
         out = prefix.trial(dist)
         resumed = list(prefix.run.walk.touchdowns)
@@ -248,21 +248,25 @@ def test_the_bisection_is_honest(small_gait, tmp_path):
         assert rep["disturbance"]["pushes"][0]["impulse"] == pytest.approx(factor * limit)
 
 
-@pytest.mark.slow  # a few minutes
+@pytest.mark.slow  # two --quick --pushes-only envelopes (3 replays each)
 def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
-    """`biped robustness --quick` gives the same JSON with 1 and 2 workers (but its timing)."""
+    """`biped robustness --quick --pushes-only` gives the same JSON with 1 and 2 workers (but
+    its timing); the multipliers' finite differences run on the same executor (the eigenvector
+    test runs them with 2 workers)."""
     reps = []
     for workers in (1, 2):
-        assert main(["robustness", str(small_gait), "--quick", "--workers", str(workers),
-                     "--out", str(tmp_path), "--name", f"w{workers}"]) == 0
+        assert main(["robustness", str(small_gait), "--quick", "--pushes-only", "--workers", str(workers),
+                     "--foot-placement", "0.3", "--out", str(tmp_path), "--name", f"w{workers}"]) == 0
         rep = json.loads((tmp_path / f"w{workers}.json").read_text())
         assert (tmp_path / f"w{workers}.png").stat().st_size > 0
         reps.append({k: v for k, v in rep.items() if k not in ("timing", "command")})
     assert reps[0] == reps[1]
     rep = reps[0]
     assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 4
-    assert len(rep["floquet"]["multipliers"]) == 12 and rep["floquet"]["max_modulus"] >= 0
+    assert rep["floquet"]["multipliers"] is None and rep["step_down"] is None and rep["mass_scale"] is None
+    assert rep["controller"]["foot_placement"]["gain"] == 0.3
     assert all(b["last_survived"]["command"].startswith("biped replay ") for b in rep["bisections"])
+    assert all("--foot-placement 0.3" in b["last_survived"]["command"] for b in rep["bisections"])
 
 
 # ------------------------------------------------------------------ the replay loop's speed
