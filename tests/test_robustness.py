@@ -248,15 +248,17 @@ def test_the_bisection_is_honest(small_gait, tmp_path):
         assert rep["disturbance"]["pushes"][0]["impulse"] == pytest.approx(factor * limit)
 
 
-@pytest.mark.slow  # two --quick --pushes-only envelopes (3 replays each)
+@pytest.mark.slow  # two --quick --pushes-only envelopes under PD
 def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
     """`biped robustness --quick --pushes-only` gives the same JSON with 1 and 2 workers (but
     its timing); the multipliers' finite differences run on the same executor (the eigenvector
-    test runs them with 2 workers)."""
+    test runs them with 2 workers).  PD: with --foot-placement the small gait survives pushes
+    up to the bisection's cap, and the test took 8 min under load (the recorded command with
+    the lever is test_recorded_command_reads_back_as_the_same_disturbance's)."""
     reps = []
     for workers in (1, 2):
         assert main(["robustness", str(small_gait), "--quick", "--pushes-only", "--workers", str(workers),
-                     "--foot-placement", "0.3", "--out", str(tmp_path), "--name", f"w{workers}"]) == 0
+                     "--out", str(tmp_path), "--name", f"w{workers}"]) == 0
         rep = json.loads((tmp_path / f"w{workers}.json").read_text())
         assert (tmp_path / f"w{workers}.png").stat().st_size > 0
         reps.append({k: v for k, v in rep.items() if k not in ("timing", "command")})
@@ -264,9 +266,8 @@ def test_same_figures_with_one_and_two_workers(small_gait, tmp_path):
     rep = reps[0]
     assert set(rep["push"]["forward"]) == {"0.5"} and rep["definitions"]["survival_steps"] == 4
     assert rep["floquet"]["multipliers"] is None and rep["step_down"] is None and rep["mass_scale"] is None
-    assert rep["controller"]["foot_placement"]["gain"] == 0.3
+    assert rep["controller"]["foot_placement"] is None
     assert all(b["last_survived"]["command"].startswith("biped replay ") for b in rep["bisections"])
-    assert all("--foot-placement 0.3" in b["last_survived"]["command"] for b in rep["bisections"])
 
 
 # ------------------------------------------------------------------ the replay loop's speed
