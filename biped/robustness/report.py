@@ -149,12 +149,14 @@ def figure(rep: dict, path: Path) -> Path:
         lam = np.array(lam)
         circle.plot(lam[:, 0], lam[:, 1], "o", color="tab:red")
         circle.set_title(f"Floquet multipliers, max |λ| = {rep['floquet']['max_modulus']:.3f}", fontsize=9)
+    else:
+        circle.set_title(f"Floquet multipliers: {rep['floquet'].get('error')}", fontsize=9)
     circle.set_aspect("equal")
     circle.set_xlim(-1.15, 1.15)
     circle.set_ylim(-1.15, 1.15)
     circle.set_xlabel("Re λ")
     circle.set_ylabel("Im λ")
-    fig.suptitle(f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s, {rep['controller']['control']}", fontsize=10)
+    fig.suptitle(f"{rep['knee']} {rep['gait']} at {rep['speed']:g} m/s, {law_label(rep['controller'])}", fontsize=10)
     return save_figure(fig, path)
 
 
