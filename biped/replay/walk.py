@@ -37,6 +37,7 @@ from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
+from biped.replay.placement import FootPlacement
 from gaits.ground import LEVEL, Ground
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
@@ -52,6 +53,7 @@ TOUCHDOWN_MIN_TIME = 0.3  # ... nor sooner than this many planned step times [1]
 FALL_HEIGHT = 0.6  # fell when the hip drops below this fraction of the plan's highest hip [1]
 STALL_FACTOR = 3.0  # a step taking this many planned step times has stalled [1]
 RECORD_EVERY = 0.01  # the ``record`` callback's period [s]
+XH = COORDINATES.index("xH")
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,7 @@ class Controller:
     impact_window : velocity feedback off after a touchdown for this long, then ramped in
         over as long again [s]
     torque_bound : |Γ| clip of every motor [N·m]
+    placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
     """
 
     control: str = "pd"
@@ -75,6 +78,7 @@ class Controller:
     index: str = "phase"
     impact_window: float = IMPACT_WINDOW
     torque_bound: float = 200.0
+    placement: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -120,7 +124,7 @@ class Plan:
         return cls(tr.knee, tr.gait.name, tr.params or RobotParams.default(), float(tr.step),
                    float(tr.speed), (closing.mode, closing.other_mode), s, cols, contacts, tr.gait.ground)
 
-    @property
+    @cached_property
     def run(self) -> float:
         """The hip's planned horizontal progress per step [m]: d, or d·cos α on a slope."""
         return float(self.ground.footprint(1, self.step)[0])
@@ -129,7 +133,7 @@ class Plan:
         """The ground of a replay of ``steps`` steps: the plan's, a riser ahead of each."""
         return self.ground.terrain(self.params, self.step, count=steps + 2)
 
-    @property
+    @cached_property
     def hip_x0(self) -> float:
         """xH at the step's start, from the stance ankle [m]."""
         return float(self.columns["X"][0, COORDINATES.index("xH")])
@@ -211,30 +215,37 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
     ``TOUCHDOWN_FORCE``, late enough in the step (phase and time) and a step ahead of the
     stance foot, so that a skimming swing foot or a shuffle is never counted as a step."""
     swing = other_side(walk.stance)
+    if not (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE):  # the cheap tests first
+        return False
+    if not (sim.data.time - walk.t_step) / plan.duration > TOUCHDOWN_MIN_TIME:
+        return False
     ahead = (sim.site(f"ankle_{swing}")[0] - sim.site(f"ankle_{walk.stance}")[0]) / plan.step
-    late = (sim.data.time - walk.t_step) / plan.duration
-    return (force > TOUCHDOWN_FORCE and s > TOUCHDOWN_MIN_PHASE and ahead > TOUCHDOWN_MIN_STEP
-            and late > TOUCHDOWN_MIN_TIME)
+    return ahead > TOUCHDOWN_MIN_STEP
 
 
 def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Controller,
-                  law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray) -> float:
-    """Set the motors for the plan-frame state (X, Ẋ); returns the phase s."""
+                  law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray,
+                  placement: FootPlacement | None = None) -> float:
+    """Set the motors for the plan-frame state (X, Ẋ) (the swing foot's reference moved by
+    ``placement`` if given); returns the phase s."""
     if ctrl.index == "phase":
-        s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.run
+        s = (X[XH] - plan.hip_x0) / plan.run
     else:
         s = (sim.data.time - walk.t_step) / plan.duration
     at = plan.at(s)
     ref = reference(at, phase_rate(at, dX, ctrl.velocity), s)
+    if placement is not None:
+        ref = placement(plan, ref, at, dX, s, plan.contacts_at(s))
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
-    G = np.clip(demand, -ctrl.torque_bound, ctrl.torque_bound)
+    G = np.maximum(np.minimum(demand, ctrl.torque_bound), -ctrl.torque_bound)  # np.clip, cheaper
     over = np.abs(demand) >= ctrl.torque_bound * (1 - 1e-9)  # at the bound (QP) or over it
-    walk.clipped += over
-    walk.clipped_steps += bool(over.any())
+    if over.any():
+        walk.clipped += over
+        walk.clipped_steps += 1
     walk.control_steps += 1
-    error = np.abs(terms.T @ (ref.X - X))
+    error = np.abs(terms.T.dot(ref.X - X))
     walk.worst_error = np.maximum(walk.worst_error, error)
     walk.current_error = max(walk.current_error, float(error.max()))
     walk.peak_torque = np.maximum(walk.peak_torque, np.abs(G))
@@ -288,6 +299,7 @@ class Run:
     low: float  # the fall height [m]
     k: int = 0  # MuJoCo steps taken
     contacts: dict[str, float] = field(default_factory=dict)  # the ground's normal forces [N]
+    placement: FootPlacement | None = None  # the swing foot's shift (Controller.placement)
 
 
 def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = None, steps: int = 10) -> Run:
@@ -300,15 +312,16 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].max())
+    placement = FootPlacement(terms.model, ctrl.placement) if ctrl.placement else None
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU),
-               probe, weight, low, 0, sim.floor_contacts())
+               probe, weight, low, 0, sim.floor_contacts(), placement)
 
 
 def _failure(run: Run) -> str | None:
     """Why the replay stops after a MuJoCo step (fell or stalled), or None."""
     walk, sim = run.walk, run.sim
     # the hip above the stance sole's height when it landed (the plan's footprint is at z = 0)
-    reason = _fall(run.contacts, sim.data.qpos[sim.model.joint("hip_z").qposadr[0]] - walk.footprint_z, run.low)
+    reason = _fall(run.contacts, sim.data.qpos[sim.hip_z_address] - walk.footprint_z, run.low)
     t = float(sim.data.time)
     if reason is None and t - walk.t_step > STALL_FACTOR * run.plan.duration:
         reason = f"step {len(walk.touchdowns) + 1} not finished after {t - walk.t_step:.2f} s"
@@ -332,7 +345,7 @@ def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = Non
         plan = run.plan  # a hook may switch it at a touchdown (biped.replay.library)
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
         run.probe.update(sim, dX, run.contacts)
-        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX)
+        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX, run.placement)
         for hook in hooks:
             hook.before(run)
         mujoco.mj_step(sim.model, sim.data)
