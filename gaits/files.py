@@ -33,7 +33,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from gaits.definitions import GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec, with_constraints
+from gaits.definitions import (GAITS, Constraints, Gait, GaitError, PhaseSpec, TransitionSpec, with_constraints,
+                               with_ground)
 from gaits.ground import GroundError, ground_from_dict
 
 if sys.version_info >= (3, 11):
@@ -124,9 +125,13 @@ def load_gait(path: str | Path) -> Gait:
         raise GaitError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
-def resolve_gait(name_or_path: str, **constraints) -> Gait:
+def resolve_gait(name_or_path: str, terrain=None, **constraints) -> Gait:
     """A built-in gait by name, or a gait file (a path ending in .toml), with the
-    :class:`Constraints` fields ``constraints`` changed (:func:`with_constraints`, validated)."""
+    :class:`Constraints` fields ``constraints`` changed (:func:`with_constraints`, validated)
+    and, when ``terrain`` is given (a [terrain] table: {"slope": DEG, "stair": H}, or its
+    items), walked on that ground instead of its own (:func:`gaits.ground.ground_from_dict`)."""
+    if terrain is not None:
+        return with_ground(resolve_gait(name_or_path, **constraints), ground_from_dict(dict(terrain)))
     if name_or_path.endswith(".toml"):
         gait = load_gait(name_or_path)
     elif name_or_path in GAITS:

@@ -331,3 +331,52 @@ def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):
     assert tr.gait.ground == Ground(slope=3.0)
     checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
     assert checks["contact"] < 1e-9 and checks["clearance"] > -TOL
+
+
+# ------------------------------------------------------------------ the batches
+def test_compare_sweep_and_codesign_take_the_terrain_options(tmp_path, monkeypatch):
+    """``--slope``/``--stair`` on the batches reach every series' gait (the solver's, as the
+    workers rebuild it) and the codesign task's; no option: the gait's own ground."""
+    import biped.batch.codesign
+    import biped.batch.executor
+    import biped.figures.comparison
+    from biped.batch.executor import series_solver
+    from gaits.files import resolve_gait
+
+    seen = {}
+    monkeypatch.setattr(biped.batch.executor, "run_all", lambda series, *a, **kw: seen.setdefault("s", series) and [])
+    monkeypatch.setattr(biped.figures.comparison, "comparison_figures", lambda *a, **kw: [])
+    monkeypatch.setattr(biped.figures.comparison, "param_sweep", lambda *a, **kw: None)
+    monkeypatch.setattr(biped.batch.codesign, "run_codesign", lambda task, *a, **kw: seen.setdefault("c", task) and 1 / 0)
+    for argv, ground in ((["compare", "--speeds", "0.6", "--slope", "-5"], Ground(slope=-5.0)),
+                         (["sweep", "--param", "m3", "--values", "50", "--stair", "0.1"], Ground(stair=0.1)),
+                         (["compare", "--speeds", "0.6"], Ground())):
+        seen.clear()
+        main(argv + ["--out", str(tmp_path)])
+        assert seen["s"] and all(series_solver(s, 0.6).gait.ground == ground for s in seen["s"]), argv
+    with pytest.raises(ZeroDivisionError):
+        main(["codesign", "--speeds", "0.6", "--stair", "-0.1", "--out", str(tmp_path)])
+    assert resolve_gait(seen["c"].gait, **dict(seen["c"].constraints)).ground == Ground(stair=-0.1)
+
+
+def test_a_sweep_on_a_slope_records_it_and_its_rows_stand_on_it(tmp_path):
+    """A coarse sweep row on +5° (8 intervals: not verified, exit 3 is fine): the summary's
+    slope column and the JSON's terrain say +5°, the row's contacts are on that slope (the
+    model's points against Terrain), and it costs more than the same row on level ground."""
+    import csv
+
+    costs = {}
+    for slope in ("5", "0"):
+        out = tmp_path / slope
+        code = main(["sweep", "--param", "m3", "--values", "50", "--knee", "CK", "--slope", slope,
+                     "--intervals", "8", "--refine", "none", "--workers", "1", "--out", str(out)])
+        assert code in (exitcodes.OK, exitcodes.UNVERIFIED)
+        with open(out / "summary.csv", newline="") as fh:
+            (row,) = list(csv.DictReader(fh))
+        assert float(row["slope"]) == float(slope) and float(row["stair"]) == 0.0
+        costs[slope] = float(row["cost"])
+        data = json.loads((out / row["csv"]).with_suffix(".json").read_text())
+        assert data["gait_definition"]["terrain"] == {"slope": float(slope), "stair": 0.0}
+        tr = Trajectory.from_csv(out / row["csv"])
+        assert ground_checks(tr.model(), tr.gait, tr, tr.step)["contact"] < 1e-9
+    assert costs["5"] > 1.5 * costs["0"]  # lifting the body 4.4 cm per step costs torque

@@ -138,9 +138,11 @@ def summary_rows(task: Codesign, design_rows: dict, reference: list[dict]) -> li
     """Per criterion and speed: the design's cost and optimal fields (and which bounds are
     active), CK's cost, their ratio, and how each was solved."""
     box, out = dict(task.design.free), []
+    ground = resolve_gait(task.gait, **dict(task.constraints)).ground
     for cost in CRITERIA:
         for d, ck in zip(design_rows[cost], reference):
-            row = dict(criterion=cost, speed=d["speed"], knee=task.knee, cost=d["cost"])
+            row = dict(criterion=cost, speed=d["speed"], knee=task.knee, slope=ground.slope, stair=ground.stair,
+                       cost=d["cost"])
             for n in task.free:
                 value = float(getattr(d["params"], n))
                 row[n] = value

@@ -42,7 +42,8 @@ class Series:
     out: str
     param: str = ""  # name of the swept robot parameter, if any
     value: float | None = None
-    constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
+    #: Constraints fields changed from the gait's, and ("terrain", its items) for another ground
+    constraints: tuple[tuple[str, object], ...] = ()
     refine: str = "auto"  # mesh refinement of a row that fails its verification (gaits.refine)
     values: tuple[float, ...] = ()  # a sweep's values of param, one parametric solver (biped.batch.sweep)
     #: the command line recorded in each row's provenance (the CLI's own; empty: this process's)
@@ -82,7 +83,8 @@ def summary_row(s: Series, criterion: str, sol: GaitSolution, start: str, csv_na
     shares = cost_shares(sol) if r.cost_terms is not None else [float("nan")] * len(JOINTS)
     peaks = np.abs(trajectory(sol)["G"]).max(axis=0)
     row = dict(knee=s.knee, gait=sol.gait.name, criterion=criterion, param=s.param, value=s.value,
-               speed=sol.task.speed, step=sol.task.step, intervals=sol.task.intervals,
+               speed=sol.task.speed, step=sol.task.step, slope=sol.gait.ground.slope, stair=sol.gait.ground.stair,
+               intervals=sol.task.intervals,
                status=r.status, success=r.success,
                cost=r.cost, work=mechanical_work(sol), iterations=r.iterations,
                solve_time=r.solve_time, start=start, csv=csv_name)

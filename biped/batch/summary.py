@@ -15,7 +15,7 @@ from pathlib import Path
 from models import JOINTS
 from biped_fileio import atomic_write_text
 
-SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "intervals", "status",
+SUMMARY_COLUMNS = (["knee", "gait", "criterion", "param", "value", "speed", "step", "slope", "stair", "intervals", "status",
                     "success",
                     "cost"] + [f"share_{j}" for j in JOINTS] + [f"peak_{j}" for j in JOINTS]
                    + ["work", "iterations", "solve_time", "start", "verified", "local_error",

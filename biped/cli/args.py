@@ -171,6 +171,15 @@ def gait_on_terrain(args: argparse.Namespace, gait: Gait, params, step: float | 
     return gait if ground == gait.ground else with_ground(gait, ground)
 
 
+def terrain_constraints(args: argparse.Namespace, gait: Gait, params, step: float) -> tuple:
+    """A batch's ``constraints`` entry for ``--slope``/``--stair``: (("terrain", the [terrain]
+    table's items),) when either is given (checked as :func:`gait_on_terrain`, exit 2), else ()
+    (the gait's own ground: level, or its file's [terrain])."""
+    if getattr(args, "slope", None) is None and getattr(args, "stair", None) is None:
+        return ()
+    return (("terrain", tuple(gait_on_terrain(args, gait, params, step).ground.as_dict().items())),)
+
+
 def terrain_suffix(gait: Gait) -> str:
     """A file-stem suffix naming the gait's ground: '' level, '_slope10', '_stair0.1'."""
     g = gait.ground

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from biped.batch import codesign, compare, executor, library, summary, sweep
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
-                            positive_float, value_list, worker_count)
+from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
+                            bounded_int, positive_float, terrain_constraints, value_list, worker_count)
 from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
 from biped.cli.design import codesign_task
 from gaits.files import resolve_gait
@@ -36,9 +36,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = load_params(args.params)
     gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
+    constraints = (("clearance", args.clearance),) + terrain_constraints(args, gait, params, args.step)
     out = check_out_dir(Path(args.out))
     series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
-                                       (("clearance", args.clearance),), args.refine)
+                                       constraints, args.refine)
     rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
     figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
@@ -79,6 +80,7 @@ def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bo
     """The options that ``compare``, ``sweep`` and ``codesign`` share."""
     add_gait_option(s)
     add_clearance_option(s)
+    add_terrain_options(s)
     s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml")
     add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
@@ -108,10 +110,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     base = load_params(args.params)
     knees = args.knee or ["CK", "RK"]
     sweep.check_sweep(args.param, args.values, knees, base)  # every value, before solving anything
-    resolve_gait(args.gait)
+    constraints = (("clearance", args.clearance),) + terrain_constraints(args, resolve_gait(args.gait), base,
+                                                                         args.step)
     out = check_out_dir(Path(args.out))
     series = sweep.sweep_series(knees, args.param, args.values, args.gait, args.speed, args.step, base,
-                                args.intervals, out, (("clearance", args.clearance),), args.refine)
+                                args.intervals, out, constraints, args.refine)
     rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
     param_sweep(summary.read_summary(out / "summary.csv"), out / f"sweep_{args.param}.png", args.param)

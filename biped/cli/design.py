@@ -9,8 +9,9 @@ import argparse
 import math
 
 from biped.batch.codesign import Codesign
-from biped.cli.args import positive_float
+from biped.cli.args import positive_float, terrain_constraints
 from gaits.design import DEFAULT_BOUNDS_HELP, Design, check_field
+from gaits.files import resolve_gait
 from gaits.solve import gait_solver
 from models import BipedModel, ParameterError, RobotParams
 
@@ -121,8 +122,9 @@ def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
     if any(v <= 0 for v in args.speeds):
         raise ParameterError(f"--speeds: every speed must be > 0, got {args.speeds}")
     speeds = tuple(sorted(set(args.speeds) | {args.landscape_speed}))
+    terrain = terrain_constraints(args, resolve_gait(args.gait), params, args.step)
     return Codesign(knee=args.knee, free=free, bounds=tuple(bounds.items()), speeds=speeds, step=args.step,
                     gait=args.gait, params=params.as_dict(), intervals=args.intervals, out=out,
-                    constraints=(("clearance", args.clearance),), refine=args.refine,
+                    constraints=(("clearance", args.clearance),) + terrain, refine=args.refine,
                     landscape_speed=args.landscape_speed, grid=args.grid,
                     command=tuple(args.command_line))
