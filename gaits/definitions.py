@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from gaits.contacts import ContactError, ContactSet, Impact, classify
-from gaits.ground import LEVEL, Ground
+from gaits.ground import LEVEL, Ground, smoothstep
 from models.params import FRICTION_COEFFICIENT
 from ocp.names import function_name
 
@@ -174,8 +174,7 @@ class Constraints:
         """
         if self.clearance is None:
             raise GaitError("clearance: switched off (None), no profile")
-        x = ca.fmin(ca.fmin(swing_fraction, 1 - swing_fraction), self.clearance_ramp) / self.clearance_ramp
-        return self.clearance * x**3 * (10 - 15 * x + 6 * x**2)
+        return self.clearance * smoothstep(ca.fmin(swing_fraction, 1 - swing_fraction) / self.clearance_ramp)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,9 @@ class GroundError(ValueError):
 
 
 def smoothstep(x):
-    """S(x) = 10x³ − 15x⁴ + 6x⁵ of x clamped to [0, 1]: 0 to 1 with S′, S″ zero at both ends."""
+    """S(x) = 10x³ − 15x⁴ + 6x⁵ of x clamped to [0, 1]: 0 to 1 with S′, S″ zero at both ends.
+    The one smoothstep: the stair profile's ramp (:meth:`Ground.profile`) and the swing
+    clearance's (:meth:`gaits.definitions.Constraints.required_clearance`)."""
     x = ca.fmin(ca.fmax(x, 0), 1)
     return x**3 * (10 - 15 * x + 6 * x**2)
 
