@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness terrain
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -89,6 +89,32 @@ robustness: $(STAMP)
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
 	  done; done; done; done
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
+
+# slopes and stairs (issue 20, results/terrain, docs/terrain.md): per gait and ground one
+# `biped compare` at 0.75 m/s (CK torque, RK torque and joint torque; its rows, figures and
+# chronophotographies on the ground in results/terrain/GAIT/GROUND), a free step on the
+# TERRAIN_FREE grounds (results/terrain/free-step), then summary.csv and cost_vs_terrain.png.
+# A row that does not converge or verify stays a row (exit 1 or 3 goes on); bad input stops.
+# A subset, e.g.  make terrain TERRAIN_GAITS=ss TERRAIN_GROUNDS="slope10 stair0.1"
+TERRAIN_GAITS ?= ss heel-toe
+TERRAIN_GROUNDS ?= level slope-10 slope-5 slope5 slope10 stair-0.15 stair-0.1 stair0.1 stair0.15
+TERRAIN_FREE ?= level slope10 stair0.1
+TERRAIN_OUT ?= results/terrain
+terrain: $(STAMP)
+	for gait in $(TERRAIN_GAITS); do for g in $(TERRAIN_GROUNDS); do \
+	  opt=$$(echo $$g | sed 's/^level$$//; s/^slope/--slope /; s/^stair/--stair /'); mkdir -p $(TERRAIN_OUT)/$$gait; \
+	  $(VENV)/bin/biped compare --gait $$gait $$opt --speeds 0.75 --figure-speed 0.75 --workers 1 \
+	    --out $(TERRAIN_OUT)/$$gait/$$g > $(TERRAIN_OUT)/$$gait/$$g.txt 2>&1; \
+	  rc=$$?; [ $$rc -ne 2 ] && [ $$rc -le 3 ] || exit $$rc; \
+	done; done
+	mkdir -p $(TERRAIN_OUT)/free-step
+	for g in $(TERRAIN_FREE); do for knee in CK RK; do \
+	  opt=$$(echo $$g | sed 's/^level$$//; s/^slope/--slope /; s/^stair/--stair /'); \
+	  $(VENV)/bin/biped solve --knee $$knee --gait ss $$opt --step free --out $(TERRAIN_OUT)/free-step \
+	    --name $${knee}_ss_$$g > $(TERRAIN_OUT)/free-step/$${knee}_ss_$$g.txt 2>&1; \
+	  rc=$$?; [ $$rc -ne 2 ] && [ $$rc -le 3 ] || exit $$rc; \
+	done; done
+	$(PY) -c "from biped.batch.terrain import write_summary; print(write_summary('$(TERRAIN_OUT)'))"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

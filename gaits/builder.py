@@ -333,12 +333,16 @@ class GaitBuilder:
         return cons
 
     def _design_rules(self, spec: PhaseSpec, args: list) -> list[Constraint]:
-        """The design's geometric rules and total mass (:meth:`Design.rules`), at the
-        first phase's start node only (they hold over the whole step)."""
+        """The design's geometric rules and total mass (:meth:`Design.rules`), and a free
+        step's room on the ground's treads (:meth:`Ground.step_rules`), at the first phase's
+        start node only (they hold over the whole step)."""
         if spec is not self.gait.phases[0]:
             return []
+        rules = self.design.rules(self.model.params)
+        if self.design.step is not None:
+            rules += self.gait.ground.step_rules(self.model.params, self.step)
         return [Constraint(name, ca.Function(f"design_{k}", args, [expr]), lo, hi, where="start")
-                for k, (name, expr, lo, hi) in enumerate(self.design.rules(self.model.params))]
+                for k, (name, expr, lo, hi) in enumerate(rules)]
 
     def _takeoff(self, spec: PhaseSpec, f: ca.SX, args: list) -> list[Constraint]:
         """Fz = 0 at the end of a phase for each foot that leaves the ground continuously

@@ -37,6 +37,9 @@ MAX_SLOPE = 45.0
 #: Width w [m] over which the stair profile of a swinging foot rises to (or falls from) a
 #: tread's height before (after) its riser (:meth:`Ground.profile`).
 NOSING_RAMP = 0.02
+#: How far inside :meth:`Ground.terrain`'s refusal a free step's tread room is held [m]:
+#: Ipopt may end on its bound up to its constraint tolerance.
+TREAD_MARGIN = 1e-3
 
 
 class GroundError(ValueError):
@@ -122,11 +125,26 @@ class Ground:
         if not self.stair:
             return Terrain(slope=self.angle)
         step = float(step)
-        if not step > float(params.Lp) + 2 * NOSING_RAMP:
+        if not float(self.tread_room(params, step)) > 2 * NOSING_RAMP:
             raise GroundError(f"--stair: the step ({step:g} m) must exceed the foot ({float(params.Lp):g} m) "
                               f"by {2 * NOSING_RAMP:g} m, so that a foot fits on its tread")
         risers = tuple((float(x), float(h)) for x, h in self.risers(params, step, first, count))
         return Terrain(risers=risers, base=(first - 1) * self.stair)
+
+    @staticmethod
+    def tread_room(params, step):
+        """d − Lp [m]: what a tread of length d leaves beside a foot of length Lp; on stairs
+        it must exceed 2w (w = :data:`NOSING_RAMP`) for the foot to fit between the ramps of
+        :meth:`profile` (a number, or an expression of a free step or foot)."""
+        return step - params.Lp
+
+    def step_rules(self, params, step) -> list[tuple[str, ca.SX, float, float]]:
+        """A free step's constraints (name, expression, lb, ub) on this ground: on stairs the
+        tread room d − Lp ≥ 2w + :data:`TREAD_MARGIN`, so that the optimum's stairs can be
+        built (:meth:`terrain`); none elsewhere."""
+        if not self.stair:
+            return []
+        return [("stair_tread_room", self.tread_room(params, step), 2 * NOSING_RAMP + TREAD_MARGIN, math.inf)]
 
     def normal(self) -> tuple[float, float]:
         """n = (−sin α, cos α), the treads' outward unit normal [1]."""

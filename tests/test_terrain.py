@@ -380,3 +380,35 @@ def test_a_sweep_on_a_slope_records_it_and_its_rows_stand_on_it(tmp_path):
         tr = Trajectory.from_csv(out / row["csv"])
         assert ground_checks(tr.model(), tr.gait, tr, tr.step)["contact"] < 1e-9
     assert costs["5"] > 1.5 * costs["0"]  # lifting the body 4.4 cm per step costs torque
+
+
+# ------------------------------------------------------------------ the computed-torque replay
+@pytest.mark.parametrize("name", ["slope+10", "slope-5", "stair+0.1"])
+def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name):
+    """The replay QP's W·λ ≥ 0 rows on the plan's ground equal the verification's normal,
+    friction and CoP margins on the same Terrain (margin 0), for random states and wrenches;
+    and a force along the tread's normal has no tangential part: both friction rows are μ·|F|."""
+    require("mujoco")
+    from biped.replay.computed_torque import wrench_rows
+    from biped.replay.control import Terms
+    from conftest import random_state
+    from gaits.definitions import Constraints
+    from gaits.margins import wrench_margins
+
+    terrain = GROUNDS[name].terrain(models["CK"].params, 0.5)
+    terms, c, rng = Terms(models["CK"]), Constraints(), np.random.default_rng(5)
+    for _ in range(6):
+        X, dX = random_state(rng)
+        dyn = terms.dynamics(X, dX)
+        for side in ("L", "R"):
+            for mode in ("flat", "heel", "toe"):
+                F = rng.uniform(-300, 300, 3 if mode == "flat" else 2)
+                rows = wrench_rows(mode, c.mu, dyn, side, margin=0.0, terrain=terrain) @ F
+                m = wrench_margins(models["CK"], c, side, mode, X, F, terrain)
+                assert rows[0] == pytest.approx(m["normal"], abs=1e-9)
+                assert rows[1:3].min() == pytest.approx(m["friction"], abs=1e-9)
+                if mode == "flat":
+                    assert rows[3:].min() == pytest.approx(m["cop"], abs=1e-9)
+                push = 100.0 * np.array(terrain.normal(0.0))  # along the normal
+                rows = wrench_rows(mode, c.mu, dyn, side, terrain=terrain)[:3, :2] @ push
+                assert rows == pytest.approx([100.0, 100.0 * c.mu, 100.0 * c.mu], abs=1e-9)

@@ -1,4 +1,5 @@
-"""The replay's computed-torque law: whole-body inverse dynamics as a small QP (plan frame).
+"""The replay's computed-torque law: whole-body inverse dynamics as a small QP (plan frame,
+on the plan's ground).
 
 With the model's D, H, Q, B and the contact Jacobians Ac of the feet that the *plan* has on
 the ground at the reference phase (``Plan.contacts_at``; flat, heel or toe, each foot), the law
@@ -7,7 +8,7 @@ finds the accelerations Ẍ, the motor torques Γ and the contact wrenches λ th
     min  |S·Ẍ − a*|² + ε_X·|Ẍ − Ẍ_ref|² + ε_Γ·|Γ − Γ_ref|² + ε_F·|λ − λ_ref|²
     s.t. D·Ẍ + H + Q = B·Γ + Acᵀ·λ           (the equations of motion)
          Ac·Ẍ = −(dAc/dt)·Ẋ                  (the contacts held)
-         λ admissible                       (Fz ≥ 0, |Fx| ≤ μ·Fz, flat: the CoP inside the sole)
+         λ admissible                       (F_n ≥ 0, |F_t| ≤ μ·F_n in the tread's frame, flat: the CoP inside the sole)
          |Γ| ≤ the torque bound
 
 - **tracked coordinates** S·X: the seven absolute segment angles q0 … q6, with
@@ -44,6 +45,7 @@ from biped.replay.control import Gains, Reference, Terms
 from gaits.contacts import FORCE_SIZE, force_slices
 from models import COORDINATES
 from models.kinematics import NQ, NU, SIDES
+from models.terrain import Terrain
 
 #: absolute segment angles q0 … q6 (the tracked coordinates S·X)
 TRACKED = tuple(i for i, name in enumerate(COORDINATES) if name.startswith("q"))
@@ -58,24 +60,36 @@ W_SEARCH = 10.0  # ... its weight, against 1 for each tracked angle [1]
 
 
 def wrench_rows(mode: str, mu: float, points: dict[str, np.ndarray], side: str,
-                margin: float = COP_MARGIN) -> np.ndarray:
+                margin: float = COP_MARGIN, terrain: Terrain = Terrain()) -> np.ndarray:
     """Rows W with W·λ ≥ 0 exactly when the wrench λ of foot ``side`` in ``mode`` is
-    admissible: Fz ≥ 0, μ·Fz ∓ Fx ≥ 0 and, flat, the centre of pressure x_c at least
-    ``margin`` [m] inside the heel and the toe.
+    admissible on ``terrain`` (the plan's ground, in the plan's frame), in the frame of its
+    tread under the contact point, n its normal and t = (n_z, −n_x) its tangent:
+    F_n = n·F ≥ 0, μ·F_n ∓ t·F ≥ 0 and, flat, the centre of pressure at least ``margin``
+    [m] inside the heel and the toe.
 
-    λ = (Fx, Fz, M) at the ankle a for a flat foot; the moment about the ground point
-    (x_c, 0) vanishes where (x_c − a_x)·Fz = M − a_z·Fx (``gaits.margins.wrench_margins``),
-    so the CoP rows are M − a_z·Fx + (a_x − x_heel − margin)·Fz ≥ 0 and
-    (x_toe − margin − a_x)·Fz − (M − a_z·Fx) ≥ 0.  (Fx, Fz) at the point for heel or toe.
-    ``points``: ``ankle_S``, ``heel_S``, ``toe_S`` (x, z) [m] at the current state.
+    λ = (Fx, Fz, M) at the ankle a for a flat foot, M about it; about the ground point
+    g = (a_x, z(a_x)) the moment is M_g = M + u_x·Fz − u_z·Fx, u = a − g, and along the
+    ground's line r = g + s·t the moment M_g − s·F_n vanishes at the CoP s_c = M_g/F_n
+    (``gaits.margins.wrench_margins``), so the CoP rows are M_g − (s_heel + margin)·F_n ≥ 0
+    and (s_toe − margin)·F_n − M_g ≥ 0, s_p = t·(p − g); on level ground
+    M − a_z·Fx + (a_x − x_heel − margin)·Fz ≥ 0 and (x_toe − margin − a_x)·Fz − (M − a_z·Fx) ≥ 0.
+    (Fx, Fz) at the point for heel or toe.  ``points``: ``ankle_S``, ``heel_S``, ``toe_S``
+    (x, z) [m] at the current state.
     """
-    rows = [[0.0, 1.0], [-1.0, mu], [1.0, mu]]
+    where = points[f"ankle_{side}"] if mode == "flat" else points[f"{mode}_{side}"]
+    n = np.array(terrain.normal(float(where[0])))
+    t = np.array((n[1], -n[0]))
+    rows = [n, mu * n - t, mu * n + t]
     if mode != "flat":
         return np.array(rows)
-    a, heel, toe = (points[f"{n}_{side}"] for n in ("ankle", "heel", "toe"))
-    rows = [r + [0.0] for r in rows]
-    rows.append([-a[1], a[0] - heel[0] - margin, 1.0])
-    rows.append([a[1], toe[0] - margin - a[0], -1.0])
+    a = points[f"ankle_{side}"]
+    g = np.array([a[0], terrain.height(float(a[0]))])
+    u = a - g
+    moment = np.array([-u[1], u[0], 1.0])  # M_g = moment·λ
+    s_heel, s_toe = (float(t @ (points[f"{p}_{side}"] - g)) for p in ("heel", "toe"))
+    rows = [np.r_[r, 0.0] for r in rows]
+    rows.append(moment - (s_heel + margin) * np.r_[n, 0.0])
+    rows.append((s_toe - margin) * np.r_[n, 0.0] - moment)
     return np.array(rows)
 
 
@@ -88,8 +102,8 @@ class ComputedTorque:
     last : the last control step's Ẍ, Γ, λ (per side) and the tracking residual |S·Ẍ − a*|
     """
 
-    def __init__(self, torque_bound: float | None, mu: float) -> None:
-        self.torque_bound, self.mu = torque_bound, mu
+    def __init__(self, torque_bound: float | None, mu: float, terrain: Terrain = Terrain()) -> None:
+        self.torque_bound, self.mu, self.terrain = torque_bound, mu, terrain
         self.fallbacks = 0
         self.S = np.eye(NQ)[list(TRACKED)]  # the tracked coordinates S·X
         self.last: dict = {}
@@ -126,7 +140,7 @@ class ComputedTorque:
         W = np.zeros((sum(3 + 2 * (m == "flat") for _, m in feet), n))  # W·z ≥ 0
         row, col = 0, WRENCH
         for (side, mode), size in zip(feet, sizes):
-            rows = wrench_rows(mode, self.mu, dyn, side)
+            rows = wrench_rows(mode, self.mu, dyn, side, terrain=self.terrain)
             W[row:row + len(rows), col:col + size] = rows
             row, col = row + len(rows), col + size
         sol = self._solve(H, g, eq, np.concatenate([-dyn["HQ"], -drift]), W)

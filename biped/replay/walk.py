@@ -255,11 +255,13 @@ def _switch(sim: MjBiped, walk: Walk) -> None:
     walk.t_step = float(sim.data.time)
 
 
-def make_law(control: str, torque_bound: float | None, mu: float) -> Callable[..., np.ndarray]:
+def make_law(control: str, torque_bound: float | None, mu: float,
+             terrain: Terrain = Terrain()) -> Callable[..., np.ndarray]:
     """The law named ``control`` (:data:`biped.replay.control.CONTROLS`), called as
     ``law(terms, ref, X, dX, contacts, gains, damp) → Γ`` [N·m]: :func:`pd_law`, or a new
-    :class:`ComputedTorque` (one per replay, it counts its fallbacks)."""
-    return pd_law if control == "pd" else ComputedTorque(torque_bound, mu)
+    :class:`ComputedTorque` (one per replay, it counts its fallbacks) whose wrenches are
+    admissible on ``terrain``, the plan's ground in the plan's frame."""
+    return pd_law if control == "pd" else ComputedTorque(torque_bound, mu, terrain)
 
 
 class Hook(Protocol):
@@ -300,7 +302,8 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].max())
-    return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU),
+    return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
+                                                      plan.ground.terrain(plan.params, plan.step)),
                probe, weight, low, 0, sim.floor_contacts())
 
 
