@@ -220,35 +220,56 @@ def test_small_mesh_gaits_stand_on_and_clear_the_terrain(small_solves, name):
         assert checks["nosings_spanned"] > 0
 
 
-def test_a_toe_through_the_nosing_fails_verify_naming_clearance(tmp_path, capsys):
-    """The +0.1 m stair gait solved and verified by the CLI; its CSV with the swing shin and
-    foot rotated, at the first row with the toe past the upper riser's nosing, so that the toe
-    passes 5 mm under the nosing, just past it: ``biped verify`` exits 3 naming the clearance
-    margin."""
-    assert main(["solve", "--stair", "0.1", "--out", str(tmp_path), "--name", "up"]) == exitcodes.OK
-    assert main(["verify", str(tmp_path / "up.csv")]) == exitcodes.OK
-    tr = Trajectory.from_csv(tmp_path / "up.csv")
-    m, terrain = tr.model(), tr.gait.ground.terrain(tr.model().params, tr.step)
-    (x_nose, z_nose) = terrain.nosings()[1]
-    k = next(k for k in range(len(tr.t)) if pts(m, tr.X[k])["toe_R"][0] > x_nose)  # the toe over it
-    X = tr.X[k].copy()
-    edits = sorted(((a, b) for a in np.linspace(-0.6, 0.6, 61) for b in np.linspace(-1.2, 1.2, 121)),
-                   key=lambda e: abs(e[0]) + abs(e[1]))
-    for shin, foot in edits:  # the least rotation of the swing shin (q4) and foot (q5) that puts
-        X[[4, 5]] = tr.X[k][[4, 5]] + (shin, foot)  # the toe 5 mm to 3 cm past the nosing, 5 mm under it
-        toe = pts(m, X)["toe_R"]
-        if x_nose + 0.005 < toe[0] < x_nose + 0.03 and toe[1] < z_nose - 0.005:
+#: loose re-simulation thresholds for ``biped verify`` of the 20-interval gait: only the
+#: constraint margins are judged (the coarse mesh re-simulates to about 1e-3)
+MARGINS_ONLY = ["--max-local-error", "1", "--max-closed-loop-error", "10", "--between-tolerance", "1"]
+
+
+def _sole_through_the_nosing(m, X0: np.ndarray, x_nose: float, z_nose: float) -> np.ndarray:
+    """X0 with the swing (right) thigh, shin and foot turned so that the sole rises at 20°
+    with its toe 6 cm past the nosing and 1.5 cm above the upper tread: heel and toe each
+    clear the tread under them, the sole passes 7 mm under the nosing's corner."""
+    X, beta = X0.copy(), math.radians(20.0)
+    X[5] = beta  # the foot's absolute angle: the sole's inclination
+    target = np.array([x_nose + 0.06, z_nose + 0.015])
+    for _ in range(30):  # Newton on (q3, q4) for the toe, finite-difference Jacobian
+        r = pts(m, X)["toe_R"] - target
+        J = np.column_stack([(pts(m, X + 1e-7 * np.eye(9)[i])["toe_R"] - pts(m, X)["toe_R"]) / 1e-7 for i in (3, 4)])
+        X[[3, 4]] -= np.linalg.solve(J, r)
+        if np.linalg.norm(r) < 1e-12:
             break
-    else:
-        pytest.fail("no edit puts the toe through the nosing")
+    return X
+
+
+def test_a_sole_through_the_nosing_fails_verify_naming_clearance(small_solves, tmp_path, capsys):
+    """The +0.1 m stair gait (20 intervals, verified by ``biped verify`` on its margins); its CSV
+    with one swing row edited so that the heel and the toe each clear the tread under them by
+    more than the clearance asks, but the sole between them cuts the upper nosing's corner: only
+    the nosing height can see it, and ``biped verify`` exits 3 naming the clearance margin."""
+    from gaits.results import write_outputs
+
+    m, gait, sol = small_solves["stair+0.1"]
+    write_outputs(sol, tmp_path, "up")
+    assert main(["verify", str(tmp_path / "up.csv"), *MARGINS_ONLY]) == exitcodes.OK
+    tr = Trajectory.from_csv(tmp_path / "up.csv")
+    terrain = tr.gait.ground.terrain(m.params, tr.step)
+    x_nose, z_nose = terrain.nosings()[1]
+    k = next(k for k in range(len(tr.t)) if pts(m, tr.X[k])["toe_R"][0] > x_nose + 0.06)
+    assert tr.contact_R[k] == "none"
+    X = _sole_through_the_nosing(m, tr.X[k], x_nose, z_nose)
+    P, need = pts(m, X), 0.01  # h_min ≤ the clearance, 1 cm
+    assert height(terrain, P["toe_R"]) > need + 0.004 and height(terrain, P["heel_R"]) > need + 0.004
+    (under,) = sole_over_nosings(terrain, P["heel_R"], P["toe_R"])
+    assert under < -0.005
     lines = (tmp_path / "up.csv").read_text().splitlines()
     header, row = lines[0].split(","), lines[1 + k].split(",")
-    row[header.index("q4")], row[header.index("q5")] = repr(float(X[4])), repr(float(X[5]))
+    for i in (3, 4, 5):
+        row[header.index(f"q{i}")] = repr(float(X[i]))
     lines[1 + k] = ",".join(row)
     (tmp_path / "bad.csv").write_text("\n".join(lines) + "\n")
     (tmp_path / "bad.json").write_text((tmp_path / "up.json").read_text())
     capsys.readouterr()
-    assert main(["verify", str(tmp_path / "bad.csv")]) == exitcodes.UNVERIFIED
+    assert main(["verify", str(tmp_path / "bad.csv"), *MARGINS_ONLY]) == exitcodes.UNVERIFIED
     assert "margin_clearance" in capsys.readouterr().err
 
 
