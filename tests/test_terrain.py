@@ -433,3 +433,31 @@ def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name
                 push = 100.0 * np.array(terrain.normal(0.0))  # along the normal
                 rows = wrench_rows(mode, c.mu, dyn, side, terrain=terrain)[:3, :2] @ push
                 assert rows == pytest.approx([100.0, 100.0 * c.mu, 100.0 * c.mu], abs=1e-9)
+
+
+def test_a_free_step_on_stairs_keeps_room_for_the_foot_on_its_tread(params):
+    """With ``--step free`` on stairs the first phase holds d − Lp ≥ 2w + 1 mm at its start
+    node (evaluated at two step lengths: d − Lp whatever the state), so the optimum's stairs
+    can be built (Ground.terrain refuses d ≤ Lp + 2w); none on a slope or a fixed step."""
+    from gaits.builder import GaitBuilder
+    from gaits.design import Design
+    from gaits.ground import TREAD_MARGIN
+    from models import BipedModel
+
+    free = Design.make(params, step=(0.2, 1.0))
+    for ground, design, expect in ((Ground(stair=-0.1), free, True), (Ground(slope=5.0), free, False),
+                                   (Ground(stair=0.1), None, False)):
+        b = GaitBuilder(BipedModel("CK", params), with_ground(GAITS["ss"], ground), "torque", design)
+        phase, _ = b.phase(b.gait.phases[0], 4)
+        rules = [c for c in phase.constraints if c.name == "stair_tread_room"]
+        assert bool(rules) == expect, ground
+        if expect:
+            (rule,) = rules
+            assert rule.where == "start" and rule.lb == pytest.approx(2 * NOSING_RAMP + TREAD_MARGIN)
+            n_in = rule.fn.n_in()
+            for d in (0.3, 0.7):
+                args = [np.zeros(rule.fn.size_in(i)) for i in range(n_in)]
+                args[n_in - 1] = d  # the phase's last input: the static vector θ_step
+                assert float(rule.fn(*args)) == pytest.approx(d - float(params.Lp))
+    with pytest.raises(GroundError, match="--stair"):  # what the rule keeps away from
+        Ground(stair=-0.1).terrain(params, float(params.Lp) + 2 * NOSING_RAMP)
