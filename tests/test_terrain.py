@@ -461,3 +461,38 @@ def test_a_free_step_on_stairs_keeps_room_for_the_foot_on_its_tread(params):
                 assert float(rule.fn(*args)) == pytest.approx(d - float(params.Lp))
     with pytest.raises(GroundError, match="--stair"):  # what the rule keeps away from
         Ground(stair=-0.1).terrain(params, float(params.Lp) + 2 * NOSING_RAMP)
+
+
+def test_make_terrains_table_gathers_the_compare_rows(tmp_path):
+    """results/terrain/summary.csv from the compare folders: the knees' share is the two knee
+    shares' sum, RK/CK the cost over CK's (torque) on the same gait and ground, a peak on the
+    200 N·m bound is said to bind, and an unconverged row stays a row without a ratio."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from biped.batch.summary import SUMMARY_COLUMNS, read_summary, write_summary
+    from biped.batch.terrain import write_summary as write_terrain
+    from models import JOINTS
+
+    def row(knee, criterion, cost, peak, success=True, **ground):
+        r = dict.fromkeys(SUMMARY_COLUMNS, "")
+        r.update(knee=knee, criterion=criterion, gait="ss", speed=0.75, step=0.5, intervals=40,
+                 slope=ground.get("slope", 0.0), stair=ground.get("stair", 0.0), success=success,
+                 status="Solve_Succeeded" if success else "Maximum_Iterations_Exceeded",
+                 verified=success, cost=cost, csv=f"trajectories/{knee}.csv")
+        r.update({f"share_{j}": 0.1 for j in JOINTS}, share_knee_L=0.25, share_knee_R=0.05)
+        r.update({f"peak_{j}": 50.0 for j in JOINTS}, peak_knee_L=peak)
+        return r
+
+    for folder, rows in (("level", [row("CK", "torque", 600.0, 120.0), row("RK", "torque", 690.0, 130.0)]),
+                         ("stair0.1", [row("CK", "torque", 5000.0, 200.0, stair=0.1),
+                                       row("RK", "joint-torque", 1.0, 1.0, False, stair=0.1)])):
+        (tmp_path / "ss" / folder).mkdir(parents=True)
+        write_summary(rows, tmp_path / "ss" / folder / "summary.csv")
+    got = read_summary(write_terrain(tmp_path))
+    assert [(r["stair"], r["knee"], r["criterion"]) for r in got] == [
+        ("0.0", "CK", "torque"), ("0.0", "RK", "torque"), ("0.1", "CK", "torque"), ("0.1", "RK", "joint-torque")]
+    assert float(got[1]["ratio_to_ck"]) == pytest.approx(1.15) and float(got[0]["knee_share"]) == pytest.approx(0.3)
+    assert [r["at_bound"] for r in got] == ["False", "False", "True", "False"]
+    assert got[3]["status"] == "Maximum_Iterations_Exceeded" and got[3]["ratio_to_ck"] == "nan"
+    assert got[2]["peak_joint"] == "knee_L" and (tmp_path / "cost_vs_terrain.png").stat().st_size > 10_000
