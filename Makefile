@@ -93,12 +93,15 @@ robustness: $(STAMP)
 # slopes and stairs (issue 20, results/terrain, docs/terrain.md): per gait and ground one
 # `biped compare` at 0.75 m/s (CK torque, RK torque and joint torque; its rows, figures and
 # chronophotographies on the ground in results/terrain/GAIT/GROUND), a free step on the
-# TERRAIN_FREE grounds (results/terrain/free-step), then summary.csv and cost_vs_terrain.png.
+# TERRAIN_FREE grounds (results/terrain/free-step), the ss torque gaits of both knees walked
+# 10 steps in MuJoCo on the TERRAIN_REPLAY grounds (results/terrain/replay), then summary.csv
+# and cost_vs_terrain.png.
 # A row that does not converge or verify stays a row (exit 1 or 3 goes on); bad input stops.
 # A subset, e.g.  make terrain TERRAIN_GAITS=ss TERRAIN_GROUNDS="slope10 stair0.1"
 TERRAIN_GAITS ?= ss heel-toe
 TERRAIN_GROUNDS ?= level slope-10 slope-5 slope5 slope10 stair-0.15 stair-0.1 stair0.1 stair0.15
 TERRAIN_FREE ?= level slope10 stair0.1
+TERRAIN_REPLAY ?= slope10 stair0.1
 TERRAIN_OUT ?= results/terrain
 terrain: $(STAMP)
 	for gait in $(TERRAIN_GAITS); do for g in $(TERRAIN_GROUNDS); do \
@@ -113,6 +116,13 @@ terrain: $(STAMP)
 	  $(VENV)/bin/biped solve --knee $$knee --gait ss $$opt --step free --out $(TERRAIN_OUT)/free-step \
 	    --name $${knee}_ss_$$g > $(TERRAIN_OUT)/free-step/$${knee}_ss_$$g.txt 2>&1; \
 	  rc=$$?; [ $$rc -ne 2 ] && [ $$rc -le 3 ] || exit $$rc; \
+	done; done
+	mkdir -p $(TERRAIN_OUT)/replay
+	for g in $(TERRAIN_REPLAY); do for knee in CK RK; do \
+	  csv=$(TERRAIN_OUT)/ss/$$g/trajectories/$${knee}_torque_ss_v0.75.csv; [ -f $$csv ] || continue; \
+	  $(VENV)/bin/biped replay $$csv --steps 10 --out $(TERRAIN_OUT)/replay --name $${knee}_ss_$$g \
+	    > $(TERRAIN_OUT)/replay/$${knee}_ss_$$g.txt 2>&1; \
+	  rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
 	$(PY) -c "from biped.batch.terrain import write_summary; print(write_summary('$(TERRAIN_OUT)'))"
 

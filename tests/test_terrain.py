@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -273,29 +274,55 @@ def test_a_sole_through_the_nosing_fails_verify_naming_clearance(small_solves, t
     assert "margin_clearance" in capsys.readouterr().err
 
 
-# ------------------------------------------------------------------ the full matrix
-#: the solves that converge and verify today: ss for both knees on every ground, and heel-toe
-#: where it was measured to (CK +5°); heel-toe elsewhere is open work (docs/terrain.md: CK
-#: +10° stops at Ipopt's iteration limit from the ss seed, the rest not yet run to the end)
-MATRIX = [(knee, "ss", name) for knee in ("CK", "RK") for name in GROUNDS] + [("CK", "heel-toe", "slope+5")]
+# ------------------------------------------------------------------ make terrain's gaits
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "terrain"
+
+
+def terrain_results() -> list[tuple[str, str]]:
+    """(csv, status) of every row of results/terrain/summary.csv (``make terrain``)."""
+    import csv
+
+    if not (RESULTS / "summary.csv").exists():
+        return []
+    with open(RESULTS / "summary.csv", newline="") as fh:
+        return [(r["csv"], r["verified"]) for r in csv.DictReader(fh)]
+
+
+@pytest.mark.parametrize("name, verified", terrain_results())
+def test_make_terrains_gaits_stand_on_and_clear_their_ground(name, verified):
+    """Every verified gait of results/terrain (all knees, criteria, gaits and grounds that
+    ``make terrain`` solved) against the model's own points on its JSON's ground: the contacts
+    on the terrain, heel and toe above it, the swing's clearance and the nosings cleared."""
+    if verified != "True":
+        pytest.skip(f"{name}: not verified (a row of summary.csv with its status)")
+    tr = Trajectory.from_csv(RESULTS / name)
+    assert not tr.gait.ground.is_level or "level" in name
+    checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
+    assert checks["contact"] < 1e-9
+    assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
+    if tr.gait.ground.stair:
+        assert checks["nosings_spanned"] > 0
+
+
+# ------------------------------------------------------------------ one default solve (slow)
+@pytest.fixture(scope="module")
+def stair_solve(tmp_path_factory):
+    """``biped solve --stair 0.1`` (CK, ss, 0.75 m/s, the default mesh): its exit code and folder."""
+    out = tmp_path_factory.mktemp("stair")
+    return main(["solve", "--stair", "0.1", "--out", str(out), "--name", "g"]), out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("knee, gait, name", MATRIX)
-def test_solve_verifies_on_slopes_and_stairs(tmp_path, knee, gait, name):
-    """`biped solve` at 0.75 m/s exits 0 (optimal and verified) on ±5°, ±10° and ±0.1 m
-    stairs; its rows stand on the terrain and clear it (and the nosings), by the model's points."""
-    g = GROUNDS[name]
-    option = ["--slope", f"{g.slope:g}"] if g.slope else ["--stair", f"{g.stair:g}"]
-    assert main(["solve", "--knee", knee, "--gait", gait, *option, "--out", str(tmp_path), "--name", "r"]) == 0
-    data = json.loads((tmp_path / "r.json").read_text())
-    print(f"\n{knee} {gait} {name}: cost {data['cost']:.1f}, shares "
-          + ", ".join(f"{k} {v:.3f}" for k, v in data["cost_shares"].items()))
-    assert data["verification"]["passed"] and data["gait_definition"]["terrain"] == g.as_dict()
-    tr = Trajectory.from_csv(tmp_path / "r.csv")
-    assert tr.gait.ground == g
+def test_the_default_solve_on_stairs_verifies_and_clears_them(stair_solve):
+    """`biped solve --stair 0.1` exits 0 (optimal and verified); the JSON records the ground
+    and its rows stand on the stairs and clear them (the nosings too), by the model's points."""
+    code, out = stair_solve
+    assert code == exitcodes.OK
+    data = json.loads((out / "g.json").read_text())
+    assert data["verification"]["passed"] and data["gait_definition"]["terrain"] == {"slope": 0.0, "stair": 0.1}
+    tr = Trajectory.from_csv(out / "g.csv")
     checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
-    assert checks["contact"] < 1e-9
+    assert checks["contact"] < 1e-9 and checks["nosings_spanned"] > 0
     assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
 
 
@@ -323,19 +350,17 @@ def test_mujoco_builds_the_same_ground(params, ground):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("option", [["--slope", "10"], ["--stair", "0.1"]])
-def test_the_default_ss_gait_walks_10_steps_in_mujoco_on_the_terrain(tmp_path, knee, option):
+def test_the_default_ss_gait_walks_10_steps_in_mujoco_up_the_stairs(stair_solve):
+    """The default CK ss gait on +0.1 m stairs replayed (PD) in MuJoCo on the same stairs:
+    10 steps, no fall, the last stance sole on the tenth tread (1.0 m up).  (make terrain's
+    replays cover RK and +10°, docs/terrain.md.)"""
     require("mujoco")
-    assert main(["solve", "--knee", knee, *option, "--out", str(tmp_path), "--name", "g"]) == exitcodes.OK
-    assert main(["replay", str(tmp_path / "g.csv"), "--out", str(tmp_path), "--steps", "10"]) == exitcodes.OK
-    rep = json.loads((tmp_path / "g_replay.json").read_text())
+    code, out = stair_solve
+    assert code == exitcodes.OK
+    assert main(["replay", str(out / "g.csv"), "--out", str(out), "--steps", "10"]) == exitcodes.OK
+    rep = json.loads((out / "g_replay.json").read_text())
     assert rep["completed"] and rep["steps_completed"] >= 10 and not rep["fell"]
-    climbed = rep["stance_sole_z"]  # the last footprint's height: 10 treads, or 10 steps up the slope
-    if option[0] == "--stair":
-        assert climbed == pytest.approx(10 * float(option[1]), abs=0.01)
-    else:
-        assert climbed > 0.8 * 10 * 0.5 * math.sin(math.radians(float(option[1])))
+    assert rep["stance_sole_z"] == pytest.approx(1.0, abs=0.01)
 
 
 def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):

@@ -9,6 +9,7 @@ ground.  A row that did not converge stays a row, with its status, and no ratio.
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -65,13 +66,30 @@ def gather(root: Path, bound: float | None = None) -> list[dict]:
     return with_ratios(rows)
 
 
+FREE_COLUMNS = ("knee", "slope", "stair", "status", "verified", "step", "cost", "csv")
+
+
+def free_steps(root: Path) -> list[dict]:
+    """The free-step solves, ``root/free-step/*.json`` (``biped solve --step free``): the
+    optimal step length [m] and cost per knee and ground, with Ipopt's status."""
+    rows = []
+    for path in sorted(Path(root).glob("free-step/*.json")):
+        d = json.loads(path.read_text())
+        ground = d["gait_definition"].get("terrain", {"slope": 0.0, "stair": 0.0})
+        rows.append(dict(knee=d["knee"], slope=ground["slope"], stair=ground["stair"], status=d["ipopt_status"],
+                         verified=d.get("verified") is True, step=d["step"], cost=d["cost"],
+                         csv=f"free-step/{d['csv']}" if d.get("csv") else ""))
+    return rows
+
+
 def write_summary(root: str | Path) -> Path:
-    """``root/summary.csv`` (:data:`COLUMNS`) and the figure ``root/cost_vs_terrain.png``;
-    returns the CSV's path."""
+    """``root/summary.csv`` (:data:`COLUMNS`), ``root/free_step.csv`` (:data:`FREE_COLUMNS`)
+    and the figure ``root/cost_vs_terrain.png``; returns the summary's path."""
     from biped.figures.terrain import terrain_figure
 
     root = Path(root)
     rows = gather(root)
     write_rows(rows, root / "summary.csv", COLUMNS)
+    write_rows(free_steps(root), root / "free_step.csv", FREE_COLUMNS)
     terrain_figure(rows, root / "cost_vs_terrain.png")
     return root / "summary.csv"
