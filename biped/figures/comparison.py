@@ -13,12 +13,14 @@ import numpy as np
 
 from biped.batch.summary import read_summary
 from biped.figures.gait import (chronophotography_figure, ground_reaction_figure, joint_angles_figure,
-                                save_figure, torques_figure)
+                                save_figure, step_terrain, torques_figure)
 from biped.figures.gait import walking_gif as gait_gif
 from gaits.results import read_trajectory
 from gaits.definitions import Constraints
+from gaits.ground import Ground
 from gaits.trajectory import Trajectory
 from models import COORDINATES, BipedModel
+from models.terrain import Terrain
 
 STYLE = {("CK", "torque"): dict(color="tab:blue", label="CK"),
          ("RK", "torque"): dict(color="tab:red", label="RK, motor torque"),
@@ -98,16 +100,22 @@ def walking_gif(model: BipedModel, data: Trajectory, step: float, path: Path, st
     return gait_gif(model, data, step, path, steps)
 
 
-def _swing(model: BipedModel, data: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(σ, heel height, toe height) [-, m, m] of the right foot over its swing, from the
-    trajectory's rows and the model's points; σ is the fraction of the swing's duration."""
+def _swing(model: BipedModel, data: dict, terrain: Terrain = Terrain()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(σ, heel height, toe height) [-, m, m] of the right foot over its swing above the
+    ``terrain`` under it, z − z(x), from the trajectory's rows and the model's points; σ is the
+    fraction of the swing's duration."""
     air = data["contact_R"] == "none"
     t = data["t"][air]
     X = np.column_stack([data[c] for c in COORDINATES])[air]
     pts = [model.points.call({"X": x}) for x in X]
-    heel = np.array([float(p["heel_R"][1]) for p in pts])
-    toe = np.array([float(p["toe_R"][1]) for p in pts])
-    return (t - t[0]) / (t[-1] - t[0]), heel, toe
+    heel, toe = ([float(p[n][1]) - terrain.height(float(p[n][0])) for p in pts] for n in ("heel_R", "toe_R"))
+    return (t - t[0]) / (t[-1] - t[0]), np.array(heel), np.array(toe)
+
+
+def _row_terrain(row: dict, params) -> Terrain:
+    """The ground of a summary row (its slope and stair columns; level without them)."""
+    ground = Ground(float(row.get("slope") or 0.0), float(row.get("stair") or 0.0))
+    return ground.terrain(params, float(row["step"]))
 
 
 def swing_heights(rows: list[dict], out: Path, model_params, speed: float, constraints,
@@ -119,13 +127,13 @@ def swing_heights(rows: list[dict], out: Path, model_params, speed: float, const
         model, style = BipedModel(knee, model_params), STYLE[(knee, "torque")]
         data = _load(out, rows, knee, "torque", speed)
         if data is not None:
-            s, heel, toe = _swing(model, data)
+            s, heel, toe = _swing(model, data, step_terrain(model, data))
             ax.plot(s, 1000 * heel, color=style["color"], label=f"{knee} heel")
             ax.plot(s, 1000 * toe, color=style["color"], ls=":", label=f"{knee} toe")
         least = []
         for r in rows:
             if (r["knee"], r["criterion"]) == (knee, "torque") and r["success"] == "True":
-                s2, h2, t2 = _swing(model, read_trajectory(out / r["csv"]))
+                s2, h2, t2 = _swing(model, read_trajectory(out / r["csv"]), _row_terrain(r, model_params))
                 middle = (s2 >= 0.1) & (s2 <= 0.9)
                 least.append((float(r["speed"]), 1000 * min(h2[middle].min(), t2[middle].min())))
         if least:
@@ -137,7 +145,7 @@ def swing_heights(rows: list[dict], out: Path, model_params, speed: float, const
         ax.plot(sig, need, "k--", lw=1, label="required (profile)")
         ax2.axhline(1000 * constraints.clearance, color="k", ls="--", lw=1, label="clearance c")
     ax.set_xlabel("fraction of the swing σ [-]")
-    ax.set_ylabel("height above the ground [mm]")
+    ax.set_ylabel("height above the ground under it [mm]")
     ax.set_title(f"Swing foot at v = {speed:g} m/s")
     ax.set_ylim(bottom=-2)
     ax.legend(fontsize=8, ncol=2)
