@@ -363,6 +363,7 @@ def test_the_default_ss_gait_walks_10_steps_in_mujoco_up_the_stairs(stair_solve)
     assert rep["stance_sole_z"] == pytest.approx(1.0, abs=0.01)
 
 
+@pytest.mark.slow  # a coarse solve and its verification
 def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):
     """``--gait FILE.toml`` with a [terrain] table: the JSON records it, verify and the rows
     read it back (a coarse solve: not verified, so exit 3 is fine; the ground is what counts)."""
@@ -405,6 +406,7 @@ def test_compare_sweep_and_codesign_take_the_terrain_options(tmp_path, monkeypat
     assert resolve_gait(seen["c"].gait, **dict(seen["c"].constraints)).ground == Ground(stair=-0.1)
 
 
+@pytest.mark.slow  # two coarse solves
 def test_a_sweep_on_a_slope_records_it_and_its_rows_stand_on_it(tmp_path):
     """A coarse sweep row on +5° (8 intervals: not verified, exit 3 is fine): the summary's
     slope column and the JSON's terrain say +5°, the row's contacts are on that slope (the
