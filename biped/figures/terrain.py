@@ -38,7 +38,7 @@ def terrain_figure(rows: list[dict], path: Path) -> Path:
                     top.plot(x, c, marker="o", **{**style, "ls": ls, "label": f"{gait}, {style['label']}"})
                 x, q = _curve(rows, gait, key, axis, "ratio_to_ck")
                 if x and key != ("CK", "torque"):
-                    bottom.plot(x, q, marker="o", **{**style, "ls": ls})
+                    bottom.plot(x, q, marker="o", **{**style, "ls": ls, "label": f"{gait}, {style['label']}"})
         bad = [r[axis] for r in rows if not r["verified"] and r["stair" if axis == "slope" else "slope"] == 0]
         if bad:
             bottom.plot(bad, [1.0] * len(bad), "kx", label="not verified (summary.csv)")
