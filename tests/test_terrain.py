@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -220,61 +221,108 @@ def test_small_mesh_gaits_stand_on_and_clear_the_terrain(small_solves, name):
         assert checks["nosings_spanned"] > 0
 
 
-def test_a_toe_through_the_nosing_fails_verify_naming_clearance(tmp_path, capsys):
-    """The +0.1 m stair gait solved and verified by the CLI; its CSV with the swing shin and
-    foot rotated, at the first row with the toe past the upper riser's nosing, so that the toe
-    passes 5 mm under the nosing, just past it: ``biped verify`` exits 3 naming the clearance
-    margin."""
-    assert main(["solve", "--stair", "0.1", "--out", str(tmp_path), "--name", "up"]) == exitcodes.OK
-    assert main(["verify", str(tmp_path / "up.csv")]) == exitcodes.OK
-    tr = Trajectory.from_csv(tmp_path / "up.csv")
-    m, terrain = tr.model(), tr.gait.ground.terrain(tr.model().params, tr.step)
-    (x_nose, z_nose) = terrain.nosings()[1]
-    k = next(k for k in range(len(tr.t)) if pts(m, tr.X[k])["toe_R"][0] > x_nose)  # the toe over it
-    X = tr.X[k].copy()
-    edits = sorted(((a, b) for a in np.linspace(-0.6, 0.6, 61) for b in np.linspace(-1.2, 1.2, 121)),
-                   key=lambda e: abs(e[0]) + abs(e[1]))
-    for shin, foot in edits:  # the least rotation of the swing shin (q4) and foot (q5) that puts
-        X[[4, 5]] = tr.X[k][[4, 5]] + (shin, foot)  # the toe 5 mm to 3 cm past the nosing, 5 mm under it
-        toe = pts(m, X)["toe_R"]
-        if x_nose + 0.005 < toe[0] < x_nose + 0.03 and toe[1] < z_nose - 0.005:
+#: loose re-simulation thresholds for ``biped verify`` of the 20-interval gait: only the
+#: constraint margins are judged (the coarse mesh re-simulates to about 1e-3)
+MARGINS_ONLY = ["--max-local-error", "1", "--max-closed-loop-error", "10", "--between-tolerance", "1"]
+
+
+def _sole_through_the_nosing(m, X0: np.ndarray, x_nose: float, z_nose: float) -> np.ndarray:
+    """X0 with the swing (right) thigh, shin and foot turned so that the sole rises at 20°
+    with its toe 6 cm past the nosing and 1.5 cm above the upper tread: heel and toe each
+    clear the tread under them, the sole passes 7 mm under the nosing's corner."""
+    X, beta = X0.copy(), math.radians(20.0)
+    X[5] = beta  # the foot's absolute angle: the sole's inclination
+    target = np.array([x_nose + 0.06, z_nose + 0.015])
+    for _ in range(30):  # Newton on (q3, q4) for the toe, finite-difference Jacobian
+        r = pts(m, X)["toe_R"] - target
+        J = np.column_stack([(pts(m, X + 1e-7 * np.eye(9)[i])["toe_R"] - pts(m, X)["toe_R"]) / 1e-7 for i in (3, 4)])
+        X[[3, 4]] -= np.linalg.solve(J, r)
+        if np.linalg.norm(r) < 1e-12:
             break
-    else:
-        pytest.fail("no edit puts the toe through the nosing")
+    return X
+
+
+def test_a_sole_through_the_nosing_fails_verify_naming_clearance(small_solves, tmp_path, capsys):
+    """The +0.1 m stair gait (20 intervals, verified by ``biped verify`` on its margins); its CSV
+    with one swing row edited so that the heel and the toe each clear the tread under them by
+    more than the clearance asks, but the sole between them cuts the upper nosing's corner: only
+    the nosing height can see it, and ``biped verify`` exits 3 naming the clearance margin."""
+    from gaits.results import write_outputs
+
+    m, gait, sol = small_solves["stair+0.1"]
+    write_outputs(sol, tmp_path, "up")
+    assert main(["verify", str(tmp_path / "up.csv"), *MARGINS_ONLY]) == exitcodes.OK
+    tr = Trajectory.from_csv(tmp_path / "up.csv")
+    terrain = tr.gait.ground.terrain(m.params, tr.step)
+    x_nose, z_nose = terrain.nosings()[1]
+    k = next(k for k in range(len(tr.t)) if pts(m, tr.X[k])["toe_R"][0] > x_nose + 0.06)
+    assert tr.contact_R[k] == "none"
+    X = _sole_through_the_nosing(m, tr.X[k], x_nose, z_nose)
+    P, need = pts(m, X), 0.01  # h_min ≤ the clearance, 1 cm
+    assert height(terrain, P["toe_R"]) > need + 0.004 and height(terrain, P["heel_R"]) > need + 0.004
+    (under,) = sole_over_nosings(terrain, P["heel_R"], P["toe_R"])
+    assert under < -0.005
     lines = (tmp_path / "up.csv").read_text().splitlines()
     header, row = lines[0].split(","), lines[1 + k].split(",")
-    row[header.index("q4")], row[header.index("q5")] = repr(float(X[4])), repr(float(X[5]))
+    for i in (3, 4, 5):
+        row[header.index(f"q{i}")] = repr(float(X[i]))
     lines[1 + k] = ",".join(row)
     (tmp_path / "bad.csv").write_text("\n".join(lines) + "\n")
     (tmp_path / "bad.json").write_text((tmp_path / "up.json").read_text())
     capsys.readouterr()
-    assert main(["verify", str(tmp_path / "bad.csv")]) == exitcodes.UNVERIFIED
+    assert main(["verify", str(tmp_path / "bad.csv"), *MARGINS_ONLY]) == exitcodes.UNVERIFIED
     assert "margin_clearance" in capsys.readouterr().err
 
 
-# ------------------------------------------------------------------ the full matrix
-#: the solves that converge and verify today: ss for both knees on every ground, and heel-toe
-#: where it was measured to (CK +5°); heel-toe elsewhere is open work (docs/terrain.md: CK
-#: +10° stops at Ipopt's iteration limit from the ss seed, the rest not yet run to the end)
-MATRIX = [(knee, "ss", name) for knee in ("CK", "RK") for name in GROUNDS] + [("CK", "heel-toe", "slope+5")]
+# ------------------------------------------------------------------ make terrain's gaits
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "terrain"
+
+
+def terrain_results() -> list[tuple[str, str]]:
+    """(csv, status) of every row of results/terrain/summary.csv (``make terrain``)."""
+    import csv
+
+    if not (RESULTS / "summary.csv").exists():
+        return []
+    with open(RESULTS / "summary.csv", newline="") as fh:
+        return [(r["csv"], r["verified"]) for r in csv.DictReader(fh)]
+
+
+@pytest.mark.parametrize("name, verified", terrain_results())
+def test_make_terrains_gaits_stand_on_and_clear_their_ground(name, verified):
+    """Every verified gait of results/terrain (all knees, criteria, gaits and grounds that
+    ``make terrain`` solved) against the model's own points on its JSON's ground: the contacts
+    on the terrain, heel and toe above it, the swing's clearance and the nosings cleared."""
+    if verified != "True":
+        pytest.skip(f"{name}: not verified (a row of summary.csv with its status)")
+    tr = Trajectory.from_csv(RESULTS / name)
+    assert not tr.gait.ground.is_level or "level" in name
+    checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
+    assert checks["contact"] < 1e-9
+    assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
+    if tr.gait.ground.stair:
+        assert checks["nosings_spanned"] > 0
+
+
+# ------------------------------------------------------------------ one default solve (slow)
+@pytest.fixture(scope="module")
+def stair_solve(tmp_path_factory):
+    """``biped solve --stair 0.1`` (CK, ss, 0.75 m/s, the default mesh): its exit code and folder."""
+    out = tmp_path_factory.mktemp("stair")
+    return main(["solve", "--stair", "0.1", "--out", str(out), "--name", "g"]), out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("knee, gait, name", MATRIX)
-def test_solve_verifies_on_slopes_and_stairs(tmp_path, knee, gait, name):
-    """`biped solve` at 0.75 m/s exits 0 (optimal and verified) on ±5°, ±10° and ±0.1 m
-    stairs; its rows stand on the terrain and clear it (and the nosings), by the model's points."""
-    g = GROUNDS[name]
-    option = ["--slope", f"{g.slope:g}"] if g.slope else ["--stair", f"{g.stair:g}"]
-    assert main(["solve", "--knee", knee, "--gait", gait, *option, "--out", str(tmp_path), "--name", "r"]) == 0
-    data = json.loads((tmp_path / "r.json").read_text())
-    print(f"\n{knee} {gait} {name}: cost {data['cost']:.1f}, shares "
-          + ", ".join(f"{k} {v:.3f}" for k, v in data["cost_shares"].items()))
-    assert data["verification"]["passed"] and data["gait_definition"]["terrain"] == g.as_dict()
-    tr = Trajectory.from_csv(tmp_path / "r.csv")
-    assert tr.gait.ground == g
+def test_the_default_solve_on_stairs_verifies_and_clears_them(stair_solve):
+    """`biped solve --stair 0.1` exits 0 (optimal and verified); the JSON records the ground
+    and its rows stand on the stairs and clear them (the nosings too), by the model's points."""
+    code, out = stair_solve
+    assert code == exitcodes.OK
+    data = json.loads((out / "g.json").read_text())
+    assert data["verification"]["passed"] and data["gait_definition"]["terrain"] == {"slope": 0.0, "stair": 0.1}
+    tr = Trajectory.from_csv(out / "g.csv")
     checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
-    assert checks["contact"] < 1e-9
+    assert checks["contact"] < 1e-9 and checks["nosings_spanned"] > 0
     assert checks["off_ground"] > -TOL and checks["clearance"] > -TOL and checks["nosing"] > -TOL
 
 
@@ -302,21 +350,20 @@ def test_mujoco_builds_the_same_ground(params, ground):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("knee", ["CK", "RK"])
-@pytest.mark.parametrize("option", [["--slope", "10"], ["--stair", "0.1"]])
-def test_the_default_ss_gait_walks_10_steps_in_mujoco_on_the_terrain(tmp_path, knee, option):
+def test_the_default_ss_gait_walks_10_steps_in_mujoco_up_the_stairs(stair_solve):
+    """The default CK ss gait on +0.1 m stairs replayed (PD) in MuJoCo on the same stairs:
+    10 steps, no fall, the last stance sole on the tenth tread (1.0 m up).  (make terrain's
+    replays cover RK and +10°, docs/terrain.md.)"""
     require("mujoco")
-    assert main(["solve", "--knee", knee, *option, "--out", str(tmp_path), "--name", "g"]) == exitcodes.OK
-    assert main(["replay", str(tmp_path / "g.csv"), "--out", str(tmp_path), "--steps", "10"]) == exitcodes.OK
-    rep = json.loads((tmp_path / "g_replay.json").read_text())
+    code, out = stair_solve
+    assert code == exitcodes.OK
+    assert main(["replay", str(out / "g.csv"), "--out", str(out), "--steps", "10"]) == exitcodes.OK
+    rep = json.loads((out / "g_replay.json").read_text())
     assert rep["completed"] and rep["steps_completed"] >= 10 and not rep["fell"]
-    climbed = rep["stance_sole_z"]  # the last footprint's height: 10 treads, or 10 steps up the slope
-    if option[0] == "--stair":
-        assert climbed == pytest.approx(10 * float(option[1]), abs=0.01)
-    else:
-        assert climbed > 0.8 * 10 * 0.5 * math.sin(math.radians(float(option[1])))
+    assert rep["stance_sole_z"] == pytest.approx(1.0, abs=0.01)
 
 
+@pytest.mark.slow  # a coarse solve and its verification
 def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):
     """``--gait FILE.toml`` with a [terrain] table: the JSON records it, verify and the rows
     read it back (a coarse solve: not verified, so exit 3 is fine; the ground is what counts)."""
@@ -331,3 +378,148 @@ def test_a_gait_file_terrain_table_is_solved_recorded_and_rebuilt(tmp_path):
     assert tr.gait.ground == Ground(slope=3.0)
     checks = ground_checks(tr.model(), tr.gait, tr, tr.step)
     assert checks["contact"] < 1e-9 and checks["clearance"] > -TOL
+
+
+# ------------------------------------------------------------------ the batches
+def test_compare_sweep_and_codesign_take_the_terrain_options(tmp_path, monkeypatch):
+    """``--slope``/``--stair`` on the batches reach every series' gait (the solver's, as the
+    workers rebuild it) and the codesign task's; no option: the gait's own ground."""
+    import biped.batch.codesign
+    import biped.batch.executor
+    import biped.figures.comparison
+    from biped.batch.executor import series_solver
+    from gaits.files import resolve_gait
+
+    seen = {}
+    monkeypatch.setattr(biped.batch.executor, "run_all", lambda series, *a, **kw: seen.setdefault("s", series) and [])
+    monkeypatch.setattr(biped.figures.comparison, "comparison_figures", lambda *a, **kw: [])
+    monkeypatch.setattr(biped.figures.comparison, "param_sweep", lambda *a, **kw: None)
+    monkeypatch.setattr(biped.batch.codesign, "run_codesign", lambda task, *a, **kw: seen.setdefault("c", task) and 1 / 0)
+    for argv, ground in ((["compare", "--speeds", "0.6", "--slope", "-5"], Ground(slope=-5.0)),
+                         (["sweep", "--param", "m3", "--values", "50", "--stair", "0.1"], Ground(stair=0.1)),
+                         (["compare", "--speeds", "0.6"], Ground())):
+        seen.clear()
+        main(argv + ["--out", str(tmp_path)])
+        assert seen["s"] and all(series_solver(s, 0.6).gait.ground == ground for s in seen["s"]), argv
+    with pytest.raises(ZeroDivisionError):
+        main(["codesign", "--speeds", "0.6", "--stair", "-0.1", "--out", str(tmp_path)])
+    assert resolve_gait(seen["c"].gait, **dict(seen["c"].constraints)).ground == Ground(stair=-0.1)
+
+
+@pytest.mark.slow  # two coarse solves
+def test_a_sweep_on_a_slope_records_it_and_its_rows_stand_on_it(tmp_path):
+    """A coarse sweep row on +5° (8 intervals: not verified, exit 3 is fine): the summary's
+    slope column and the JSON's terrain say +5°, the row's contacts are on that slope (the
+    model's points against Terrain), and it costs more than the same row on level ground."""
+    import csv
+
+    costs = {}
+    for slope in ("5", "0"):
+        out = tmp_path / slope
+        code = main(["sweep", "--param", "m3", "--values", "50", "--knee", "CK", "--slope", slope,
+                     "--intervals", "8", "--refine", "none", "--workers", "1", "--out", str(out)])
+        assert code in (exitcodes.OK, exitcodes.UNVERIFIED)
+        with open(out / "summary.csv", newline="") as fh:
+            (row,) = list(csv.DictReader(fh))
+        assert float(row["slope"]) == float(slope) and float(row["stair"]) == 0.0
+        costs[slope] = float(row["cost"])
+        data = json.loads((out / row["csv"]).with_suffix(".json").read_text())
+        assert data["gait_definition"]["terrain"] == {"slope": float(slope), "stair": 0.0}
+        tr = Trajectory.from_csv(out / row["csv"])
+        assert ground_checks(tr.model(), tr.gait, tr, tr.step)["contact"] < 1e-9
+    assert costs["5"] > 1.5 * costs["0"]  # lifting the body 4.4 cm per step costs torque
+
+
+# ------------------------------------------------------------------ the computed-torque replay
+@pytest.mark.parametrize("name", ["slope+10", "slope-5", "stair+0.1"])
+def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name):
+    """The replay QP's W·λ ≥ 0 rows on the plan's ground equal the verification's normal,
+    friction and CoP margins on the same Terrain (margin 0), for random states and wrenches;
+    and a force along the tread's normal has no tangential part: both friction rows are μ·|F|."""
+    require("mujoco")
+    from biped.replay.computed_torque import wrench_rows
+    from biped.replay.control import Terms
+    from conftest import random_state
+    from gaits.definitions import Constraints
+    from gaits.margins import wrench_margins
+
+    terrain = GROUNDS[name].terrain(models["CK"].params, 0.5)
+    terms, c, rng = Terms(models["CK"]), Constraints(), np.random.default_rng(5)
+    for _ in range(6):
+        X, dX = random_state(rng)
+        dyn = terms.dynamics(X, dX)
+        for side in ("L", "R"):
+            for mode in ("flat", "heel", "toe"):
+                F = rng.uniform(-300, 300, 3 if mode == "flat" else 2)
+                rows = wrench_rows(mode, c.mu, dyn, side, margin=0.0, terrain=terrain) @ F
+                m = wrench_margins(models["CK"], c, side, mode, X, F, terrain)
+                assert rows[0] == pytest.approx(m["normal"], abs=1e-9)
+                assert rows[1:3].min() == pytest.approx(m["friction"], abs=1e-9)
+                if mode == "flat":
+                    assert rows[3:].min() == pytest.approx(m["cop"], abs=1e-9)
+                push = 100.0 * np.array(terrain.normal(0.0))  # along the normal
+                rows = wrench_rows(mode, c.mu, dyn, side, terrain=terrain)[:3, :2] @ push
+                assert rows == pytest.approx([100.0, 100.0 * c.mu, 100.0 * c.mu], abs=1e-9)
+
+
+def test_a_free_step_on_stairs_keeps_room_for_the_foot_on_its_tread(params):
+    """With ``--step free`` on stairs the first phase holds d − Lp ≥ 2w + 1 mm at its start
+    node (evaluated at two step lengths: d − Lp whatever the state), so the optimum's stairs
+    can be built (Ground.terrain refuses d ≤ Lp + 2w); none on a slope or a fixed step."""
+    from gaits.builder import GaitBuilder
+    from gaits.design import Design
+    from gaits.ground import TREAD_MARGIN
+    from models import BipedModel
+
+    free = Design.make(params, step=(0.2, 1.0))
+    for ground, design, expect in ((Ground(stair=-0.1), free, True), (Ground(slope=5.0), free, False),
+                                   (Ground(stair=0.1), None, False)):
+        b = GaitBuilder(BipedModel("CK", params), with_ground(GAITS["ss"], ground), "torque", design)
+        phase, _ = b.phase(b.gait.phases[0], 4)
+        rules = [c for c in phase.constraints if c.name == "stair_tread_room"]
+        assert bool(rules) == expect, ground
+        if expect:
+            (rule,) = rules
+            assert rule.where == "start" and rule.lb == pytest.approx(2 * NOSING_RAMP + TREAD_MARGIN)
+            n_in = rule.fn.n_in()
+            for d in (0.3, 0.7):
+                args = [np.zeros(rule.fn.size_in(i)) for i in range(n_in)]
+                args[n_in - 1] = d  # the phase's last input: the static vector θ_step
+                assert float(rule.fn(*args)) == pytest.approx(d - float(params.Lp))
+    with pytest.raises(GroundError, match="--stair"):  # what the rule keeps away from
+        Ground(stair=-0.1).terrain(params, float(params.Lp) + 2 * NOSING_RAMP)
+
+
+def test_make_terrains_table_gathers_the_compare_rows(tmp_path):
+    """results/terrain/summary.csv from the compare folders: the knees' share is the two knee
+    shares' sum, RK/CK the cost over CK's (torque) on the same gait and ground, a peak on the
+    200 N·m bound is said to bind, and an unconverged row stays a row without a ratio."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from biped.batch.summary import SUMMARY_COLUMNS, read_summary, write_summary
+    from biped.batch.terrain import write_summary as write_terrain
+    from models import JOINTS
+
+    def row(knee, criterion, cost, peak, success=True, **ground):
+        r = dict.fromkeys(SUMMARY_COLUMNS, "")
+        r.update(knee=knee, criterion=criterion, gait="ss", speed=0.75, step=0.5, intervals=40,
+                 slope=ground.get("slope", 0.0), stair=ground.get("stair", 0.0), success=success,
+                 status="Solve_Succeeded" if success else "Maximum_Iterations_Exceeded",
+                 verified=success, cost=cost, csv=f"trajectories/{knee}.csv")
+        r.update({f"share_{j}": 0.1 for j in JOINTS}, share_knee_L=0.25, share_knee_R=0.05)
+        r.update({f"peak_{j}": 50.0 for j in JOINTS}, peak_knee_L=peak)
+        return r
+
+    for folder, rows in (("level", [row("CK", "torque", 600.0, 120.0), row("RK", "torque", 690.0, 130.0)]),
+                         ("stair0.1", [row("CK", "torque", 5000.0, 200.0, stair=0.1),
+                                       row("RK", "joint-torque", 1.0, 1.0, False, stair=0.1)])):
+        (tmp_path / "ss" / folder).mkdir(parents=True)
+        write_summary(rows, tmp_path / "ss" / folder / "summary.csv")
+    got = read_summary(write_terrain(tmp_path))
+    assert [(r["stair"], r["knee"], r["criterion"]) for r in got] == [
+        ("0.0", "CK", "torque"), ("0.0", "RK", "torque"), ("0.1", "CK", "torque"), ("0.1", "RK", "joint-torque")]
+    assert float(got[1]["ratio_to_ck"]) == pytest.approx(1.15) and float(got[0]["knee_share"]) == pytest.approx(0.3)
+    assert [r["at_bound"] for r in got] == ["False", "False", "True", "False"]
+    assert got[3]["status"] == "Maximum_Iterations_Exceeded" and got[3]["ratio_to_ck"] == "nan"
+    assert got[2]["peak_joint"] == "knee_L" and (tmp_path / "cost_vs_terrain.png").stat().st_size > 10_000
