@@ -398,7 +398,7 @@ class GaitBuilder:
         imp = self.gait.impact(i)
         ca_, cb = self.chart(before), self.chart(after)
         if imp is not None:
-            return self._impact(name, imp, ca_, cb)
+            return self._impact(name, imp, ca_, cb, before.contacts.flight)
         if ca_ is cb:
             return Transition.continuous(name, cb.ny, self.n_params)
         ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
@@ -422,12 +422,22 @@ class GaitBuilder:
         res = m.contact_point(imp.side, imp.mode)(Xm) - target
         return ca.vertcat(res, tilt) if imp.mode == "flat" else res
 
-    def _impact(self, name: str, imp: Impact, ca_: Chart, cb: Chart) -> Transition:
+    def _landing_speed(self, imp: Impact, Xm: ca.SX, dXm: ca.SX, args: list, bound: float) -> Constraint:
+        """|ṗ|² ≤ s_max² for each point p of foot ``imp.side`` that touches down, ṗ = ∂p/∂X·Ẋ⁻
+        just before the impact [m²/s²]: the landing's speed bound (:meth:`Constraints.landing_bound`)."""
+        Xs = ca.SX.sym("Xs", self.model.nq)
+        rates = ca.Function("landing_rates", [Xs, self.prm, *self.theta],
+                            [ca.vertcat(*[ca.jacobian(self.m.point(f"{n}_{imp.side}")(Xs), Xs) for n in imp.landing])])
+        velocity = ca.reshape(rates(Xm, self.prm, *self.theta) @ dXm, 2, len(imp.landing))
+        squared = ca.sum1(velocity**2).T
+        return Constraint("landing_speed", ca.Function("landing_speed", args, [squared]), -np.inf, bound**2)
+
+    def _impact(self, name: str, imp: Impact, ca_: Chart, cb: Chart, from_flight: bool = False) -> Transition:
         """D(X⁻)·(Ẋ⁺ − Ẋ⁻) = Σ_{contacts after} Acᵀ·Λ, with Ẋ⁺ = [P·]Ẋ_b(y⁺, ẏ⁺) (P, the
         relabeling, at the closing impact) and y⁺ = ([P·]X⁻)[coords_b]; the contacts after
         hold at Ẋ⁺ by construction of the next chart, so they are not imposed.  Λ is
-        admissible for each contact, the landing points arrive from above and the points
-        that leave move up."""
+        admissible for each contact, the landing points arrive from above (and no faster
+        than :meth:`Constraints.landing_bound`) and the points that leave move up."""
         m, c = self.m, self.gait.constraints
         ym, vm = ca.SX.sym("ym", ca_.ny), ca.SX.sym("vm", ca_.ny)
         yp, vp = ca.SX.sym("yp", cb.ny), ca.SX.sym("vp", cb.ny)
@@ -450,6 +460,9 @@ class GaitBuilder:
             rates = self._vertical_rates(tuple(f"{n}_{imp.side}" for n in imp.landing))
             cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm, self.prm, *self.theta) @ dXm]),
                                    -np.inf, 0.0))
+        speed = c.landing_bound(from_flight)
+        if speed is not None:
+            cons.append(self._landing_speed(imp, Xm, dXm, args, speed))
         eqs = [self._touchdown(imp, Xm), yp - Xp[list(cb.coords)], momentum]
         return Transition(name, ca.Function(function_name(name), args, [ca.vertcat(*eqs)]), lam.numel(), tuple(cons),
                           self.static_names)

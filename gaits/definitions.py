@@ -108,6 +108,13 @@ class Constraints:
     landing_down : every point that touches down at an impact (heel and toe of a flat
         landing) has a vertical velocity ≤ 0 just before it: no foot arrives skimming or
         rising (zero, a soft landing, is allowed)
+    landing_speed : s_max [m/s], or ``None``: every point that touches down at an impact
+        arrives at a speed |ṗ| ≤ s_max just before it (both components: a foot that comes
+        down slowly while still swinging forward at 9 m/s scuffs and slams all the same)
+    flight_landing_speed : the same bound for the landing that ends a flight phase only,
+        default 1.0 m/s (the tighter of the two applies; see :meth:`landing_bound`).
+        Without it the torque criterion lands a run's swing foot at up to 11 m/s, because
+        the inelastic impact stops the swinging leg for free (docs/running.md)
     knee_limit : no knee hyperextension, θ2 ≥ 0 and θ5 ≥ 0
     liftoff_up : the foot that leaves the ground at an impact moves up (heel and toe)
     ankle_range : |θ1|, |θ6| ≤ ankle_range [rad]; keeps the swing foot from spinning
@@ -127,6 +134,8 @@ class Constraints:
     clearance: float | None = 0.01
     clearance_ramp: float = 0.1
     landing_down: bool = True
+    landing_speed: float | None = None
+    flight_landing_speed: float | None = 1.0
     knee_limit: bool = True
     liftoff_up: bool = True
     ankle_range: float | None = 0.8
@@ -138,7 +147,8 @@ class Constraints:
             raise GaitError(f"mu: must be > 0, got {self.mu}")
         if not 0 < self.clearance_ramp <= 0.5:
             raise GaitError(f"clearance_ramp: must be in (0, 0.5], got {self.clearance_ramp}")
-        for name in ("clearance", "ankle_range", "torque_bound", "joint_range"):
+        for name in ("clearance", "ankle_range", "torque_bound", "joint_range", "landing_speed",
+                     "flight_landing_speed"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")
@@ -155,6 +165,14 @@ class Constraints:
             if key not in known:
                 raise GaitError(f"constraints: unknown key {key!r} (known: {', '.join(sorted(known))})")
         return cls(**values)
+
+    def landing_bound(self, from_flight: bool) -> float | None:
+        """s_max [m/s] of a landing's points, |ṗ| ≤ s_max just before the impact:
+        ``landing_speed``, or for a landing that ends a flight phase (``from_flight``) the
+        smaller of it and ``flight_landing_speed``; ``None`` when neither applies."""
+        bounds = [b for b in (self.landing_speed, self.flight_landing_speed if from_flight else None)
+                  if b is not None]
+        return min(bounds) if bounds else None
 
     def required_clearance(self, swing_fraction):
         """Least height [m] of the heel and toe of a swinging foot at ``swing_fraction``

@@ -33,6 +33,7 @@ from gaits.builder import GaitBuilder, StepTask
 from gaits.contacts import FOOT, FOOTPRINT
 from gaits.definitions import Gait
 from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
+from gaits.landing import landing_checks
 from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
@@ -238,6 +239,8 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
                 x_end = np.r_[x_end[POSITION], np.array(dXp).ravel()]
     margins = row_margins(model, gait, tr, between, step)
     impact_margins, impact_errors = impact_checks(model, gait, step, tr, phase_rows)
+    landing_figures, landing_margins = landing_checks(model, gait, tr, step, phase_rows)  # information, and
+    rep.figures.update(landing_figures)  # the margin of the landing-speed bound (gaits/landing.py)
     rep.check("local_error", figures["local_error"], lim["local_error"])
     rep.check("contact_drift", max([drift, impact_errors.get("touchdown_position", 0.0)]),
               lim["contact_drift"])
@@ -253,7 +256,7 @@ def verify(model: BipedModel, tr: Trajectory, method: str, step: float,
         rep.figures["closed_loop_impact_velocity_error"] = float(np.abs(P @ dXp - tr.dX[0]).max())
     for name, value in flight_figures(model, tr).items():  # free fall: no force, a parabola, H_G constant
         rep.check(name, value, lim[name])
-    for k, v in sorted({**margins, **impact_margins}.items()):
+    for k, v in sorted({**margins, **impact_margins, **landing_margins}.items()):
         rep.check(f"margin_{k}", v, lim["between_margin" if k.startswith("between_") else "margin"],
                   below=False)
     return rep

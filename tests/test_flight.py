@@ -13,27 +13,57 @@ import pytest
 from conftest import random_state
 
 from gaits.builder import GaitBuilder
-from gaits.definitions import GAITS
+from gaits.definitions import GAITS, Constraints, GaitError
 from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
-from gaits.refine import solve_verified
-from gaits.solve import gait_solver, solve_gait
+from gaits.landing import impact_loss
+from gaits.solve import solve_gait
 from gaits.trajectory import Trajectory
 from gaits.verify import verify_solution
 from models import BipedModel
 
 
+#: (foot, shin, thigh) indices in X of each leg.
+LEGS = {"L": (0, 1, 2), "R": (5, 4, 3)}
+
+
+def _down(q: float) -> np.ndarray:
+    return np.array([np.sin(q), -np.cos(q)])
+
+
+def leg_here(p, X, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hip, knee and ankle [m] of leg ``side`` of a CK robot at X: the thigh and the shin hang
+    from the hip at their angles from the vertical."""
+    _, shin, thigh = LEGS[side]
+    hip = np.array(X[7:9], float)
+    knee = hip + p.l2 * _down(X[thigh])
+    return hip, knee, knee + p.l1 * _down(X[shin])
+
+
+def sole_here(p, X, side: str) -> dict[str, np.ndarray]:
+    """Heel and toe [m] of foot ``side``: flat on level ground the ankle is hp above the
+    sole, the heel lp behind it and the toe Lp − lp ahead, turned by the foot's angle."""
+    c, s = np.cos(X[LEGS[side][0]]), np.sin(X[LEGS[side][0]])
+    turn = np.array([[c, -s], [s, c]])
+    ankle = leg_here(p, X, side)[2]
+    return {"heel": ankle + turn @ [-p.lp, -p.hp], "toe": ankle + turn @ [p.Lp - p.lp, -p.hp]}
+
+
+def kinetic_energy_here(p, X, dX, h=1e-6) -> float:
+    """T = Σ ½·m_b·|ċ_b|² + ½·I_b·q̇_b² [J], the velocities by central differences along Ẋ."""
+    plus, minus = bodies_here(p, X + h * dX), bodies_here(p, X - h * dX)
+    return sum(0.5 * m * np.sum(((cp - cm) / (2 * h))**2) + 0.5 * inertia * ((qp - qm) / (2 * h))**2
+               for (m, cp, inertia, qp), (_, cm, _, qm) in zip(plus, minus))
+
+
 def bodies_here(p, X) -> list[tuple[float, np.ndarray, float, float]]:
     """(mass, COM, inertia, angle) of the seven bodies of a CK robot at X = [q0…q6, xH, zH]:
     segment angles from the vertical, counterclockwise; legs hang from the hip."""
-    down = lambda q: np.array([np.sin(q), -np.cos(q)])  # noqa: E731
-    hip, out = np.array(X[7:9], float), [(p.m3, np.array(X[7:9]) + p.s3 * np.array([-np.sin(X[6]), np.cos(X[6])]),
-                                          p.I3, X[6])]
-    for foot, shin, thigh in ((0, 1, 2), (5, 4, 3)):
-        knee = hip + p.l2 * down(X[thigh])
-        ankle = knee + p.l1 * down(X[shin])
+    out = [(p.m3, np.array(X[7:9]) + p.s3 * np.array([-np.sin(X[6]), np.cos(X[6])]), p.I3, X[6])]
+    for side, (foot, shin, thigh) in LEGS.items():
+        hip, knee, ankle = leg_here(p, X, side)
         c, s = np.cos(X[foot]), np.sin(X[foot])
-        out += [(p.m2, hip + p.s2 * down(X[thigh]), p.I2, X[thigh]),
-                (p.m1, knee + p.s1 * down(X[shin]), p.I1, X[shin]),
+        out += [(p.m2, hip + p.s2 * _down(X[thigh]), p.I2, X[thigh]),
+                (p.m1, knee + p.s1 * _down(X[shin]), p.I1, X[shin]),
                 (p.m0, ankle + np.array([c * p.sx + s * p.sz, s * p.sx - c * p.sz]), p.I0, X[foot])]
     return out
 
@@ -97,14 +127,21 @@ def test_free_fall_with_torques_is_a_parabola_with_constant_angular_momentum(ck)
                    - angular_momentum_here(ck.params, X0, dX0)) < 1e-6
 
 
-def _run(model, intervals=40):
+def _run(model, intervals=16):
+    """run at 2.5 m/s on a small mesh: enough for an optimum (the broken-physics tests), not
+    for a verified gait."""
     return solve_gait(model, GAITS["run"], speed=2.5, step=0.5, intervals=intervals)
 
 
 @pytest.fixture(scope="module")
-def run_ck(ck):
-    """run at 2.5 m/s as ``biped solve`` gives it: solved, verified, refined where it fails."""
-    return solve_verified(gait_solver(ck, GAITS["run"]), 2.5, 0.5)
+def run_cli(tmp_path_factory):
+    """``biped solve --gait run --speed 2.5`` (CK, 0.5 m, default mesh and bounds), once for
+    the module: (exit code, its JSON, its rows)."""
+    from conftest import solve_cli
+
+    out = tmp_path_factory.mktemp("run")
+    code, data, _ = solve_cli(out, "run", "--gait", "run", "--speed", "2.5")
+    return code, data, Trajectory.from_csv(out / data["csv"])
 
 
 def _free_fall_errors(p, tr: Trajectory) -> tuple[float, float, float]:
@@ -117,10 +154,9 @@ def _free_fall_errors(p, tr: Trajectory) -> tuple[float, float, float]:
 
 
 @pytest.mark.slow
-def test_run_solves_verifies_and_its_flight_is_free_fall(ck, run_ck):
-    sol = run_ck.solution
-    assert sol.success and run_ck.verified
-    tr = Trajectory.from_solution(sol.trajectory)
+def test_run_solves_verifies_and_its_flight_is_free_fall(ck, run_cli):
+    code, data, tr = run_cli
+    assert code == 0 and data["verified"] and data["ipopt_status"] == "Solve_Succeeded"
     force, acc, spread = _free_fall_errors(ck.params, tr)
     assert force == 0.0 and acc < 1e-5 and spread < FLIGHT_THRESHOLDS["flight_angular_momentum"]
     stance = np.flatnonzero(np.asarray(tr.phase) == "stance")
@@ -171,17 +207,15 @@ def test_biped_gaits_lists_run(capsys):
 
 
 @pytest.mark.slow
-def test_biped_solve_run_csv_satisfies_the_report_dynamics(tmp_path):
+def test_biped_solve_run_csv_satisfies_the_report_dynamics(run_cli):
     """``biped solve --gait run``: exit 0, verified, flight rows with zero contact force, and
     every row satisfies the report's equations of motion (tests/test_report_oracles.py, not
     the model's code) with the CSV's own torques and contact forces:
     D·Ẍ + H + Q − B·Γ − Σ Acᵀ·F = 0."""
-    from conftest import solve_cli
     from test_report_oracles import report_Ac, report_B, report_D_CK, report_H_CK, report_Q_CK
 
-    code, data, _ = solve_cli(tmp_path, "run", "--gait", "run", "--speed", "2.5")
-    assert code == 0 and data["verified"] and data["ipopt_status"] == "Solve_Succeeded"
-    tr = Trajectory.from_csv(tmp_path / data["csv"])
+    code, data, tr = run_cli
+    assert code == 0 and data["verified"]
     p = BipedModel("CK").params
     flight = (np.asarray(tr.contact_L) == "none") & (np.asarray(tr.contact_R) == "none")
     assert flight.sum() > 10 and np.all(tr.FL[flight] == 0) and np.all(tr.FR[flight] == 0)
@@ -196,3 +230,47 @@ def test_biped_solve_run_csv_satisfies_the_report_dynamics(tmp_path):
                 r = r - Ac.T @ F[:Ac.shape[0]]
         worst = max(worst, float(np.abs(r).max()))
     assert worst < 1e-5  # N, N·m: against contact forces of about 2000 N
+
+
+def test_landing_bound_applies_to_flight_landings_by_default():
+    c = Constraints()
+    assert c.landing_bound(from_flight=True) == c.flight_landing_speed == 1.0
+    assert c.landing_bound(from_flight=False) is None  # walking landings: landing_down only
+    both = Constraints(landing_speed=0.4, flight_landing_speed=0.7)
+    assert both.landing_bound(True) == 0.4 and both.landing_bound(False) == 0.4
+    assert Constraints(flight_landing_speed=None).landing_bound(True) is None
+    with pytest.raises(GaitError, match="flight_landing_speed"):
+        Constraints(flight_landing_speed=0.0)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_impact_loss_is_the_kinetic_energy_the_impact_takes(ck, seed):
+    """½·ΔẊᵀ·D·ΔẊ of the landing module against T(Ẋ⁻) − T(Ẋ⁺), T written here from the
+    bodies, Ẋ⁺ from the model's impact map of a right flat-foot landing after a flight."""
+    X, dXm = random_state(np.random.default_rng(10 + seed))
+    dXp = np.array(ck.impact_map("R", "flat")(X, dXm)[0]).ravel()
+    lost = kinetic_energy_here(ck.params, X, dXm) - kinetic_energy_here(ck.params, X, dXp)
+    assert lost > 0
+    assert abs(impact_loss(ck, X, dXm, dXp) - lost) < 1e-6 * max(1.0, lost)
+
+
+@pytest.mark.slow
+def test_run_lands_within_the_flight_landing_bound(ck, run_cli):
+    """The heel and toe of the landing foot (written here) arrive at no more than the default
+    flight landing speed, 1 m/s (unbounded, the torque criterion lands them at 11 m/s), from
+    above; the impact's loss is the kinetic energy lost between the rows (written here), and
+    the verification reports both, with an admissible impulse."""
+    code, data, tr = run_cli
+    assert code == 0 and data["verified"]
+    p, bound = ck.params, Constraints().flight_landing_speed
+    last, first = tr.phase_rows()[-1][-1], 0  # the rows before and after the closing impact
+    X, dX, h = tr.X[last], tr.dX[last], 1e-6
+    plus, minus = sole_here(p, X + h * dX, "R"), sole_here(p, X - h * dX, "R")
+    velocity = {n: (plus[n] - minus[n]) / (2 * h) for n in plus}
+    speeds = [float(np.hypot(*v)) for v in velocity.values()]
+    assert max(speeds) <= bound + 1e-6 and all(v[1] <= 1e-9 for v in velocity.values())
+    figures = data["verification"]
+    assert abs(figures["landing_speed"] - max(speeds)) < 1e-6
+    lost = kinetic_energy_here(p, X, dX) - kinetic_energy_here(p, tr.X[first], tr.dX[first])  # CK legs alike
+    assert lost > 0 and abs(figures["impact_loss"] - lost) < 1e-4 * lost
+    assert min(figures[f"margin_impulse_{k}"] for k in ("normal", "friction", "cop")) >= -1e-6
