@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness walk-run
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -42,6 +42,22 @@ gaits: $(STAMP)
 	  set -- $$run; for gait in ss heel-toe; do \
 	    $(VENV)/bin/biped solve --knee $$1 --cost $$2 --speed 1.5 --step 0.7 --gait $$gait \
 	      --out results/gaits/step-0.7 --name $$1_$$2_$${gait}_v1.5_d0.7 || exit $$?; done; done
+
+# walking against running (results/gaits/walk-run, docs/running.md): ss, heel-toe and run at
+# WALK_RUN_SPEEDS with a free step (0.2-1 m), CK and RK under motor and joint torque, each
+# gait a `biped compare --step free` (rows that fail or do not verify are kept; exit codes 1
+# and 3 go on), then the merged summary.csv, cheapest.csv, crossover.csv and figures.
+WALK_RUN ?= results/gaits/walk-run
+WALK_RUN_GAITS ?= run ss heel-toe
+WALK_RUN_SPEEDS ?= 0.5,1.0,1.5,2.0,2.5,3.0
+walk-run: $(STAMP)
+	for gait in $(WALK_RUN_GAITS); do \
+	  figure=1; [ $$gait = run ] && figure=2.5; \
+	  $(VENV)/bin/biped compare --gait $$gait --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
+	    --figure-speed $$figure --out $(WALK_RUN)/$$gait; \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
+	done
+	$(PY) -m biped.batch.walkrun $(WALK_RUN)
 
 # the best RK radii per speed next to CK, under motor and joint torque, and the cost
 # landscape over (r1, r2) at 0.75 m/s (results/codesign; 83 solves, about 2.5 min)

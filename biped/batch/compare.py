@@ -74,11 +74,14 @@ def continuation(solver_for: Callable[[float], GaitSolver], speeds: tuple[float,
 
 def comparison_series(gait: str, speeds: list[float], step: float, params: RobotParams,
                       intervals: int | None, out: Path,
-                      constraints: tuple[tuple[str, object], ...] = (), refine: str = "auto") -> list[Series]:
+                      constraints: tuple[tuple[str, object], ...] = (), refine: str = "auto",
+                      step_bounds: tuple[float, float] | None = None) -> list[Series]:
     """CK under the torque criterion; RK under the motor- and the joint-torque criteria, one
     series each (three series of equal size balance better over the workers than two of
-    10 and 20 rows; the two RK criteria share their solver's derivatives through the cache)."""
+    10 and 20 rows; the two RK criteria share their solver's derivatives through the cache).
+    With ``step_bounds`` (lb, ub) [m] the step is free, started at ``step``."""
     common = dict(gait=gait, speeds=tuple(speeds), step=step, params=params.as_dict(),
-                  intervals=intervals, out=str(out), constraints=constraints, refine=refine)
+                  intervals=intervals, out=str(out), constraints=constraints, refine=refine,
+                  step_bounds=step_bounds)
     return [Series(knee="CK", criteria=("torque",), **common), Series(knee="RK", criteria=("torque",), **common),
             Series(knee="RK", criteria=("joint-torque",), **common)]

@@ -23,7 +23,8 @@ from biped.batch.series import Series, verified_row
 from biped.batch.sweep import run_sweep
 from gaits.builder import StepTask
 from gaits.files import resolve_gait
-from gaits.solve import GaitSolution, GaitSolver, default_intervals
+from gaits.design import Design
+from gaits.solve import GaitSolution, GaitSolver, default_intervals, gait_solver
 from models import BipedModel, RobotParams
 from ocp.problem import Result
 
@@ -57,13 +58,17 @@ _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and
 
 def series_solver(s: Series, v: float) -> GaitSolver:
     """The solver of series ``s`` at speed ``v`` (mesh: ``s.intervals`` or
-    :func:`default_intervals`), built once per process."""
-    n = s.intervals or default_intervals(v, s.step)
-    key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n)
+    :func:`default_intervals`, at the upper bound of a free step), built once per process."""
+    n = s.intervals or default_intervals(v, s.step_bounds[1] if s.step_bounds else s.step)
+    key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n, s.step_bounds)
     if key not in _SOLVERS:
         model = _model(s.knee, key[1])
         gait = resolve_gait(s.gait, **dict(s.constraints))
-        _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
+        if s.step_bounds is None:
+            _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
+        else:  # a free step: a DesignSolver, its rows on their optimal step (gaits.design)
+            design = Design.make(model.params, step=s.step_bounds, step_guess=s.step)
+            _SOLVERS[key] = gait_solver(model, gait, s.criteria[0], intervals=n, design=design)
     return _SOLVERS[key]
 
 

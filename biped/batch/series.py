@@ -26,7 +26,7 @@ class Series:
     criteria : the costs solved (``gaits.definitions.COSTS``)
     gait : a built-in gait's name or a gait file
     speeds : [m/s]
-    step : step length d [m]
+    step : step length d [m], or with ``step_bounds`` the start of a free step
     params : the robot, ``RobotParams.as_dict()`` [SI]
     intervals : mesh intervals per step; None: ``gaits.solve.default_intervals`` per speed
     out : the batch's folder (trajectories under ``out/trajectories``)
@@ -45,6 +45,9 @@ class Series:
     constraints: tuple[tuple[str, object], ...] = ()  # Constraints fields changed from the gait's
     refine: str = "auto"  # mesh refinement of a row that fails its verification (gaits.refine)
     values: tuple[float, ...] = ()  # a sweep's values of param, one parametric solver (biped.batch.sweep)
+    #: (lb, ub) [m] of a free step length (``--step free``: a decision variable, the rows at
+    #: their optimal step), or None for the fixed ``step``
+    step_bounds: tuple[float, float] | None = None
     #: the command line recorded in each row's provenance (the CLI's own; empty: this process's)
     command: tuple[str, ...] = ()
 

@@ -18,7 +18,7 @@ from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, bounded_int,
                             positive_float, value_list, worker_count)
 from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
-from biped.cli.design import codesign_task
+from biped.cli.design import DEFAULT_STEP_BOUNDS, codesign_task, step_or_free
 from gaits.files import resolve_gait
 from gaits.refine import MODES
 from gaits.definitions import COSTS
@@ -37,11 +37,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     params = load_params(args.params)
     gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
     out = check_out_dir(Path(args.out))
-    series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
-                                       (("clearance", args.clearance),), args.refine)
+    step, bounds = (sum(DEFAULT_STEP_BOUNDS) / 2, DEFAULT_STEP_BOUNDS) if args.step == "free" else (args.step, None)
+    series = compare.comparison_series(args.gait, args.speeds, step, params, args.intervals, out,
+                                       (("clearance", args.clearance),), args.refine, bounds)
     rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
-    figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
+    figs = comparison_figures(out, params, args.figure_speed, step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)}) and {len(figs)} figures")
     return report_rows(rows)
 
@@ -75,11 +76,18 @@ def report_rows(rows: list[dict]) -> int:
     return exitcodes.worst(codes)
 
 
-def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bool = True) -> None:
-    """The options that ``compare``, ``sweep`` and ``codesign`` share."""
+def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bool = True,
+                      free_step: bool = False) -> None:
+    """The options that ``compare``, ``sweep`` and ``codesign`` share (``free_step``: --step
+    also takes 'free')."""
     add_gait_option(s)
     add_clearance_option(s)
-    s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
+    if free_step:
+        s.add_argument("--step", type=step_or_free, default=0.5, metavar="M|free",
+                       help="step length [m], or 'free' to optimize it in "
+                            f"{DEFAULT_STEP_BOUNDS[0]:g}:{DEFAULT_STEP_BOUNDS[1]:g} m (started at its middle)")
+    else:
+        s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml")
     add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
     s.add_argument("--refine", choices=MODES, default="auto",
@@ -97,7 +105,7 @@ def add_compare(sub) -> None:
                    help=f"a,b,c or start:stop:step [m/s] (default {SPEEDS})")
     s.add_argument("--figure-speed", type=positive_float("--figure-speed"), default=0.8,
                    help="speed of the per-step figures [m/s]")
-    add_batch_options(s, "results/compare")
+    add_batch_options(s, "results/compare", free_step=True)
     s.set_defaults(func=cmd_compare)
 
 

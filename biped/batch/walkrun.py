@@ -1,0 +1,138 @@
+"""Walking against running (``make walk-run``): the ``biped compare --step free`` folders of
+ss, heel-toe and run, gathered into one table per knee, criterion and speed.
+
+From ``FOLDER/GAIT/summary.csv`` (one per gait of :data:`GAITS`) it writes in FOLDER:
+
+- ``summary.csv``: one row per gait, knee, criterion and speed (:data:`COLUMNS`), every row
+  kept whatever its status (a failed or unverified row is never dropped); ``binding`` names
+  the motors whose peak |Γ| reaches the torque bound, ``flight_share`` is a run's flight
+  time over its step time;
+- ``cheapest.csv``: per knee, criterion and speed the cheapest *verified* gait;
+- ``crossover.csv``: per knee and criterion the walk–run crossover (:func:`crossover`);
+- ``cost_vs_speed.png`` and ``step_vs_speed.png`` (:mod:`biped.figures.walkrun`).
+
+Run it as ``python -m biped.batch.walkrun FOLDER``.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from biped.batch.summary import read_summary, rows_csv
+from biped_fileio import atomic_write_text
+from gaits.definitions import Constraints
+from gaits.trajectory import Trajectory
+from models import JOINTS
+
+GAITS = ("ss", "heel-toe", "run")
+WALKING = ("ss", "heel-toe")
+SERIES = (("CK", "torque"), ("RK", "torque"), ("RK", "joint-torque"))
+COLUMNS = ("gait", "knee", "criterion", "speed", "cost", "step", "verified", "status", "binding",
+           "flight_share", "csv")
+#: |Γ| within this of the bound counts as binding [N·m] (Ipopt's bound tolerance is 1e-8 relative)
+BINDING_TOLERANCE = 1e-3
+
+
+def flight_share(folder: Path, csv: str) -> float:
+    """Flight time over step time of a run's rows [-] (0 without flight)."""
+    tr = Trajectory.from_csv(folder / csv)
+    air = (np.asarray(tr.contact_L) == "none") & (np.asarray(tr.contact_R) == "none")
+    flight = sum(tr.t[rows[-1]] - tr.t[rows[0]] for rows in tr.phase_rows() if air[rows].all())
+    return float(flight / (tr.t[-1] - tr.t[0]))
+
+
+def gather(folder: Path, bound: float | None = Constraints().torque_bound) -> list[dict]:
+    """The rows of every gait's ``summary.csv`` under ``folder`` (:data:`COLUMNS`), in the
+    order gait, knee, criterion, speed; a gait whose folder is missing gives no rows."""
+    out = []
+    for gait in GAITS:
+        path = folder / gait / "summary.csv"
+        if not path.exists():
+            continue
+        for r in read_summary(path):
+            ok = r["success"] == "True"
+            binding = [j for j in JOINTS if ok and bound is not None
+                       and float(r[f"peak_{j}"]) >= bound - BINDING_TOLERANCE]
+            share = flight_share(folder / gait, r["csv"]) if ok and gait == "run" else float("nan")
+            out.append(dict(gait=gait, knee=r["knee"], criterion=r["criterion"], speed=float(r["speed"]),
+                            cost=float(r["cost"]) if ok else float("nan"), step=float(r["step"]),
+                            verified=r["verified"] == "True", status=r["status"], binding=" ".join(binding),
+                            flight_share=share, csv=f"{gait}/{r['csv']}"))
+    return out
+
+
+def cheapest(rows: list[dict]) -> list[dict]:
+    """Per knee, criterion and speed, the verified row of least cost (none verified: a row
+    with gait '' and the status 'none verified')."""
+    out = []
+    for knee, criterion in SERIES:
+        mine = [r for r in rows if (r["knee"], r["criterion"]) == (knee, criterion)]
+        for v in sorted({r["speed"] for r in mine}):
+            ok = [r for r in mine if r["speed"] == v and r["verified"]]
+            best = min(ok, key=lambda r: r["cost"]) if ok else None
+            out.append(dict(knee=knee, criterion=criterion, speed=v, gait=best["gait"] if best else "",
+                            cost=best["cost"] if best else float("nan"), step=best["step"] if best else float("nan"),
+                            status="verified" if best else "none verified"))
+    return out
+
+
+def crossover(rows: list[dict], knee: str, criterion: str) -> dict:
+    """The walk–run crossover of one knee and criterion.
+
+    At each speed v with a verified run and a verified walk (the cheaper of ss and
+    heel-toe), Δ(v) = C_run(v) − C_walk(v).  The crossover is the speed where Δ changes sign
+    from + to − for the last time, linearly interpolated between the two speeds around it,
+    v* = v₁ − Δ₁·(v₂ − v₁)/(Δ₂ − Δ₁); 'walk' or 'run' when Δ keeps its sign over the speeds
+    compared, and '' when no speed has both.
+    """
+    mine = [r for r in rows if (r["knee"], r["criterion"]) == (knee, criterion) and r["verified"]]
+    diffs = []
+    for v in sorted({r["speed"] for r in mine}):
+        run = [r["cost"] for r in mine if r["speed"] == v and r["gait"] == "run"]
+        walk = [r["cost"] for r in mine if r["speed"] == v and r["gait"] in WALKING]
+        if run and walk:
+            diffs.append((v, min(run) - min(walk)))
+    out = dict(knee=knee, criterion=criterion, speeds_compared=" ".join(f"{v:g}" for v, _ in diffs),
+               crossover_speed=float("nan"), between="", cheaper="")
+    if not diffs:
+        return out
+    changes = [k for k in range(1, len(diffs)) if diffs[k - 1][1] > 0 >= diffs[k][1]]
+    if not changes:
+        out["cheaper"] = "walk" if all(d > 0 for _, d in diffs) else "run" if all(d < 0 for _, d in diffs) \
+            else "mixed"  # Δ = C_run − C_walk
+        return out
+    (v1, d1), (v2, d2) = diffs[changes[-1] - 1], diffs[changes[-1]]
+    out.update(crossover_speed=v1 - d1 * (v2 - v1) / (d2 - d1), between=f"{v1:g}-{v2:g}", cheaper="run above")
+    return out
+
+
+def write_tables(folder: Path) -> list[Path]:
+    """summary.csv, cheapest.csv and crossover.csv of ``folder`` (atomic writes), and the figures."""
+    from biped.figures.walkrun import cost_vs_speed, step_vs_speed
+
+    rows = gather(folder)
+    tables = {"summary.csv": (rows, COLUMNS), "cheapest.csv": (cheapest(rows), None),
+              "crossover.csv": ([crossover(rows, k, c) for k, c in SERIES], None)}
+    paths = []
+    for name, (table, columns) in tables.items():
+        atomic_write_text(folder / name, rows_csv(table, columns))
+        paths.append(folder / name)
+    return paths + [cost_vs_speed(rows, folder / "cost_vs_speed.png"), step_vs_speed(rows, folder / "step_vs_speed.png")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1 or not Path(args[0]).is_dir():
+        print("usage: python -m biped.batch.walkrun FOLDER (a folder of GAIT/summary.csv)", file=sys.stderr)
+        return 2
+    import matplotlib
+    matplotlib.use("Agg")  # a make target's figures, no display
+    for path in write_tables(Path(args[0])):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
