@@ -23,7 +23,7 @@ from biped.batch.series import Series, verified_row
 from biped.batch.sweep import run_sweep
 from gaits.builder import StepTask
 from gaits.files import resolve_gait
-from gaits.design import Design
+from gaits.design import Design, DesignSolver
 from gaits.solve import GaitSolution, GaitSolver, default_intervals, gait_solver
 from models import BipedModel, RobotParams
 from ocp.problem import Result
@@ -47,10 +47,13 @@ class Frozen:
     def of(cls, sol: GaitSolution) -> "Frozen":
         return cls(**{f.name: getattr(sol, f.name) for f in fields(cls)})
 
-    def thaw(self, solver: GaitSolver) -> GaitSolution:
+    def thaw(self, solver: GaitSolver | DesignSolver) -> GaitSolution:
+        """The solution again, of ``solver``; a design's (a free step) on its numeric optimal
+        robot and step, as :class:`DesignSolver` returns it (:func:`gaits.design.concretize`)."""
         kept = {f.name: getattr(self, f.name) for f in fields(self)}
-        return GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
-                            **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
+        sol = GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
+                           **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
+        return solver._numeric(sol) if isinstance(solver, DesignSolver) else sol
 
 
 _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and mesh reuses its NLPs
