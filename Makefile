@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness walk-run
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness walk-run running
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -42,6 +42,27 @@ gaits: $(STAMP)
 	  set -- $$run; for gait in ss heel-toe; do \
 	    $(VENV)/bin/biped solve --knee $$1 --cost $$2 --speed 1.5 --step 0.7 --gait $$gait \
 	      --out results/gaits/step-0.7 --name $$1_$$2_$${gait}_v1.5_d0.7 || exit $$?; done; done
+
+# the run gait on its 0.5 m step (results/gaits/run, docs/running.md): CK and RK at 2.0, 2.5
+# and 3.0 m/s, at the default torque bound and at a stated higher one (RUN_HIGH_BOUND), each
+# plotted (chronophotography, foot heights); the 2.5 m/s runs replayed 10 steps in MuJoCo;
+# then running.csv (landing speeds, impact losses, the motors at the bound and where)
+RUNNING ?= results/gaits/run
+RUN_HIGH_BOUND ?= 400
+running: $(STAMP)
+	mkdir -p $(RUNNING)
+	for knee in CK RK; do for v in 2.0 2.5 3.0; do for bound in 200 $(RUN_HIGH_BOUND); do \
+	  stem=$${knee}_run_v$${v}_tau$$bound; \
+	  $(VENV)/bin/biped solve --gait run --knee $$knee --speed $$v --torque-bound $$bound \
+	    --out $(RUNNING) --name $$stem > $(RUNNING)/$$stem.txt; \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
+	  [ $$bound != 200 ] || $(VENV)/bin/biped plot $(RUNNING)/$$stem.csv --no-gif || exit $$?; \
+	done; done; done
+	for knee in CK RK; do \
+	  $(VENV)/bin/biped replay $(RUNNING)/$${knee}_run_v2.5_tau200.csv --steps 10 --out $(RUNNING) \
+	    > $(RUNNING)/$${knee}_run_v2.5_replay.txt; rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
+	done
+	$(PY) -m biped.batch.running $(RUNNING)
 
 # walking against running (results/gaits/walk-run, docs/running.md): ss, heel-toe and run at
 # WALK_RUN_SPEEDS with a free step (0.2-1 m), CK and RK under motor and joint torque, each

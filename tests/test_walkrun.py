@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from biped.batch.compare import comparison_series
@@ -57,3 +58,31 @@ def test_compare_step_must_be_a_length_or_free(capsys):
     from biped.cli import main
     assert main(["compare", "--step", "fre"]) == 2
     assert "--step" in capsys.readouterr().err
+
+
+class _Rows:
+    """The few columns of a Trajectory that biped/batch/running.py reads."""
+
+    def __init__(self, t, phase, G, contact_L, contact_R):
+        self.t, self.phase, self.G = np.asarray(t, float), np.asarray(phase), np.asarray(G, float)
+        self.contact_L, self.contact_R = np.asarray(contact_L), np.asarray(contact_R)
+
+    def phase_rows(self):
+        cut = np.flatnonzero(self.phase[1:] != self.phase[:-1]) + 1
+        return np.split(np.arange(len(self.t)), cut)
+
+
+def test_running_table_names_the_motor_phase_and_share_at_the_bound():
+    """Four stance rows, the left knee at 200 N·m on one of them (25 %) and the right hip at
+    −200 on the two flight rows (100 %); stance 0.3 s, flight 0.1 s."""
+    from biped.batch.running import binding, durations
+
+    G = np.zeros((6, 6))
+    G[1, 1] = 200.0 - 1e-4  # knee_L, within the tolerance
+    G[2, 1] = 199.0  # not at the bound
+    G[4:, 3] = -200.0  # hip_R
+    tr = _Rows([0, 0.1, 0.2, 0.3, 0.3, 0.4], ["stance"] * 4 + ["flight"] * 2, G,
+               ["flat"] * 4 + ["none"] * 2, ["none"] * 6)
+    assert binding(tr, 200.0) == "knee_L stance 25%, hip_R flight 100%"
+    assert binding(tr, None) == ""
+    assert durations(tr) == pytest.approx({"stance": 0.3, "flight": 0.1})
