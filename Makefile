@@ -64,12 +64,13 @@ running: $(STAMP)
 	done
 	$(PY) -m biped.batch.running $(RUNNING)
 
-# walking against running (results/gaits/walk-run, docs/running.md): ss, heel-toe and run at
-# WALK_RUN_SPEEDS with a free step (0.2-1 m), CK and RK under motor and joint torque, each
+# walking against running (results/gaits/walk-run, docs/running.md): ss, ss-soft (ss with its
+# landing at <= 1 m/s, docs/gaits/ss-soft.toml), heel-toe and run at WALK_RUN_SPEEDS with a
+# free step (0.2-1 m), CK and RK under motor and joint torque, each
 # gait a `biped compare --step free` (rows that fail or do not verify are kept; exit codes 1
 # and 3 go on), then the merged summary.csv, cheapest.csv, crossover.csv and figures.
 WALK_RUN ?= results/gaits/walk-run
-WALK_RUN_GAITS ?= ss run heel-toe
+WALK_RUN_GAITS ?= ss ss-soft run heel-toe
 WALK_RUN_SPEEDS ?= 0.5,1.0,1.5,2.0,2.5,3.0
 # 40 intervals at every speed (the default rule would give 120 at 0.5 m/s for a step free up
 # to 1 m); a row that fails its verification is refined where it fails, as biped solve does
@@ -77,7 +78,8 @@ WALK_RUN_INTERVALS ?= 40
 walk-run: $(STAMP)
 	for gait in $(WALK_RUN_GAITS); do \
 	  figure=1; [ $$gait = run ] && figure=2.5; \
-	  $(VENV)/bin/biped compare --gait $$gait --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
+	  spec=$$gait; [ -f docs/gaits/$$gait.toml ] && spec=docs/gaits/$$gait.toml; \
+	  $(VENV)/bin/biped compare --gait $$spec --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
 	    --intervals $(WALK_RUN_INTERVALS) --figure-speed $$figure --out $(WALK_RUN)/$$gait; \
 	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
 	done

@@ -7,8 +7,9 @@ From ``FOLDER/GAIT/summary.csv`` (one per gait of :data:`GAITS`) it writes in FO
   kept whatever its status (a failed or unverified row is never dropped); ``binding`` names
   the motors whose peak |Γ| reaches the torque bound, ``flight_share`` is a run's flight
   time over its step time;
-- ``cheapest.csv``: per knee, criterion and speed the cheapest *verified* gait;
-- ``crossover.csv``: per knee and criterion the walk–run crossover (:func:`crossover`);
+- ``cheapest.csv``: per landing rule (:data:`WALKING`), knee, criterion and speed the
+  cheapest *verified* gait among the rule's walks and run;
+- ``crossover.csv``: per landing rule, knee and criterion the walk–run crossover (:func:`crossover`);
 - ``cost_vs_speed.png`` and ``step_vs_speed.png`` (:mod:`biped.figures.walkrun`).
 
 Run it as ``python -m biped.batch.walkrun FOLDER``.
@@ -26,8 +27,11 @@ from gaits.definitions import Constraints
 from gaits.trajectory import Trajectory
 from models import JOINTS
 
-GAITS = ("ss", "heel-toe", "run")
-WALKING = ("ss", "heel-toe")
+GAITS = ("ss", "ss-soft", "heel-toe", "run")
+#: The walking gaits each running is compared with: as the built-in walks are (their landings
+#: only from above), or ss with its landings as soft as the run's (docs/gaits/ss-soft.toml,
+#: ≤ 1 m/s); the run's flight landing is bounded in both (Constraints.flight_landing_speed).
+WALKING = {"free walking landings": ("ss", "heel-toe"), "every landing <= 1 m/s": ("ss-soft",)}
 SERIES = (("CK", "torque"), ("RK", "torque"), ("RK", "joint-torque"))
 COLUMNS = ("gait", "knee", "criterion", "speed", "cost", "step", "verified", "status", "binding",
            "flight_share", "csv")
@@ -63,12 +67,12 @@ def gather(folder: Path, bound: float | None = Constraints().torque_bound) -> li
     return out
 
 
-def cheapest(rows: list[dict]) -> list[dict]:
-    """Per knee, criterion and speed, the verified row of least cost (none verified: a row
-    with gait '' and the status 'none verified')."""
+def cheapest(rows: list[dict], gaits: tuple[str, ...] = GAITS) -> list[dict]:
+    """Per knee, criterion and speed, the verified row of least cost among ``gaits`` (none
+    verified: a row with gait '' and the status 'none verified')."""
     out = []
     for knee, criterion in SERIES:
-        mine = [r for r in rows if (r["knee"], r["criterion"]) == (knee, criterion)]
+        mine = [r for r in rows if (r["knee"], r["criterion"]) == (knee, criterion) and r["gait"] in gaits]
         for v in sorted({r["speed"] for r in mine}):
             ok = [r for r in mine if r["speed"] == v and r["verified"]]
             best = min(ok, key=lambda r: r["cost"]) if ok else None
@@ -78,11 +82,12 @@ def cheapest(rows: list[dict]) -> list[dict]:
     return out
 
 
-def crossover(rows: list[dict], knee: str, criterion: str) -> dict:
+def crossover(rows: list[dict], knee: str, criterion: str,
+              walking: tuple[str, ...] = WALKING["free walking landings"]) -> dict:
     """The walk–run crossover of one knee and criterion.
 
-    At each speed v with a verified run and a verified walk (the cheaper of ss and
-    heel-toe), Δ(v) = C_run(v) − C_walk(v).  The crossover is the speed where Δ changes sign
+    At each speed v with a verified run and a verified walk (the cheapest of the gaits
+    ``walking``), Δ(v) = C_run(v) − C_walk(v).  The crossover is the speed where Δ changes sign
     from + to − for the last time, linearly interpolated between the two speeds around it,
     v* = v₁ − Δ₁·(v₂ − v₁)/(Δ₂ − Δ₁); 'walk' or 'run' when Δ keeps its sign over the speeds
     compared, and '' when no speed has both.
@@ -91,7 +96,7 @@ def crossover(rows: list[dict], knee: str, criterion: str) -> dict:
     diffs = []
     for v in sorted({r["speed"] for r in mine}):
         run = [r["cost"] for r in mine if r["speed"] == v and r["gait"] == "run"]
-        walk = [r["cost"] for r in mine if r["speed"] == v and r["gait"] in WALKING]
+        walk = [r["cost"] for r in mine if r["speed"] == v and r["gait"] in walking]
         if run and walk:
             diffs.append((v, min(run) - min(walk)))
     out = dict(knee=knee, criterion=criterion, speeds_compared=" ".join(f"{v:g}" for v, _ in diffs),
@@ -113,13 +118,15 @@ def write_tables(folder: Path) -> list[Path]:
     from biped.figures.walkrun import cost_vs_speed, step_vs_speed
 
     rows = gather(folder)
-    tables = {"summary.csv": (rows, COLUMNS), "cheapest.csv": (cheapest(rows), None),
-              "crossover.csv": ([crossover(rows, k, c) for k, c in SERIES], None)}
+    best = [dict(landings=rule, **r) for rule, walks in WALKING.items() for r in cheapest(rows, walks + ("run",))]
+    cross = [dict(landings=rule, **crossover(rows, k, c, walks)) for rule, walks in WALKING.items() for k, c in SERIES]
+    tables = {"summary.csv": (rows, COLUMNS), "cheapest.csv": (best, None), "crossover.csv": (cross, None)}
     paths = []
     for name, (table, columns) in tables.items():
         atomic_write_text(folder / name, rows_csv(table, columns))
         paths.append(folder / name)
-    return paths + [cost_vs_speed(rows, folder / "cost_vs_speed.png"), step_vs_speed(rows, folder / "step_vs_speed.png")]
+    figures = [cost_vs_speed(rows, folder / "cost_vs_speed.png"), step_vs_speed(rows, folder / "step_vs_speed.png")]
+    return paths + figures
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,8 @@ import matplotlib.pyplot as plt
 from biped.figures.gait import save_figure
 
 SERIES = (("CK", "torque"), ("RK", "torque"), ("RK", "joint-torque"))
-GAIT_STYLE = {"ss": dict(color="tab:blue", marker="o"), "heel-toe": dict(color="tab:green", marker="s"),
+GAIT_STYLE = {"ss": dict(color="tab:blue", marker="o"), "ss-soft": dict(color="tab:cyan", marker="o", ls="--"),
+              "heel-toe": dict(color="tab:green", marker="s"),
               "run": dict(color="tab:red", marker="^")}
 
 
