@@ -62,7 +62,7 @@ running: $(STAMP)
 	  $(VENV)/bin/biped replay $(RUNNING)/$${knee}_run_v2.5_tau200.csv --steps 10 --out $(RUNNING) \
 	    > $(RUNNING)/$${knee}_run_v2.5_replay.txt; rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done
-	$(PY) -m biped.batch.running $(RUNNING)
+	$(PY) -m biped.batch.walkrun --running $(RUNNING)
 
 # walking against running (results/gaits/walk-run, docs/running.md): ss, ss-soft (ss with its
 # landing at <= 1 m/s, docs/gaits/ss-soft.toml), heel-toe and run at WALK_RUN_SPEEDS with a

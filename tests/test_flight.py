@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from conftest import random_state
 
-from gaits.builder import GaitBuilder
-from gaits.definitions import GAITS, Constraints, GaitError
+from gaits.builder import GaitBuilder, StepTask
+from gaits.definitions import GAITS, Constraints, GaitError, with_constraints
 from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
 from gaits.landing import impact_loss
+from gaits.guess import STARTS
 from gaits.solve import solve_gait
 from gaits.trajectory import Trajectory
 from gaits.verify import verify_solution
@@ -128,9 +129,11 @@ def test_free_fall_with_torques_is_a_parabola_with_constant_angular_momentum(ck)
 
 
 def _run(model, intervals=16):
-    """run at 2.5 m/s on a small mesh: enough for an optimum (the broken-physics tests), not
-    for a verified gait."""
-    return solve_gait(model, GAITS["run"], speed=2.5, step=0.5, intervals=intervals)
+    """run at 2.5 m/s on a small mesh and without the landing-speed bound: enough for an
+    optimum of the broken-physics tests (they break the flight, not the landing), not for a
+    verified gait."""
+    gait = with_constraints(GAITS["run"], flight_landing_speed=None)
+    return solve_gait(model, gait, StepTask(2.5, 0.5, intervals=intervals), starts=STARTS[:1], coarse=intervals)
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +265,7 @@ def test_run_lands_within_the_flight_landing_bound(ck, run_cli):
     the verification reports both, with an admissible impulse."""
     code, data, tr = run_cli
     assert code == 0 and data["verified"]
-    p, bound = ck.params, Constraints().flight_landing_speed
+    p, bound = ck.params, 1.0  # m/s, the documented default of flight_landing_speed
     last, first = tr.phase_rows()[-1][-1], 0  # the rows before and after the closing impact
     X, dX, h = tr.X[last], tr.dX[last], 1e-6
     plus, minus = sole_here(p, X + h * dX, "R"), sole_here(p, X - h * dX, "R")

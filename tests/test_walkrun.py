@@ -61,7 +61,7 @@ def test_compare_step_must_be_a_length_or_free(capsys):
 
 
 class _Rows:
-    """The few columns of a Trajectory that biped/batch/running.py reads."""
+    """The few columns of a Trajectory that biped/batch/walkrun.py reads for the running table."""
 
     def __init__(self, t, phase, G, contact_L, contact_R):
         self.t, self.phase, self.G = np.asarray(t, float), np.asarray(phase), np.asarray(G, float)
@@ -75,7 +75,7 @@ class _Rows:
 def test_running_table_names_the_motor_phase_and_share_at_the_bound():
     """Four stance rows, the left knee at 200 N·m on one of them (25 %) and the right hip at
     −200 on the two flight rows (100 %); stance 0.3 s, flight 0.1 s."""
-    from biped.batch.running import binding, durations
+    from biped.batch.walkrun import binding, durations
 
     G = np.zeros((6, 6))
     G[1, 1] = 200.0 - 1e-4  # knee_L, within the tolerance

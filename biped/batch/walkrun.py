@@ -12,16 +12,29 @@ From ``FOLDER/GAIT/summary.csv`` (one per gait of :data:`GAITS`) it writes in FO
 - ``crossover.csv``: per landing rule, knee and criterion the walk–run crossover (:func:`crossover`);
 - ``cost_vs_speed.png`` and ``step_vs_speed.png`` (:mod:`biped.figures.walkrun`).
 
-Run it as ``python -m biped.batch.walkrun FOLDER``.
+It also writes the running table of ``make running``, ``running.csv``, from every
+``biped solve`` of a folder (NAME.json and its rows). Columns of ``running.csv``:
+
+knee, speed [m/s], step [m], torque_bound [N·m], cost, status, verified
+stance, flight [s]          the durations of the phases on the ground and in the air
+landing_speed [m/s]         largest |ṗ| of a landing point just before the impact
+landing_normal_speed [m/s]  its component into the ground
+impact_loss [J]             ½·ΔẊᵀ·D·ΔẊ of the step's impacts (:mod:`gaits.landing`)
+binding                     each motor at the bound, |Γ| ≥ bound − 1e-3 N·m, with the phase
+                            and the share of that phase's rows where it is, "knee_L stance 38%"
+
+Run it as ``python -m biped.batch.walkrun FOLDER`` (walk-run) or ``python -m
+biped.batch.walkrun --running FOLDER`` (the running table).
 """
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from biped.batch.summary import read_summary, rows_csv
+from biped.batch.summary import read_summary, rows_csv, write_rows
 from biped_fileio import atomic_write_text
 from gaits.definitions import Constraints
 from gaits.trajectory import Trajectory
@@ -37,6 +50,48 @@ COLUMNS = ("gait", "knee", "criterion", "speed", "cost", "step", "verified", "st
            "flight_share", "csv")
 #: |Γ| within this of the bound counts as binding [N·m] (Ipopt's bound tolerance is 1e-8 relative)
 BINDING_TOLERANCE = 1e-3
+
+
+RUNNING_COLUMNS = ("knee", "speed", "step", "torque_bound", "cost", "status", "verified", "stance", "flight",
+           "landing_speed", "landing_normal_speed", "impact_loss", "binding", "csv")
+
+
+def binding(tr: Trajectory, bound: float | None) -> str:
+    """The motors at the bound, per phase, with the share of the phase's rows [%]."""
+    if bound is None:
+        return ""
+    at = np.abs(tr.G) >= bound - BINDING_TOLERANCE
+    out = []
+    for j, joint in enumerate(JOINTS):
+        for rows in tr.phase_rows():
+            share = at[rows, j].mean()
+            if share > 0:
+                out.append(f"{joint} {tr.phase[rows[0]]} {100 * share:.0f}%")
+    return ", ".join(out)
+
+
+def durations(tr: Trajectory) -> dict[str, float]:
+    """Time [s] on the ground (a foot down) and in flight (both feet up) over the step."""
+    air = (np.asarray(tr.contact_L) == "none") & (np.asarray(tr.contact_R) == "none")
+    out = {"stance": 0.0, "flight": 0.0}
+    for rows in tr.phase_rows():
+        out["flight" if air[rows].all() else "stance"] += float(tr.t[rows[-1]] - tr.t[rows[0]])
+    return out
+
+
+def running_row(folder: Path, json_path: Path) -> dict:
+    """One row of ``running.csv`` from a ``biped solve`` JSON."""
+    data = json.loads(json_path.read_text())
+    bound = data["constraints"].get("torque_bound")
+    row = dict(knee=data["knee"], speed=data["speed"], step=data["step"], torque_bound=bound,
+               cost=data["cost"], status=data["ipopt_status"], verified=data.get("verified") is True,
+               csv=data["csv"])
+    figures = data.get("verification", {})
+    row.update({k: figures.get(k, float("nan")) for k in ("landing_speed", "landing_normal_speed", "impact_loss")})
+    if data["success"]:
+        tr = Trajectory.from_csv(folder / data["csv"])
+        row.update(durations(tr), binding=binding(tr, bound))
+    return row
 
 
 def flight_share(folder: Path, csv: str) -> float:
@@ -129,11 +184,24 @@ def write_tables(folder: Path) -> list[Path]:
     return paths + figures
 
 
+def write_running(folder: Path) -> Path:
+    """``running.csv`` of the ``biped solve`` outputs in ``folder`` (replay reports left out)."""
+    rows = [running_row(folder, p) for p in sorted(folder.glob("*.json")) if not p.stem.endswith("_replay")]
+    write_rows(rows, folder / "running.csv", RUNNING_COLUMNS)
+    return folder / "running.csv"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    running = args[:1] == ["--running"]
+    args = args[1:] if running else args
     if len(args) != 1 or not Path(args[0]).is_dir():
-        print("usage: python -m biped.batch.walkrun FOLDER (a folder of GAIT/summary.csv)", file=sys.stderr)
+        print("usage: python -m biped.batch.walkrun [--running] FOLDER (of GAIT/summary.csv, or with "
+              "--running of biped solve outputs)", file=sys.stderr)
         return 2
+    if running:
+        print(f"wrote {write_running(Path(args[0]))}")
+        return 0
     import matplotlib
     matplotlib.use("Agg")  # a make target's figures, no display
     for path in write_tables(Path(args[0])):
