@@ -45,23 +45,25 @@ gaits: $(STAMP)
 
 # the run gait on its 0.5 m step (results/gaits/run, docs/running.md): CK and RK at 2.0, 2.5
 # and 3.0 m/s, at the default torque bound and at a stated higher one (RUN_HIGH_BOUND), each
-# plotted (chronophotography, foot heights); the 2.5 m/s runs replayed 10 steps in MuJoCo;
-# then running.csv (landing speeds, impact losses, the motors at the bound and where)
+# plotted (chronophotography, foot heights); the 2.5 m/s runs replayed 10 steps in MuJoCo
+# before the higher bound's solves; then running.csv (landing speeds, impact losses, the
+# motors at the bound and where).  A solve or replay whose JSON is there is not redone.
 RUNNING ?= results/gaits/run
 RUN_HIGH_BOUND ?= 400
 running: $(STAMP)
 	mkdir -p $(RUNNING)
-	for knee in CK RK; do for v in 2.0 2.5 3.0; do for bound in 200 $(RUN_HIGH_BOUND); do \
-	  stem=$${knee}_run_v$${v}_tau$$bound; \
+	for bound in 200 $(RUN_HIGH_BOUND); do for knee in CK RK; do for v in 2.0 2.5 3.0; do \
+	  stem=$${knee}_run_v$${v}_tau$$bound; [ -f $(RUNNING)/$$stem.json ] && continue; \
 	  $(VENV)/bin/biped solve --gait run --knee $$knee --speed $$v --torque-bound $$bound \
 	    --out $(RUNNING) --name $$stem > $(RUNNING)/$$stem.txt; \
 	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
 	  [ $$bound != 200 ] || $(VENV)/bin/biped plot $(RUNNING)/$$stem.csv --no-gif || exit $$?; \
-	done; done; done
-	for knee in CK RK; do \
+	done; done; \
+	[ $$bound != 200 ] || for knee in CK RK; do \
+	  [ -f $(RUNNING)/$${knee}_run_v2.5_tau200_replay.json ] && continue; \
 	  $(VENV)/bin/biped replay $(RUNNING)/$${knee}_run_v2.5_tau200.csv --steps 10 --out $(RUNNING) \
 	    > $(RUNNING)/$${knee}_run_v2.5_replay.txt; rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
-	done
+	done; done
 	$(PY) -m biped.batch.walkrun --running $(RUNNING)
 
 # walking against running (results/gaits/walk-run, docs/running.md): ss, ss-soft (ss with its
