@@ -48,6 +48,7 @@ gaits: $(STAMP)
 # plotted (chronophotography, foot heights); the 2.5 m/s runs replayed 10 steps in MuJoCo
 # before the higher bound's solves; then running.csv (landing speeds, impact losses, the
 # motors at the bound and where).  A solve or replay whose JSON is there is not redone.
+# RK at 3 m/s does not verify on the default mesh (docs/running.md); it is solved on 60 too.
 RUNNING ?= results/gaits/run
 RUN_HIGH_BOUND ?= 400
 running: $(STAMP)
@@ -64,6 +65,9 @@ running: $(STAMP)
 	  $(VENV)/bin/biped replay $(RUNNING)/$${knee}_run_v2.5_tau200.csv --steps 10 --out $(RUNNING) \
 	    > $(RUNNING)/$${knee}_run_v2.5_replay.txt; rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
+	[ -f $(RUNNING)/RK_run_v3.0_n60_tau200.json ] || $(VENV)/bin/biped solve --gait run --knee RK --speed 3.0 \
+	  --intervals 60 --out $(RUNNING) --name RK_run_v3.0_n60_tau200 > $(RUNNING)/RK_run_v3.0_n60_tau200.txt; \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc
 	$(PY) -m biped.batch.walkrun --running $(RUNNING)
 
 # walking against running (results/gaits/walk-run, docs/running.md): ss, ss-soft (ss with its
