@@ -81,12 +81,14 @@ WALK_RUN_SPEEDS ?= 0.5,1.0,1.5,2.0,2.5,3.0
 # 40 intervals at every speed (the default rule would give 120 at 0.5 m/s for a step free up
 # to 1 m); a row that fails its verification is refined where it fails, as biped solve does
 WALK_RUN_INTERVALS ?= 40
+# a part of the speeds solved on its own goes to GAIT@PART (e.g. WALK_RUN_PART=@1.5), merged too
+WALK_RUN_PART ?=
 walk-run: $(STAMP)
 	for gait in $(WALK_RUN_GAITS); do \
 	  figure=1; [ $$gait = run ] && figure=2.5; \
 	  spec=$$gait; [ -f docs/gaits/$$gait.toml ] && spec=docs/gaits/$$gait.toml; \
 	  $(VENV)/bin/biped compare --gait $$spec --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
-	    --intervals $(WALK_RUN_INTERVALS) --figure-speed $$figure --out $(WALK_RUN)/$$gait; \
+	    --intervals $(WALK_RUN_INTERVALS) --figure-speed $$figure --out $(WALK_RUN)/$$gait$(WALK_RUN_PART); \
 	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
 	done
 	$(PY) -m biped.batch.walkrun $(WALK_RUN)

@@ -106,19 +106,23 @@ def gather(folder: Path, bound: float | None = Constraints().torque_bound) -> li
     """The rows of every gait's ``summary.csv`` under ``folder`` (:data:`COLUMNS`), in the
     order gait, knee, criterion, speed; a gait whose folder is missing gives no rows."""
     out = []
-    for gait in GAITS:
-        path = folder / gait / "summary.csv"
-        if not path.exists():
-            continue
-        for r in read_summary(path):
-            ok = r["success"] == "True"
-            binding = [j for j in JOINTS if ok and bound is not None
-                       and float(r[f"peak_{j}"]) >= bound - BINDING_TOLERANCE]
-            share = flight_share(folder / gait, r["csv"]) if ok and gait == "run" else float("nan")
-            out.append(dict(gait=gait, knee=r["knee"], criterion=r["criterion"], speed=float(r["speed"]),
-                            cost=float(r["cost"]) if ok else float("nan"), step=float(r["step"]),
-                            verified=r["verified"] == "True", status=r["status"], binding=" ".join(binding),
-                            flight_share=share, csv=f"{gait}/{r['csv']}"))
+    for gait in GAITS:  # GAIT/ and any GAIT@PART/ (speeds solved apart, make walk-run WALK_RUN_PART)
+        for path in sorted(folder.glob(f"{gait}/summary.csv")) + sorted(folder.glob(f"{gait}@*/summary.csv")):
+            out += _gait_rows(folder, gait, path, bound)
+    return sorted(out, key=lambda r: (GAITS.index(r["gait"]), r["knee"], r["criterion"], r["speed"]))
+
+
+def _gait_rows(folder: Path, gait: str, path: Path, bound: float | None) -> list[dict]:
+    """The rows of one gait's ``summary.csv`` at ``path`` (:func:`gather`)."""
+    out, here = [], path.parent
+    for r in read_summary(path):
+        ok = r["success"] == "True"
+        binding = [j for j in JOINTS if ok and bound is not None and float(r[f"peak_{j}"]) >= bound - BINDING_TOLERANCE]
+        share = flight_share(here, r["csv"]) if ok and gait == "run" else float("nan")
+        out.append(dict(gait=gait, knee=r["knee"], criterion=r["criterion"], speed=float(r["speed"]),
+                        cost=float(r["cost"]) if ok else float("nan"), step=float(r["step"]),
+                        verified=r["verified"] == "True", status=r["status"], binding=" ".join(binding),
+                        flight_share=share, csv=f"{here.name}/{r['csv']}"))
     return out
 
 
