@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary discover terrain
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary discover terrain walk-run running
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -42,6 +42,56 @@ gaits: $(STAMP)
 	  set -- $$run; for gait in ss heel-toe; do \
 	    $(VENV)/bin/biped solve --knee $$1 --cost $$2 --speed 1.5 --step 0.7 --gait $$gait \
 	      --out results/gaits/step-0.7 --name $$1_$$2_$${gait}_v1.5_d0.7 || exit $$?; done; done
+
+# the run gait on its 0.5 m step (results/gaits/run, docs/running.md): CK and RK at 2.0, 2.5
+# and 3.0 m/s, at the default torque bound and at a stated higher one (RUN_HIGH_BOUND), each
+# plotted (chronophotography, foot heights); the 2.5 m/s runs replayed 10 steps in MuJoCo
+# before the higher bound's solves; then running.csv (landing speeds, impact losses, the
+# motors at the bound and where).  A solve or replay whose JSON is there is not redone.
+# RK at 3 m/s does not verify on the default mesh (docs/running.md); it is solved on 60 too.
+RUNNING ?= results/gaits/run
+RUN_HIGH_BOUND ?= 400
+running: $(STAMP)
+	mkdir -p $(RUNNING)
+	for bound in 200 $(RUN_HIGH_BOUND); do for knee in CK RK; do for v in 2.0 2.5 3.0; do \
+	  stem=$${knee}_run_v$${v}_tau$$bound; [ -f $(RUNNING)/$$stem.json ] && continue; \
+	  $(VENV)/bin/biped solve --gait run --knee $$knee --speed $$v --torque-bound $$bound \
+	    --out $(RUNNING) --name $$stem > $(RUNNING)/$$stem.txt; \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
+	  [ $$bound != 200 ] || $(VENV)/bin/biped plot $(RUNNING)/$$stem.csv --no-gif || exit $$?; \
+	done; done; \
+	[ $$bound != 200 ] || for knee in CK RK; do \
+	  [ -f $(RUNNING)/$${knee}_run_v2.5_tau200_replay.json ] && continue; \
+	  $(VENV)/bin/biped replay $(RUNNING)/$${knee}_run_v2.5_tau200.csv --steps 10 --out $(RUNNING) \
+	    > $(RUNNING)/$${knee}_run_v2.5_replay.txt; rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
+	done; done
+	[ -f $(RUNNING)/RK_run_v3.0_n60_tau200.json ] || $(VENV)/bin/biped solve --gait run --knee RK --speed 3.0 \
+	  --intervals 60 --out $(RUNNING) --name RK_run_v3.0_n60_tau200 > $(RUNNING)/RK_run_v3.0_n60_tau200.txt; \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc
+	$(PY) -m biped.studies.walkrun --running $(RUNNING)
+
+# walking against running (results/gaits/walk-run, docs/running.md): ss, ss-soft (ss with its
+# landing at <= 1 m/s, docs/gaits/ss-soft.toml), heel-toe and run at WALK_RUN_SPEEDS with a
+# free step (0.2-1 m), CK and RK under motor and joint torque, each
+# gait a `biped compare --step free` (rows that fail or do not verify are kept; exit codes 1
+# and 3 go on), then the merged summary.csv, cheapest.csv, crossover.csv and figures.
+WALK_RUN ?= results/gaits/walk-run
+WALK_RUN_GAITS ?= ss ss-soft run heel-toe
+WALK_RUN_SPEEDS ?= 0.5,1.0,1.5,2.0,2.5,3.0
+# 40 intervals at every speed (the default rule would give 120 at 0.5 m/s for a step free up
+# to 1 m); a row that fails its verification is refined where it fails, as biped solve does
+WALK_RUN_INTERVALS ?= 40
+# a part of the speeds solved on its own goes to GAIT@PART (e.g. WALK_RUN_PART=@1.5), merged too
+WALK_RUN_PART ?=
+walk-run: $(STAMP)
+	for gait in $(WALK_RUN_GAITS); do \
+	  figure=1; [ $$gait = run ] && figure=2.5; \
+	  spec=$$gait; [ -f docs/gaits/$$gait.toml ] && spec=docs/gaits/$$gait.toml; \
+	  $(VENV)/bin/biped compare --gait $$spec --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
+	    --intervals $(WALK_RUN_INTERVALS) --figure-speed $$figure --out $(WALK_RUN)/$$gait$(WALK_RUN_PART); \
+	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
+	done
+	$(PY) -m biped.studies.walkrun $(WALK_RUN)
 
 # the best RK radii per speed next to CK, under motor and joint torque, and the cost
 # landscape over (r1, r2) at 0.75 m/s (results/codesign; 83 solves, about 2.5 min)
@@ -137,7 +187,7 @@ terrain: $(STAMP)
 	    > $(TERRAIN_OUT)/replay/$${knee}_ss_$$g.txt 2>&1; \
 	  rc=$$?; [ $$rc -le 1 ] || exit $$rc; \
 	done; done
-	$(PY) -c "from biped.batch.terrain import write_summary; print(write_summary('$(TERRAIN_OUT)'))"
+	$(PY) -c "from biped.studies.terrain import write_summary; print(write_summary('$(TERRAIN_OUT)'))"
 
 
 # gait discovery (docs/discovery.md): every contact sequence of 1 to 3 phases screened on a

@@ -169,7 +169,7 @@ def test_rows_are_ranked_among_the_verified_and_rk_ck_is_taken_from_verified_pai
             _row("CK", "T-", 80.0, 70.0), _row("RK", "T-", 99.0, 60.0, verified=False),
             _row("CK", "H-", None, 200.0), _row("RK", "H-", 150.0, 140.0, success=False),
             _row("CK", "FF.F-", None, None)]
-    from biped.batch.discover import rank_rows, summary_rows
+    from biped.studies.discover import rank_rows, summary_rows
     rank_rows(rows)
     by = {(r["knee"], r["sequence"]): r for r in rows}
     assert [by["CK", s]["rank"] for s in ("T-", "F-", "H-")] == [1, 2, None]

@@ -498,7 +498,7 @@ def test_make_terrains_table_gathers_the_compare_rows(tmp_path):
 
     matplotlib.use("Agg")
     from biped.batch.summary import SUMMARY_COLUMNS, read_summary, write_summary
-    from biped.batch.terrain import write_summary as write_terrain
+    from biped.studies.terrain import write_summary as write_terrain
     from models import JOINTS
 
     def row(knee, criterion, cost, peak, success=True, **ground):

@@ -23,7 +23,8 @@ from biped.batch.series import Series, verified_row
 from biped.batch.sweep import run_sweep
 from gaits.builder import StepTask
 from gaits.files import resolve_gait
-from gaits.solve import GaitSolution, GaitSolver, default_intervals
+from gaits.design import Design, DesignSolver
+from gaits.solve import GaitSolution, GaitSolver, default_intervals, gait_solver
 from models import BipedModel, RobotParams
 from ocp.problem import Result
 
@@ -46,10 +47,13 @@ class Frozen:
     def of(cls, sol: GaitSolution) -> "Frozen":
         return cls(**{f.name: getattr(sol, f.name) for f in fields(cls)})
 
-    def thaw(self, solver: GaitSolver) -> GaitSolution:
+    def thaw(self, solver: GaitSolver | DesignSolver) -> GaitSolution:
+        """The solution again, of ``solver``; a design's (a free step) on its numeric optimal
+        robot and step, as :class:`DesignSolver` returns it (:func:`gaits.design.concretize`)."""
         kept = {f.name: getattr(self, f.name) for f in fields(self)}
-        return GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
-                            **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
+        sol = GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
+                           **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
+        return solver._numeric(sol) if isinstance(solver, DesignSolver) else sol
 
 
 _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and mesh reuses its NLPs
@@ -57,13 +61,17 @@ _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and
 
 def series_solver(s: Series, v: float) -> GaitSolver:
     """The solver of series ``s`` at speed ``v`` (mesh: ``s.intervals`` or
-    :func:`default_intervals`), built once per process."""
-    n = s.intervals or default_intervals(v, s.step)
-    key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n)
+    :func:`default_intervals`, at the upper bound of a free step), built once per process."""
+    n = s.intervals or default_intervals(v, s.step_bounds[1] if s.step_bounds else s.step)
+    key = (s.knee, tuple(sorted(s.params.items())), s.gait, s.constraints, s.criteria[0], n, s.step_bounds)
     if key not in _SOLVERS:
         model = _model(s.knee, key[1])
         gait = resolve_gait(s.gait, **dict(s.constraints))
-        _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
+        if s.step_bounds is None:
+            _SOLVERS[key] = GaitSolver(model, gait, s.criteria[0], intervals=n)
+        else:  # a free step: a DesignSolver, its rows on their optimal step (gaits.design)
+            design = Design.make(model.params, step=s.step_bounds, step_guess=s.step)
+            _SOLVERS[key] = gait_solver(model, gait, s.criteria[0], intervals=n, design=design)
     return _SOLVERS[key]
 
 

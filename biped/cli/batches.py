@@ -16,12 +16,13 @@ import sys
 import time
 from pathlib import Path
 
-from biped.batch import codesign, compare, discover, executor, library, summary, sweep
+from biped.batch import codesign, compare, executor, library, summary, sweep
+from biped.studies import discover
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
                             bounded_int, positive_float, terrain_constraints, value_list, worker_count)
 from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
-from biped.cli.design import codesign_task
+from biped.cli.design import DEFAULT_STEP_BOUNDS, codesign_task, step_or_free
 from gaits.files import resolve_gait
 from gaits.refine import MODES
 from gaits.definitions import COSTS
@@ -40,13 +41,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = load_params(args.params)
     gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
-    constraints = (("clearance", args.clearance),) + terrain_constraints(args, gait, params, args.step)
+    free = args.step == "free"
+    constraints = (("clearance", args.clearance),) + terrain_constraints(args, gait, params,
+                                                                       None if free else args.step)
     out = check_out_dir(Path(args.out))
-    series = compare.comparison_series(args.gait, args.speeds, args.step, params, args.intervals, out,
-                                       constraints, args.refine)
+    step, bounds = (sum(DEFAULT_STEP_BOUNDS) / 2, DEFAULT_STEP_BOUNDS) if free else (args.step, None)
+    series = compare.comparison_series(args.gait, args.speeds, step, params, args.intervals, out,
+                                       constraints, args.refine, bounds)
     rows = executor.run_all(with_command(series, args), args.workers, args.dask)
     summary.write_summary(rows, out / "summary.csv")
-    figs = comparison_figures(out, params, args.figure_speed, args.step, gait.constraints)
+    figs = comparison_figures(out, params, args.figure_speed, step, gait.constraints)
     print(f"wrote {out / 'summary.csv'} ({tally(rows)}) and {len(figs)} figures")
     return report_rows(rows)
 
@@ -80,12 +84,19 @@ def report_rows(rows: list[dict]) -> int:
     return exitcodes.worst(codes)
 
 
-def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bool = True) -> None:
-    """The options that ``compare``, ``sweep`` and ``codesign`` share."""
+def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bool = True,
+                      free_step: bool = False) -> None:
+    """The options that ``compare``, ``sweep`` and ``codesign`` share (``free_step``: --step
+    also takes 'free')."""
     add_gait_option(s)
     add_clearance_option(s)
     add_terrain_options(s)
-    s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
+    if free_step:
+        s.add_argument("--step", type=step_or_free, default=0.5, metavar="M|free",
+                       help="step length [m], or 'free' to optimize it in "
+                            f"{DEFAULT_STEP_BOUNDS[0]:g}:{DEFAULT_STEP_BOUNDS[1]:g} m (started at its middle)")
+    else:
+        s.add_argument("--step", type=positive_float("--step"), default=0.5, help="step length [m]")
     s.add_argument("--params", metavar="FILE.toml")
     add_intervals_option(s, "mesh intervals per step (default: as biped solve, per speed)")
     s.add_argument("--refine", choices=MODES, default="auto",
@@ -103,7 +114,7 @@ def add_compare(sub) -> None:
                    help=f"a,b,c or start:stop:step [m/s] (default {SPEEDS})")
     s.add_argument("--figure-speed", type=positive_float("--figure-speed"), default=0.8,
                    help="speed of the per-step figures [m/s]")
-    add_batch_options(s, "results/compare")
+    add_batch_options(s, "results/compare", free_step=True)
     s.set_defaults(func=cmd_compare)
 
 
@@ -224,7 +235,7 @@ def add_library(sub) -> None:
     s.set_defaults(func=cmd_library)
 
 
-# ------------------------------------------------ gait discovery (issue 21; biped/batch/discover.py)
+# ------------------------------------------------ gait discovery (issue 21; biped/studies/discover.py)
 #: ``biped discover``'s defaults
 DISCOVER_SPEEDS, SCREEN_INTERVALS, SCREEN_MAX_TIME, REFINE_BEST, REFINE_MAX_TIME = "0.75,1.5,2.5", 12, 3.0, 3, 90.0
 
@@ -251,7 +262,7 @@ def discover_task(args: argparse.Namespace) -> discover.DiscoverTask:
 
 
 def cmd_discover(args: argparse.Namespace) -> int:
-    """Screen, refine and rank every sequence (:mod:`biped.batch.discover`); write
+    """Screen, refine and rank every sequence (:mod:`biped.studies.discover`); write
     OUT/summary.csv, refused.csv, run.json, trajectories/ and figures/; exit 0 when every
     speed and knee has a verified gait, else 1 (the rows say why)."""
     from biped.figures.discovery import discovery_figures

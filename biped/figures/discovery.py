@@ -1,10 +1,10 @@
 """The figures of ``biped discover``: the chronophotography and the heel and toe heights of
-the cheapest verified gaits (:mod:`biped.batch.discover`)."""
+the cheapest verified gaits (:mod:`biped.studies.discover`)."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from biped.batch import discover
+from biped.studies import discover
 from biped.figures.gait import chronophotography_figure, foot_heights_figure, save_figure
 from gaits.trajectory import Trajectory
 

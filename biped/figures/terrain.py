@@ -1,5 +1,5 @@
 """``make terrain``'s figure: the cost and RK/CK against the slope and against the stair
-height, per gait, knee and criterion (:mod:`biped.batch.terrain`'s rows)."""
+height, per gait, knee and criterion (:mod:`biped.studies.terrain`'s rows)."""
 from __future__ import annotations
 
 import math
