@@ -194,15 +194,5 @@ def test_anchors_are_where_a_flat_foot_on_its_footprint_has_them(models, side):
                                    anchor(m.params, side, mode, x0), atol=1e-12)
 
 
-@pytest.mark.slow
-def test_heel_toe_step_holds_every_mode(tmp_path):
-    """`biped solve --gait heel-toe` (CK, 0.75 m/s, defaults) exits 0, and its CSV's contact
-    columns hold each mode of the step in order: the heel/toe double support, then the
-    stance foot on its heel, flat and on its toe, the other foot in the air."""
-    from biped.cli import exitcodes
-    from biped.cli import main
-    from gaits.results import read_trajectory
-    assert main(["solve", "--gait", "heel-toe", "--out", str(tmp_path), "--name", "ht"]) == exitcodes.OK
-    rows = read_trajectory(tmp_path / "ht.csv")
-    pairs = list(dict.fromkeys(zip(rows["contact_L"], rows["contact_R"])))
-    assert pairs == [("heel", "toe"), ("heel", "none"), ("flat", "none"), ("toe", "none")]
+# heel-toe's contact order along a solved step: tests/test_verify.py (CONTACT_ORDER), on the
+# default solve it verifies anyway

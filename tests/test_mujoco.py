@@ -282,8 +282,10 @@ def default_gaits(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("control", ["pd", "computed-torque"])
-@pytest.mark.parametrize("knee", KNEES)
+# computed torque (a QP per time step, ~45 s for 10 steps) on RK, the knee whose transmission it
+# inverts; CK's 10 computed-torque steps are make replay's (results/replay), and a small CK
+# gait's short computed-torque replay is test_computed_torque_short_replay_tracks'
+@pytest.mark.parametrize(("knee", "control"), [("CK", "pd"), ("RK", "pd"), ("RK", "computed-torque")])
 def test_default_gaits_walk_ten_steps_within_the_torque_bound(default_gaits, tmp_path, knee, control):
     """The issue's goal, with either law: at least 10 steps in MuJoCo, every motor within the
     200 N·m bound (PD's clip is hit only in the first milliseconds after a few touchdowns: under

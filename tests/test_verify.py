@@ -188,3 +188,13 @@ def test_every_built_in_gait_verifies_at_its_defaults(tmp_path, gait, knee):
             assert v[k] <= limit, k
     for k in (k for k in v if k.startswith("margin_")):
         assert v[k] >= THRESHOLDS["between_margin" if k.startswith("margin_between_") else "margin"], k
+    if gait in CONTACT_ORDER:  # the CSV's contact columns hold each mode of the step in order
+        from gaits.results import read_trajectory
+        rows = read_trajectory(tmp_path / "g.csv")
+        assert list(dict.fromkeys(zip(rows["contact_L"], rows["contact_R"]))) == CONTACT_ORDER[gait]
+
+
+# written from the heel-toe step's description (README, docs/gaits.md), not from gaits.definitions:
+# the heel/toe double support, then the stance foot on its heel, flat and on its toe, the other
+# foot in the air (was tests/test_contacts.py's own solve of the same task)
+CONTACT_ORDER = {"heel-toe": [("heel", "toe"), ("heel", "none"), ("flat", "none"), ("toe", "none")]}
