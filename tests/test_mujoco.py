@@ -414,26 +414,8 @@ def test_computed_torque_never_asks_for_an_inadmissible_wrench(small_gait, model
     assert given_up >= 5  # the perturbations were large enough to need it
 
 
-def test_wrench_rows_are_the_margins(models):
-    """W·λ ≥ 0 row by row equals the margins' normal, friction and CoP definitions (margin 0)."""
-    require_mujoco()
-    from biped.replay.control import Terms
-    from biped.replay.computed_torque import wrench_rows
-    from gaits.definitions import Constraints
-    from gaits.margins import wrench_margins
-    terms, c, rng = Terms(models["RK"]), Constraints(), np.random.default_rng(11)
-    for _ in range(10):
-        X, dX = random_state(rng)
-        dyn = terms.dynamics(X, dX)
-        for side in ("L", "R"):
-            for mode in ("flat", "heel", "toe"):
-                F = rng.uniform(-300, 300, 3 if mode == "flat" else 2)
-                rows = wrench_rows(mode, c.mu, dyn, side, margin=0.0) @ F
-                m = wrench_margins(models["RK"], c, side, mode, X, F)
-                assert rows[0] == pytest.approx(m["normal"], abs=1e-9)
-                assert rows[1:3].min() == pytest.approx(m["friction"], abs=1e-9)
-                if mode == "flat":
-                    assert rows[3:].min() == pytest.approx(m["cop"], abs=1e-9)
+# the wrench rows against the margins, level (RK) and on slopes and stairs (CK):
+# tests/test_terrain.py::test_computed_torque_wrench_rows_are_the_margins_on_the_terrain
 
 
 @pytest.mark.slow  # about 9 s

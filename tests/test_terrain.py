@@ -431,11 +431,13 @@ def test_a_sweep_on_a_slope_records_it_and_its_rows_stand_on_it(tmp_path):
 
 
 # ------------------------------------------------------------------ the computed-torque replay
-@pytest.mark.parametrize("name", ["slope+10", "slope-5", "stair+0.1"])
-def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name):
+@pytest.mark.parametrize(("knee", "name"), [("CK", "slope+10"), ("CK", "slope-5"), ("CK", "stair+0.1"),
+                                            ("RK", "level")])
+def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, knee, name):
     """The replay QP's W·λ ≥ 0 rows on the plan's ground equal the verification's normal,
     friction and CoP margins on the same Terrain (margin 0), for random states and wrenches;
-    and a force along the tread's normal has no tangential part: both friction rows are μ·|F|."""
+    and a force along the tread's normal has no tangential part: both friction rows are μ·|F|.
+    (The level case, on RK, was tests/test_mujoco.py's test_wrench_rows_are_the_margins.)"""
     require("mujoco")
     from biped.replay.computed_torque import wrench_rows
     from biped.replay.control import Terms
@@ -443,8 +445,9 @@ def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name
     from gaits.definitions import Constraints
     from gaits.margins import wrench_margins
 
-    terrain = GROUNDS[name].terrain(models["CK"].params, 0.5)
-    terms, c, rng = Terms(models["CK"]), Constraints(), np.random.default_rng(5)
+    model = models[knee]
+    terrain = GROUNDS.get(name, Ground()).terrain(model.params, 0.5)
+    terms, c, rng = Terms(model), Constraints(), np.random.default_rng(5)
     for _ in range(6):
         X, dX = random_state(rng)
         dyn = terms.dynamics(X, dX)
@@ -452,7 +455,7 @@ def test_computed_torque_wrench_rows_are_the_margins_on_the_terrain(models, name
             for mode in ("flat", "heel", "toe"):
                 F = rng.uniform(-300, 300, 3 if mode == "flat" else 2)
                 rows = wrench_rows(mode, c.mu, dyn, side, margin=0.0, terrain=terrain) @ F
-                m = wrench_margins(models["CK"], c, side, mode, X, F, terrain)
+                m = wrench_margins(model, c, side, mode, X, F, terrain)
                 assert rows[0] == pytest.approx(m["normal"], abs=1e-9)
                 assert rows[1:3].min() == pytest.approx(m["friction"], abs=1e-9)
                 if mode == "flat":
