@@ -116,6 +116,13 @@ worker_count = bounded_int("--workers", 1)
 step_count = bounded_int("--steps", 1, 1000)
 
 
+def add_executor_options(s: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--dask``: where a batch's jobs run (:func:`biped.batch.executor.executor`),
+    shared by compare, sweep, codesign, library, discover and robustness."""
+    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+
+
 def add_clearance_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
                    metavar="M|none", help="least height of the swing heel and toe over the middle of the "

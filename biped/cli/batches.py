@@ -20,7 +20,7 @@ from biped.batch import codesign, compare, executor, library, summary, sweep
 from biped.studies import discover
 from biped.cli import exitcodes
 from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
-                            bounded_int, positive_float, terrain_constraints, value_list, worker_count)
+                            add_executor_options, bounded_int, positive_float, terrain_constraints, value_list)
 from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
 from biped.cli.design import DEFAULT_STEP_BOUNDS, codesign_task, step_or_free
 from gaits.files import resolve_gait
@@ -103,8 +103,7 @@ def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bo
                    help="mesh refinement of a row whose optimum fails its verification, as in "
                         "biped solve (default auto; uniform or none)")
     if parallel:
-        s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
-        s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+        add_executor_options(s)
     s.add_argument("--out", default=default_out)
 
 
@@ -228,8 +227,7 @@ def add_library(sub) -> None:
     add_clearance_option(s)
     s.add_argument("--refine", choices=MODES, default="auto",
                    help="mesh refinement of a point whose optimum fails its verification (default auto)")
-    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
-    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    add_executor_options(s)
     s.add_argument("--out", default="results/library", metavar="DIR", help="output folder")
     s.add_argument("--name", help="file stem (default KNEE_GAIT_COST_library)")
     s.set_defaults(func=cmd_library)
@@ -309,7 +307,6 @@ def add_discover(sub) -> None:
     s.add_argument("--refine-max-time", type=positive_float("--refine-max-time"), default=REFINE_MAX_TIME,
                    metavar="S", help=f"each refined solve and its verification stopped after S seconds of CPU time "
                                      f"(default {REFINE_MAX_TIME:g})")
-    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
-    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    add_executor_options(s)
     s.add_argument("--out", default="results/discovery", metavar="DIR", help="output folder")
     s.set_defaults(func=cmd_discover)

@@ -15,7 +15,8 @@ import argparse
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import add_disturbance_options, add_placement_option, positive_float, step_count, worker_count
+from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, positive_float,
+                            step_count)
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
@@ -246,8 +247,7 @@ def add_robustness(sub) -> None:
     s.add_argument("--quick", action="store_true", help="fewer instants, coarser bisections (tests)")
     s.add_argument("--pushes-only", action="store_true",
                    help="the push envelope and its noise only (no multipliers, terrain or model-error figures)")
-    s.add_argument("--workers", type=worker_count, default=None, help="processes (default: all cores)")
-    s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    add_executor_options(s)
     s.add_argument("--out", default="results/robustness", metavar="DIR", help="output folder")
     s.add_argument("--name", help="file stem (default RESULT_CONTROL_robustness)")
     s.set_defaults(func=cmd_robustness)
