@@ -3,6 +3,7 @@ interpolant, the relabeled steps) and the library in memory (no files, no backen
 from __future__ import annotations
 
 import csv
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,17 +22,30 @@ from ocp.transcription import make_transcription
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: RK gaits that ``make gaits`` / ``make running`` committed: the figures and the interpolant
+#: need rows of the gait, not a fresh solve (heel-toe's seeded solve alone takes ~25 s; the
+#: solve itself is tested in test_verify).  ss is solved here, on a small mesh, so that the
+#: pipeline from a solve to its figures is exercised on the code as it is.
+COMMITTED = {"ds-ss": ROOT / "results/gaits/ds-ss/trajectories/RK_torque_ds-ss_v0.75.csv",
+             "heel-toe": ROOT / "results/gaits/heel-toe/trajectories/RK_torque_heel-toe_v0.75.csv",
+             "run": ROOT / "results/gaits/run/RK_run_v2.5_tau200.csv"}
+
+
 class _Solved(dict):
-    """RK CSV and JSON of a built-in gait on a small mesh (rows, not verified gaits), each
-    solved when first asked for."""
+    """RK CSV and JSON of a built-in gait (rows, not verified gaits) as ``rk_GAIT.csv``, each
+    made when first asked for: ss solved on a small mesh, the others copied from results/."""
 
     def __init__(self, folder: Path) -> None:
         super().__init__()
         self.folder = folder
 
     def __missing__(self, gait: str) -> Path:
-        solve_cli(self.folder, f"rk_{gait}", "--knee", "RK", "--gait", gait, "--intervals", "10",
-                  "--refine", "none")
+        if gait in COMMITTED:
+            for suffix in (".csv", ".json"):
+                shutil.copyfile(COMMITTED[gait].with_suffix(suffix), self.folder / f"rk_{gait}{suffix}")
+        else:
+            solve_cli(self.folder, f"rk_{gait}", "--knee", "RK", "--gait", gait, "--intervals", "10",
+                      "--refine", "none")
         self[gait] = self.folder / f"rk_{gait}.csv"
         return self[gait]
 
@@ -60,7 +74,6 @@ def test_plot_bad_input_exits_2(solved, tmp_path, capsys):
     assert "--rate" in capsys.readouterr().err
 
 
-@pytest.mark.slow  # solves heel-toe
 def test_chronophotography_marks_contacts_circles_and_fits(solved):
     tr = Trajectory.from_csv(solved["heel-toe"])
     model = tr.model()
@@ -80,7 +93,7 @@ def test_chronophotography_marks_contacts_circles_and_fits(solved):
     assert not knee_circles(BipedModel("CK"), tr.X[0])
 
 
-@pytest.mark.parametrize("gait", ["ss", pytest.param("ds-ss", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("gait", ["ss", "ds-ss"])
 def test_resample_reproduces_the_collocation_points(solved, gait):
     """At the rows' own times: every node exactly; at a Hermite–Simpson midpoint the rates
     and torques exactly, the chart's coordinates at the interpolant's known offset from the
@@ -115,7 +128,6 @@ def test_resample_follows_the_interpolant_not_a_line(solved):
     assert np.abs(G[:, 1] - linear).max() > 1e-3
 
 
-@pytest.mark.slow  # solves ds-ss
 def test_resample_relabels_each_step(solved, tmp_path):
     tr = Trajectory.from_csv(solved["ds-ss"])
     T = tr.period
