@@ -165,8 +165,10 @@ def test_dask_local_cluster_gives_the_same_rows(compared, tmp_path):
 
 
 @pytest.mark.slow  # waits for the 10 s connection timeout
-def test_unreachable_dask_scheduler_exits_2(capsys, tmp_path):
+def test_unreachable_dask_scheduler_exits_2(capsys, tmp_path, monkeypatch):
     require("distributed")
+    import biped.batch.executor as executor
+    monkeypatch.setattr(executor, "DASK_CONNECT_TIMEOUT", 1.0)  # distributed retries a refused port until then
     code = main(["compare", "--speeds", "0.6", "--intervals", "8", "--dask", "tcp://127.0.0.1:1",
                  "--out", str(tmp_path)])
     err = capsys.readouterr().err

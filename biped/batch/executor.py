@@ -197,10 +197,14 @@ def run_all(series: list[Series], workers: int | None = None, dask: str | None =
     return sorted(rows, key=key)
 
 
+#: how long ``--dask ADDRESS`` waits for its scheduler before the command exits 2 [s]
+DASK_CONNECT_TIMEOUT = 10.0
+
+
 def _dask_client(address: str):
     from distributed import Client
     try:
-        return Client(address, timeout="10s")
+        return Client(address, timeout=f"{DASK_CONNECT_TIMEOUT}s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise ConnectionError(f"--dask: cannot reach a Dask scheduler at {address!r} ({exc})") from None
 
