@@ -189,20 +189,15 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
 
 
 # ------------------------------------------------------------------ Floquet
-@pytest.mark.slow  # about 20 s
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 19, open: on main after the merges of 2026-12-17 (a plan that differs at round-off: the "
-    "clearance smoothstep's expression graph changed) the simulated decay along the leading "
-    "eigenvector is 1.03, 1.14, 1.32 × |λ|^k for k = 1, 2, 3 (|λ| = 0.386; at ±2ε, 5ε, 8ε the "
-    "same drift), so k = 3 is outside the 25 %: the finite-difference multiplier underestimates "
-    "the decay by ~10 % per step; it passed on the branch's tree"))
+@pytest.mark.slow  # about 35 s idle: 72 returns for DP, 6 for the decay
 def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
     """Start the closed loop on the section at ±3ε along the leading eigenvector of the
     linearized return map: over 3 steps the deviation between the two replays, halved and
     measured at the section in the eigenvector's line (a complex pair: its plane), shrinks
     like |λ|^k within 25 %.  The decay is simulated; only the direction comes from the
-    eigen-solver.  (± as the linearization's central differences: the map's own jitter,
-    about 1e-3 rad from one crossing to the next, cancels to first order.)"""
+    eigen-solver.  (± as the linearization's central differences: the map's even part
+    cancels.)  With one pair at ±ε (the fit over ±1, 2, 3 ε undone) the touchdown's jitter
+    put the multiplier at 0.386 and the decay ran 1.03, 1.14, 1.32 × |λ|^k."""
     from biped.batch.executor import executor
     from biped.replay.walk import Controller
     from biped.robustness import floquet as fq

@@ -16,7 +16,7 @@ trial.
 
 The pushes are tried at 0, 25, 50 and 75 % of the step.  ``--quick`` (tests) tries 50 % only,
 judges survival over 2 steps from the push step on instead of 10, and its Floquet part walks
-6 steps to the orbit and skips the 2ε check.  Push trials
+6 steps to the orbit and fits one pair (±ε) only, with no jackknife.  Push trials
 resume the replay from the push's start (``perturb.Prefix``, simulated once per process and
 fraction); the others run from the plan's start.  Every trial stops as soon as it has failed.
 """

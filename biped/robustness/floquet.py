@@ -24,10 +24,23 @@ DP = Eᵀ·(∂y⁺/∂z)·E is the 12 × 12 linearization of the return map; y�
 so Eᵀ takes its coordinates.  The loop is orbitally stable when all 12 multipliers eig(DP)
 lie inside the unit circle.
 
-**Finite differences.**  Central, y* ± ε·D·e_j with D = diag(:data:`ANGLE_STEP` on angles,
-:data:`RATE_STEP` on rates, :data:`OFFSET_STEP` on δ): large enough that the 0.2 ms quantization of the touchdown in
-between is small against the response, small enough that the map is linear; ``step_check``
-repeats the linearization at 2ε and reports the largest change of a multiplier.
+**Finite differences, fitted.**  Central differences at several amplitudes, y* ± a·ε·D·e_j
+for a in :data:`AMPLITUDES` (D = diag(:data:`ANGLE_STEP` on angles, :data:`RATE_STEP` on rates,
+:data:`OFFSET_STEP` on δ)), and each column the least-squares slope through them,
+
+    ∂z⁺/∂z_j ≈ Σ_a a·(z⁺(a) − z⁺(−a))/2 / Σ_a a²,
+
+the odd part of the response (the ± pairs cancel its even part, a constant and a²) fitted by
+a line.  Why a fit: the closed loop in MuJoCo is not a smooth map at the scale of ε.  The
+touchdown is detected on the 0.2 ms time grid and the controller switches there, so every
+return carries a jitter of about 0.05–0.2 ε in y⁺ (consecutive crossings of the converged
+walk differ by as much); one pair at ±ε then put an error of about ±0.05 on the leading
+multiplier (CK ss, 12 intervals: 0.386 from ±ε, 0.64 from ±2ε alone, 0.40 from ±3ε alone,
+while a perturbation along its eigenvector decayed like 0.42–0.45 per step).  The fit over
+three pairs has 1/√14 of one pair's jitter per column (√2/√(Σ a²)) and stays in the linear
+range: along the leading eigenvector the one-step response is a line within the jitter out
+to ±4ε.  ``step_check`` is the largest change of a multiplier's modulus when the fit leaves
+out one pair (a jackknife over the amplitudes: how far the jitter moves them).
 
 **Fixed point.**  :data:`CONVERGE_STEPS` steps of the replay from the plan's start; the last
 crossing is the template y*.  ``fixed_point_residual`` is |y⁺(y*) − y*| in the scaled
@@ -47,6 +60,7 @@ ANGLE_STEP = 1e-2  # ε on angles [rad]
 RATE_STEP = 1e-1  # ε on angular rates [rad/s]
 CONVERGE_STEPS = 12  # steps walked from the plan's start to reach the orbit [1]
 OFFSET_STEP = 2e-3  # ε on the footprint offset [m]
+AMPLITUDES = (1.0, 2.0, 3.0)  # the ± a·ε pairs each column of DP is fitted through [1]
 KEPT = [COORDINATES.index(f"q{i}") for i in range(1, 7)]  # y's angles in Xe
 #: the layout of y: the kept angles [rad], their rates [rad/s], the footprint offset [m]
 Y_ANGLES = np.arange(len(KEPT))
@@ -202,18 +216,45 @@ def return_job(job: tuple[Case, Crossing, np.ndarray, int]) -> list[np.ndarray]:
     return returns(*job)
 
 
-def linearize(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float = 1.0) -> np.ndarray:
-    """DP = Eᵀ·(∂y⁺/∂z)·E by central differences at steps ``scale``·D (the module's
-    docstring); ``pmap`` runs the 2·12 returns (the batches' executor, ``biped.batch.executor``).  Raises
-    RuntimeError when a perturbed replay does not reach the next crossing."""
+def linearize(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float = 1.0,
+              amplitudes: tuple[float, ...] = AMPLITUDES) -> np.ndarray:
+    """DP = Eᵀ·(∂y⁺/∂z)·E, each column fitted through the central differences at the steps
+    ±a·``scale``·D, a in ``amplitudes`` (the module's docstring); ``pmap`` runs the returns
+    (the batches' executor, ``biped.batch.executor``).  Raises RuntimeError when a perturbed
+    replay does not reach the next crossing."""
+    return fit_columns(run_pairs(case, template, E, pmap, scale, amplitudes), E, amplitudes)
+
+
+def run_pairs(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float,
+              amplitudes: tuple[float, ...]) -> dict[tuple[int, float], np.ndarray]:
+    """y⁺ after one return from y* + a·``scale``·D·E[:, j], for every column j and a = ±amplitude."""
     D = scales() * scale
-    jobs = [(case, template, template.y + sgn * D * E[:, j], 1)
-            for j in range(E.shape[1]) for sgn in (1.0, -1.0)]
-    out = pmap(return_job, jobs)
+    keys = [(j, sgn * a) for j in range(E.shape[1]) for a in amplitudes for sgn in (1.0, -1.0)]
+    out = pmap(return_job, [(case, template, template.y + a * D * E[:, j], 1) for j, a in keys])
     if any(len(o) < 1 for o in out):
         raise RuntimeError("floquet: a perturbed replay fell before the next crossing")
-    cols = [(out[2 * j][0] - out[2 * j + 1][0]) / (2.0 * D) for j in range(E.shape[1])]
+    return {key: o[0] / D for key, o in zip(keys, out)}
+
+
+def fit_columns(scaled: dict[tuple[int, float], np.ndarray], E: np.ndarray,
+                amplitudes: tuple[float, ...]) -> np.ndarray:
+    """Eᵀ·(the least-squares slope of each column): Σ_a a·(z⁺(a) − z⁺(−a))/2 / Σ_a a², with
+    ``scaled`` the returns y⁺/(scale·D) of :func:`run_pairs`."""
+    norm = sum(a * a for a in amplitudes)
+    cols = [sum(a * (scaled[j, a] - scaled[j, -a]) / 2.0 for a in amplitudes) / norm
+            for j in range(E.shape[1])]
     return E.T @ np.column_stack(cols)
+
+
+def jackknife(scaled: dict[tuple[int, float], np.ndarray], E: np.ndarray,
+              amplitudes: tuple[float, ...], lam: np.ndarray) -> float:
+    """The largest change of a multiplier's modulus (sorted) when one pair is left out of the fit."""
+    worst = 0.0
+    for left_out in amplitudes:
+        kept = tuple(a for a in amplitudes if a != left_out)
+        other = multipliers(fit_columns(scaled, E, kept))
+        worst = max(worst, float(np.abs(np.abs(lam) - np.abs(other)).max()))
+    return worst
 
 
 def multipliers(DP: np.ndarray) -> np.ndarray:
@@ -226,8 +267,9 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
     """The multipliers of the closed loop's return map and how far to trust them (JSON-ready).
 
     Keys: ``section_phase`` σ*, ``multipliers`` ([re, im], largest modulus first),
-    ``max_modulus``, ``stable`` (every kept multiplier inside the unit circle), ``step_check``
-    (largest change of a multiplier's modulus at 2ε; None without ``check``),
+    ``max_modulus``, ``stable`` (every kept multiplier inside the unit circle), ``amplitudes``
+    (the ±a·ε pairs fitted; without ``check`` only ±ε), ``step_check`` (the largest change of a
+    multiplier's modulus when one pair is left out of the fit; None without ``check``),
     ``fixed_point_residual`` and
     ``convergence`` (|y_k − y_(k−1)| scaled, per step of the approach), the steps ε;
     ``steps`` walked from the plan's start to reach the orbit.
@@ -238,9 +280,11 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
                            f"{steps} steps (it fell)")
     template, D = history[-1], scales()
     E = section_basis(case, template)
-    DP = linearize(case, template, E, pmap)
+    amplitudes = AMPLITUDES if check else AMPLITUDES[:1]
+    scaled = run_pairs(case, template, E, pmap, 1.0, amplitudes)
+    DP = fit_columns(scaled, E, amplitudes)
     lam = multipliers(DP)
-    lam2 = multipliers(linearize(case, template, E, pmap, 2.0)) if check else None
+    spread = jackknife(scaled, E, amplitudes, lam) if check else None
     nxt = returns(case, template, template.y, 1)
     steps = [float(np.linalg.norm((b.y - a.y) / D)) for a, b in zip(history, history[1:])]
     return {"section_phase": template_phase(case), "coordinates": [f"q{i}" for i in range(1, 7)]
@@ -248,8 +292,7 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
             "rate_step": RATE_STEP, "offset_step": OFFSET_STEP,
             "multipliers": [[float(z.real), float(z.imag)] for z in lam],
             "max_modulus": float(np.abs(lam).max()), "stable": bool(np.abs(lam).max() < 1.0),
-            "step_check": None if lam2 is None else float(np.abs(np.abs(lam) - np.abs(lam2)).max()),
-            "max_modulus_at_2eps": None if lam2 is None else float(np.abs(lam2).max()),
+            "amplitudes": list(amplitudes), "step_check": spread,
             "fixed_point_residual": float(np.linalg.norm((nxt[0] - template.y) / D)) if nxt else None,
             "convergence": steps, "matrix": DP.tolist(), "basis": E.tolist(),
             "template": {"y": template.y.tolist(), "X": template.X.tolist(), "dX": template.dX.tolist(),

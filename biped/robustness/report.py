@@ -100,9 +100,9 @@ def summary_lines(rep: dict) -> list[str]:
              f"{rep['definitions']['survival_steps']} steps"]
     fq = rep["floquet"]
     if fq.get("max_modulus") is not None:
-        check = fq["max_modulus_at_2eps"]
+        check = fq.get("step_check")
         lines.append(f"  Floquet: largest |λ| {fq['max_modulus']:.3f} ({'stable' if fq['stable'] else 'UNSTABLE'}"
-                     + (f"; at 2ε {check:.3f})" if check is not None else ")"))
+                     + (f"; ± {check:.3f} leaving one amplitude out)" if check is not None else ")"))
     else:
         lines.append(f"  Floquet: {fq.get('error')}")
     if rep.get("push"):
