@@ -124,7 +124,8 @@ replay: $(STAMP)
 # defaults, under every law of ROBUST_LAWS; then summary.csv.  A subset, e.g.
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
 # A law is a --control name, or `placement`: PD with swing-foot placement of gain
-# ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py).  ROBUST_GAITS and
+# ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py); the law band is placement
+# with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband).  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -133,6 +134,7 @@ ROBUST_GAITS ?= ss heel-toe
 ROBUST_KNEES ?= CK RK
 ROBUST_LAWS ?= pd placement
 ROBUST_PLACEMENT ?= 0.3
+ROBUST_DEADBAND ?= 0.1
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
 ROBUST_OUT ?= results/robustness
@@ -144,6 +146,7 @@ robustness: $(STAMP)
 	    --name $$stem > $(ROBUST_OUT)/gaits/$$stem.txt || exit $$?; \
 	  for law in $(ROBUST_LAWS); do \
 	    case $$law in placement) opts="--control pd --foot-placement $(ROBUST_PLACEMENT)";; \
+	      band) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND)";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \

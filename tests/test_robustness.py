@@ -337,22 +337,27 @@ def test_placement_columns_move_the_ankle_forward(plan):
 
 def test_placement_lands_the_pushed_step_further(plan):
     """After a forward push in step 2, the foot that ends step 2 lands further ahead with
-    swing-foot placement than without (measured in MuJoCo: the new stance ankle's x)."""
+    swing-foot placement than without (measured in MuJoCo: the new stance ankle's x), with and
+    without a dead band; before the push the dead band leaves the walk to PD (the same first
+    touchdown, to the bit, where the lever without a band already moves it)."""
     from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
     dist = Disturbance(pushes=(Push(15.0, 0.3),), push_step=2, steps_after=1)
-    landed = {}
-    for gain in (0.0, 0.3):
-        ctrl = Controller(placement=gain)
+    landed, first = {}, {}
+    for gain, band in ((0.0, 0.0), (0.3, 0.0), (0.3, 0.1)):
+        ctrl = Controller(placement=gain, placement_deadband=band)
         run = start(plan, ctrl, make_sim(plan, ctrl, dist))
         advance(run, 2, hooks=(PushHook(dist, plan.duration),))
         assert len(run.walk.touchdowns) == 2
-        landed[gain] = run.walk.footprint
-    assert landed[0.3] - landed[0.0] > 0.02, landed
+        landed[gain, band], first[gain, band] = run.walk.footprint, run.walk.touchdowns[0]
+    assert first[0.3, 0.1] == first[0.0, 0.0] != first[0.3, 0.0]
+    assert landed[0.3, 0.0] - landed[0.0, 0.0] > 0.02, landed
+    assert landed[0.3, 0.1] - landed[0.0, 0.0] > 0.01, landed
 
 
 def test_foot_placement_bad_input_exits_2(small_gait, tmp_path, capsys):
     for cmd in ("replay", "robustness"):
-        assert main([cmd, str(small_gait), "--foot-placement", "-0.1", "--out", str(tmp_path)]) == 2
-        err = capsys.readouterr().err.strip()
-        assert "--foot-placement" in err and len(err.splitlines()) == 1
+        for option in ("--foot-placement", "--placement-deadband"):
+            assert main([cmd, str(small_gait), option, "-0.1", "--out", str(tmp_path)]) == 2
+            err = capsys.readouterr().err.strip()
+            assert option in err and len(err.splitlines()) == 1

@@ -49,6 +49,9 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--foot-placement", type=nonnegative_float("--foot-placement"), default=0.0, metavar="K",
                    help="swing-foot placement gain [s]: the swing foot's reference moved forward by "
                         "K × the hip's speed error (biped/replay/placement.py; default 0: off)")
+    s.add_argument("--placement-deadband", type=nonnegative_float("--placement-deadband"), default=0.0,
+                   metavar="V", help="the hip's speed error [m/s] below which --foot-placement does nothing "
+                                     "(default 0)")
 
 
 def interval_count(text: str) -> int:

@@ -110,7 +110,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
     ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound,
-                      placement=args.foot_placement)
+                      placement=args.foot_placement, placement_deadband=args.placement_deadband)
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
@@ -221,7 +221,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     name = file_stem(args.name or f"{csv_path.stem}_{args.control}_robustness")
     out = check_out_dir(Path(args.out))
-    case = Case(str(csv_path), str(json_path), Controller(control=args.control, placement=args.foot_placement))
+    case = Case(str(csv_path), str(json_path), Controller(control=args.control, placement=args.foot_placement,
+                                                           placement_deadband=args.placement_deadband))
     with executor(args.workers, args.dask) as pmap, \
             tqdm(total=len(specs(args.quick, args.pushes_only)), desc="bisections", unit="bisection") as bar:
         rep = robustness(case, pmap, args.quick, bar.update, args.pushes_only)

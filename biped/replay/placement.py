@@ -5,11 +5,13 @@ than the plan at the same phase, and a foot that lands where the plan says can o
 tracked back by the stance ankle's little torque.  Here the swing foot's reference is moved
 along the ground by the capture-point rule of the linear inverted pendulum,
 
-    Δx(s) = w(s) · clip(k · (ẋH − ẋH_plan(s)), 0, Δx_max),
+    Δx(s) = w(s) · clip(k · (ẋH − ẋH_plan(s) − b), 0, Δx_max),
 
 with ẋH the measured hip speed [m/s], ẋH_plan(s) the plan's at the same phase s, k the gain
 ``Controller.placement`` [s] (the pendulum's time constant √(zH/g) ≈ 0.31 s for the default
-robot), Δx_max = :data:`MAX_SHIFT`·d, and the ramp w(s) = clip((s − s_on)/(s_full − s_on), 0, 1)
+robot), b ≥ 0 the dead band ``Controller.placement_deadband`` [m/s] (0: none; the shift starts
+continuously at a speed error of b, so the walk's own small speed errors leave the plan's
+footsteps alone), Δx_max = :data:`MAX_SHIFT`·d, and the ramp w(s) = clip((s − s_on)/(s_full − s_on), 0, 1)
 (:data:`RAMP`) so that nothing changes early in the swing and the foot is fully shifted
 before it lands.  The shift is applied only while the plan's swing foot (the plan frame's
 right foot) is in the air, and only forward: a step is lengthened when the hip runs fast,
@@ -64,8 +66,8 @@ def ankle_columns(model: BipedModel, X_rows: np.ndarray) -> np.ndarray:
 class FootPlacement:
     """The shift of the swing foot's reference (the module's docstring) for gain ``gain`` [s]."""
 
-    def __init__(self, model: BipedModel, gain: float) -> None:
-        self.model, self.gain = model, gain
+    def __init__(self, model: BipedModel, gain: float, deadband: float = 0.0) -> None:
+        self.model, self.gain, self.deadband = model, gain, deadband
         self._tables: dict[int, tuple[list[float], np.ndarray]] = {}
         self.shift = 0.0  # the last Δx applied [m]
 
@@ -84,7 +86,7 @@ class FootPlacement:
             self.shift = 0.0
             return ref
         limit = MAX_SHIFT * plan.step
-        dx = w * min(max(self.gain * (dX[XH] - at["dX"][XH]), 0.0), limit)
+        dx = w * min(max(self.gain * (dX[XH] - at["dX"][XH] - self.deadband), 0.0), limit)
         phases, columns = self._table(plan)
         sc = min(max(s, 0.0), 1.0)
         i = min(max(bisect.bisect_left(phases, sc) - 1, 0), len(phases) - 2)

@@ -70,6 +70,7 @@ class Controller:
         over as long again [s]
     torque_bound : |Γ| clip of every motor [N·m]
     placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
+    placement_deadband : the hip's speed error below which the placement does nothing [m/s]
     """
 
     control: str = "pd"
@@ -79,6 +80,7 @@ class Controller:
     impact_window: float = IMPACT_WINDOW
     torque_bound: float = 200.0
     placement: float = 0.0
+    placement_deadband: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -314,7 +316,7 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     probe = ImpactProbe(terms, plan.columns, plan.closing_impact, weight)
     initial_state(sim, plan)
     low = FALL_HEIGHT * float(plan.columns["X"][:, COORDINATES.index("zH")].max())
-    placement = FootPlacement(terms.model, ctrl.placement) if ctrl.placement else None
+    placement = FootPlacement(terms.model, ctrl.placement, ctrl.placement_deadband) if ctrl.placement else None
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
                                                       plan.ground.terrain(plan.params, plan.step)),
                probe, weight, low, 0, sim.floor_contacts(), placement)

@@ -266,6 +266,8 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance) -> s
         argv += ["--torque-bound", repr(ctrl.torque_bound)]
     if ctrl.placement:
         argv += ["--foot-placement", repr(ctrl.placement)]
+        if ctrl.placement_deadband:
+            argv += ["--placement-deadband", repr(ctrl.placement_deadband)]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())

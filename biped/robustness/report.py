@@ -27,14 +27,16 @@ def controller_fields(case: Case) -> dict:
     return {"control": c.control, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
             "impact_window": c.impact_window, "torque_bound": c.torque_bound,
             "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
-                               "damping": placement.DAMPING} if c.placement else None}
+                               "damping": placement.DAMPING, "deadband": c.placement_deadband}
+            if c.placement else None}
 
 
 def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
     swing-foot placement ``pd+placement0.3`` (its gain [s])."""
     fp = controller.get("foot_placement")
-    return controller["control"] + (f"+placement{fp['gain']:g}" if fp else "")
+    band = f"-band{fp['deadband']:g}" if fp and fp.get("deadband") else ""
+    return controller["control"] + (f"+placement{fp['gain']:g}{band}" if fp else "")
 
 
 def definitions(case: Case, quick: bool) -> dict:
