@@ -163,8 +163,44 @@ def test_replay_refuses_a_library_of_another_robot(capsys, tmp_path, library_fil
 
 def test_replay_with_library_control_needs_the_file(capsys, tmp_path, plan_csv):
     pytest.importorskip("mujoco")
-    code, err = run(capsys, "replay", plan_csv, "--control", "library", "--out", tmp_path)
-    assert code == 2 and "--library" in err, err
+    for command in ("replay", "robustness"):
+        code, err = run(capsys, command, plan_csv, "--control", "library", "--out", tmp_path)
+        assert code == 2 and "--library" in err, err
+
+
+def test_robustness_refuses_a_library_of_another_knee(capsys, tmp_path, library_file, plan_csv):
+    """`biped robustness --control library` checks the file before any replay, as `biped replay`."""
+    pytest.importorskip("mujoco")
+    path = edited(library_file, tmp_path, "knee", lambda d: d.update(knee="RK"))
+    code, err = run(capsys, "robustness", plan_csv, "--control", "library", "--library", path, "--out", tmp_path)
+    assert code == 2 and "--library" in err and "RK knee" in err, err
+    assert len(err.strip().splitlines()) == 1 and not list(tmp_path.glob("*robustness*"))
+
+
+def test_a_resumed_library_trial_is_a_fresh_replay(library_file, plan_csv):
+    """A push trial of `biped robustness --control library` resumed from the stored prefix
+    (MuJoCo's data, the plan being walked and the chooser's state forked) is the replay from
+    the plan's start with a fresh chooser: the same touchdown times to the bit, the same gaits
+    chosen; and its recorded command replays it with the same library."""
+    pytest.importorskip("mujoco")
+    import shlex
+
+    from biped.cli.app import build_parser
+    from biped.robustness.perturb import Case, Disturbance, Prefix, Push, PushHook, make_sim
+    from biped.replay.walk import Controller, advance, start
+    case = Case(str(plan_csv), str(plan_csv.with_suffix(".json")), Controller(), str(library_file), "speed")
+    plan = case.plan()
+    prefix = Prefix(plan, case.ctrl, 0.5, push_step=2, chooser=case.chooser())
+    dist = Disturbance(pushes=(Push(20.0, 0.5),), push_step=2, steps_after=2)
+    assert prefix.trial(dist).survived  # (the stored chooser is not advanced: forked)
+    resumed = list(prefix.run.walk.touchdowns)
+    fresh_chooser = case.chooser()
+    fresh = start(plan, case.ctrl, make_sim(plan, case.ctrl, dist))
+    advance(fresh, dist.steps(), hooks=(PushHook(dist, plan.duration), fresh_chooser))
+    assert fresh.walk.touchdowns == resumed and len(resumed) == dist.steps()
+    assert len(prefix.chooser.chosen) == 1 and len(fresh_chooser.chosen) == dist.steps()
+    args = build_parser().parse_args(shlex.split(case.command(dist))[1:])
+    assert (args.control, args.library, args.library_rule) == ("library", str(library_file), "speed")
 
 
 @pytest.mark.slow

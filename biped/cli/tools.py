@@ -133,10 +133,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return exitcodes.OK if rep["completed"] else exitcodes.NOT_COMPLETED
 
 
-def add_replay(sub) -> None:
-    s = sub.add_parser("replay", help="simulate a solved gait in MuJoCo; write DIR/NAME.json")
-    add_result_arguments(s)
-    s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
+def add_control_options(s: argparse.ArgumentParser) -> None:
+    """``--control``, ``--library`` and ``--library-rule`` of ``biped replay`` and ``biped robustness``."""
     s.add_argument("--control", choices=("pd", "computed-torque", "library"), default="pd",
                    help="feedback law (default pd; see biped/replay/control.py, biped/replay/computed_torque.py); "
                         "library: each step's plan picked at touchdown from --library (biped/replay/library.py)")
@@ -144,6 +142,13 @@ def add_replay(sub) -> None:
     s.add_argument("--library-rule", choices=("speed", "state"), default="speed",
                    help="how --control library picks each step's gait: speed (default: the plan's speed and step "
                         "scaled by the measured hip rate) or state (the nearest start state)")
+
+
+def add_replay(sub) -> None:
+    s = sub.add_parser("replay", help="simulate a solved gait in MuJoCo; write DIR/NAME.json")
+    add_result_arguments(s)
+    s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
+    add_control_options(s)
     s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
                    help="reference velocity: the plan's at the current phase (default, a velocity "
                         "field), or scaled by the measured phase rate")
@@ -209,20 +214,23 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from biped.batch.executor import executor
+    from biped.replay.library import controller_parts
     from biped.replay.walk import Controller, Plan
     from biped.robustness.envelope import specs
     from biped.robustness.perturb import Case
     from biped.robustness.report import figure, robustness, summary_lines, write_json
 
     csv_path, json_path = result_paths(args)
-    try:
-        Plan.load(csv_path, json_path)
-    except InputFileError as exc:
-        raise UsageError(str(exc)) from None
     name = file_stem(args.name or f"{csv_path.stem}_{args.control}_robustness")
     out = check_out_dir(Path(args.out))
-    case = Case(str(csv_path), str(json_path), Controller(control=args.control, placement=args.foot_placement,
-                                                           placement_deadband=args.placement_deadband))
+    try:
+        plan = Plan.load(csv_path, json_path)
+    except InputFileError as exc:
+        raise UsageError(str(exc)) from None
+    law, _ = controller_parts(args.control, args.library, plan, rule=args.library_rule)  # exits 2 if unusable
+    ctrl = Controller(control=law, placement=args.foot_placement, placement_deadband=args.placement_deadband)
+    case = Case(str(csv_path), str(json_path), ctrl, args.library if args.control == "library" else None,
+                args.library_rule)
     with executor(args.workers, args.dask) as pmap, \
             tqdm(total=len(specs(args.quick, args.pushes_only)), desc="bisections", unit="bisection") as bar:
         rep = robustness(case, pmap, args.quick, bar.update, args.pushes_only)
@@ -240,10 +248,7 @@ def add_robustness(sub) -> None:
                        "envelope of a solved gait in MuJoCo; write DIR/NAME.json and NAME.png",
                        description=ROBUSTNESS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_result_arguments(s)
-    # the step-to-step controller of issue 19 part 2 joins here: its --control name, and its
-    # library file carried by biped.robustness.perturb.Case into every trial's Controller
-    s.add_argument("--control", choices=("pd", "computed-torque"), default="pd",
-                   help="feedback law of the replays (default pd)")
+    add_control_options(s)
     add_placement_option(s)
     s.add_argument("--quick", action="store_true", help="fewer instants, coarser bisections (tests)")
     s.add_argument("--pushes-only", action="store_true",

@@ -30,6 +30,7 @@ state equal to one gait's start picks that gait, and a one-gait library is the p
 """
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -124,6 +125,13 @@ class LibraryChooser:
             run.plan = self(run.sim, walk, *before)
         self._seen, self._footprint = len(walk.touchdowns), walk.footprint
         return False
+
+    def fork(self) -> "LibraryChooser":
+        """A copy that goes on from this one's state with its own record (the plans shared):
+        a push trial resumed from a stored prefix (``biped.robustness.perturb.Prefix``)."""
+        other = copy.copy(self)
+        other.chosen = list(self.chosen)
+        return other
 
     def report(self) -> dict:
         """The replay report's ``library`` entry: the gaits chosen at each touchdown."""

@@ -83,7 +83,7 @@ def specs(quick: bool, pushes_only: bool = False) -> list[Bisection]:
 
 @functools.lru_cache(maxsize=8)
 def _prefix(case: Case, fraction: float) -> Prefix:
-    return Prefix(case.plan(), case.ctrl, fraction)
+    return Prefix(case.plan(), case.ctrl, fraction, chooser=case.chooser())
 
 
 def run_trial(case: Case, spec: Bisection, a: float) -> Outcome:
@@ -91,7 +91,7 @@ def run_trial(case: Case, spec: Bisection, a: float) -> Outcome:
     dist = spec.disturbance(a)
     if spec.kind == "push":
         return _prefix(case, spec.fraction).trial(dist)
-    return trial(case.plan(), case.ctrl, dist)
+    return trial(case.plan(), case.ctrl, dist, case.chooser())
 
 
 def _record(case: Case, spec: Bisection, a: float | None, out: Outcome | None) -> dict | None:
@@ -146,7 +146,7 @@ def baseline(case: Case, quick: bool = False) -> dict:
     """The undisturbed replay over the survival horizon: it must survive for a = 0."""
     dist = Bisection("push", 0.0, 1, quick).disturbance(0.0)
     dist = replace(dist, pushes=())
-    out = trial(case.plan(), case.ctrl, dist)
+    out = trial(case.plan(), case.ctrl, dist, case.chooser())
     return {"survived": out.survived, "steps": out.steps, "reason": out.reason,
             "command": case.command(dist)}
 

@@ -274,6 +274,8 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
     ``convergence`` (|y_k − y_(k−1)| scaled, per step of the approach), the steps ε;
     ``steps`` walked from the plan's start to reach the orbit.
     """
+    if case.library:
+        raise RuntimeError("not computed for --control library (its section state would hold the gait chosen)")
     history = converge(case, steps)
     if len(history) < 3:
         raise RuntimeError(f"floquet: the replay crossed the section {len(history)} times in "

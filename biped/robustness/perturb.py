@@ -33,6 +33,7 @@ from biped.replay.mj import MjBiped
 from biped.replay.walk import Controller, Plan, Run, advance, start
 from biped.replay.control import Gains
 from biped.replay.impacts import ImpactProbe
+from biped.replay.library import LibraryChooser, library_chooser
 from models import ParameterError
 from models.mjcf import MU
 from models.terrain import Terrain
@@ -203,10 +204,11 @@ def survived(run: Run, dist: Disturbance) -> Outcome:
     return Outcome(ok, n, None if ok else run.walk.fall_reason or "stopped early")
 
 
-def trial(plan: Plan, ctrl: Controller, dist: Disturbance) -> Outcome:
-    """One replay from the plan's start under ``dist``: did it survive?"""
+def trial(plan: Plan, ctrl: Controller, dist: Disturbance, chooser: LibraryChooser | None = None) -> Outcome:
+    """One replay from the plan's start under ``dist``: did it survive?  ``chooser``: the
+    step-to-step controller's (``--control library``; a fresh one per replay)."""
     run = start(plan, ctrl, make_sim(plan, ctrl, dist))
-    advance(run, dist.steps(), hooks=(PushHook(dist, plan.duration),))
+    advance(run, dist.steps(), hooks=(PushHook(dist, plan.duration),) + ((chooser,) if chooser else ()))
     return survived(run, dist)
 
 
@@ -218,17 +220,19 @@ class Snapshot:
     walk: object
     k: int
     contacts: dict[str, float] = field(default_factory=dict)
+    plan: Plan | None = None  # the plan being walked (a library chooser switches it)
 
 
 def snapshot(run: Run) -> Snapshot:
-    return Snapshot(copy.copy(run.sim.data), copy.deepcopy(run.walk), run.k, dict(run.contacts))
+    return Snapshot(copy.copy(run.sim.data), copy.deepcopy(run.walk), run.k, dict(run.contacts), run.plan)
 
 
 def restore(run: Run, snap: Snapshot) -> Run:
-    """``run`` put back at ``snap``: MuJoCo's data, the walk, the step count; a fresh impact
-    probe (it only measures: the dynamics never read it)."""
+    """``run`` put back at ``snap``: MuJoCo's data, the walk, the step count, the plan walked; a
+    fresh impact probe (it only measures: the dynamics never read it)."""
     mujoco.mj_copyData(run.sim.data, run.sim.model, snap.data)
     run.walk, run.k, run.contacts = copy.deepcopy(snap.walk), snap.k, dict(snap.contacts)
+    run.plan = snap.plan or run.plan
     run.probe = ImpactProbe(run.terms, run.plan.columns, run.plan.closing_impact, run.weight)
     return run
 
@@ -240,11 +244,13 @@ class Prefix:
     prefix runs the same loop with no force on, and MuJoCo's data are restored whole.
     """
 
-    def __init__(self, plan: Plan, ctrl: Controller, fraction: float, push_step: int = PUSH_STEP) -> None:
-        self.plan, self.ctrl, self.push_step = plan, ctrl, push_step
+    def __init__(self, plan: Plan, ctrl: Controller, fraction: float, push_step: int = PUSH_STEP,
+                 chooser: LibraryChooser | None = None) -> None:
+        self.plan, self.ctrl, self.push_step, self.chooser = plan, ctrl, push_step, chooser
         base = Disturbance(push_step=push_step, steps_after=1)
         self.run = start(plan, ctrl, make_sim(plan, ctrl, base))
-        advance(self.run, base.steps(), hooks=(StopAt(push_step, fraction, plan.duration),))
+        advance(self.run, base.steps(), hooks=(StopAt(push_step, fraction, plan.duration),)
+                + ((chooser,) if chooser else ()))
         self.failed = survived(self.run, base) if self.run.walk.fell_at is not None else None
         self.snap = snapshot(self.run)
 
@@ -255,13 +261,17 @@ class Prefix:
         if self.failed is not None:  # fell before the push
             return self.failed
         run = restore(self.run, self.snap)
-        advance(run, dist.steps(), hooks=(PushHook(dist, self.plan.duration),))
+        chooser = (self.chooser.fork(),) if self.chooser else ()
+        advance(run, dist.steps(), hooks=(PushHook(dist, self.plan.duration),) + chooser)
         return survived(run, dist)
 
 
-def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance) -> str:
-    """The ``biped replay`` command line that runs this trial by hand."""
-    argv = ["biped", "replay", str(result), "--control", ctrl.control, "--steps", str(dist.steps())]
+def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
+                   library: tuple[str, str] | None = None) -> str:
+    """The ``biped replay`` command line that runs this trial by hand; ``library`` = (file,
+    rule) of ``--control library`` (``ctrl.control`` is then its law within a step)."""
+    law = ["library", "--library", library[0], "--library-rule", library[1]] if library else [ctrl.control]
+    argv = ["biped", "replay", str(result), "--control", *law, "--steps", str(dist.steps())]
     if ctrl.torque_bound != Controller.torque_bound:
         argv += ["--torque-bound", repr(ctrl.torque_bound)]
     if ctrl.placement:
@@ -297,14 +307,20 @@ class Case:
     result: str
     summary: str
     ctrl: Controller = Controller()
+    library: str | None = None  # --control library: the library file (ctrl: the law within a step)
+    rule: str = "speed"  # --library-rule
 
     def plan(self) -> Plan:
         """The plan, read once per process."""
         return _plan(self.result, self.summary)
 
+    def chooser(self) -> LibraryChooser | None:
+        """A fresh step-to-step chooser of ``--control library`` (None for another law)."""
+        return library_chooser(self.library, self.plan(), self.rule) if self.library else None
+
     def command(self, dist: Disturbance) -> str:
         """:func:`replay_command` of a trial (``--json`` when the summary is not beside the CSV)."""
-        cmd = replay_command(self.result, self.ctrl, dist)
+        cmd = replay_command(self.result, self.ctrl, dist, (self.library, self.rule) if self.library else None)
         if Path(self.summary) != Path(self.result).with_suffix(".json"):
             cmd += f" --json {self.summary}"
         return cmd

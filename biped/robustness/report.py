@@ -24,7 +24,8 @@ from biped_fileio import atomic_write_text
 def controller_fields(case: Case) -> dict:
     """The law as ``--control`` names it, its gains and the replay's other settings."""
     c = case.ctrl
-    return {"control": c.control, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
+    library = {"file": case.library, "rule": case.rule, "within_step": c.control} if case.library else None
+    return {"control": "library" if case.library else c.control, "library": library, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
             "impact_window": c.impact_window, "torque_bound": c.torque_bound,
             "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
                                "damping": placement.DAMPING, "deadband": c.placement_deadband}
