@@ -189,20 +189,15 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
 
 
 # ------------------------------------------------------------------ Floquet
-@pytest.mark.slow  # about 20 s
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 19, open: on main after the merges of 2026-12-17 (a plan that differs at round-off: the "
-    "clearance smoothstep's expression graph changed) the simulated decay along the leading "
-    "eigenvector is 1.03, 1.14, 1.32 × |λ|^k for k = 1, 2, 3 (|λ| = 0.386; at ±2ε, 5ε, 8ε the "
-    "same drift), so k = 3 is outside the 25 %: the finite-difference multiplier underestimates "
-    "the decay by ~10 % per step; it passed on the branch's tree"))
+@pytest.mark.slow  # about 35 s idle: 72 returns for DP, 6 for the decay
 def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
     """Start the closed loop on the section at ±3ε along the leading eigenvector of the
     linearized return map: over 3 steps the deviation between the two replays, halved and
     measured at the section in the eigenvector's line (a complex pair: its plane), shrinks
     like |λ|^k within 25 %.  The decay is simulated; only the direction comes from the
-    eigen-solver.  (± as the linearization's central differences: the map's own jitter,
-    about 1e-3 rad from one crossing to the next, cancels to first order.)"""
+    eigen-solver.  (± as the linearization's central differences: the map's even part
+    cancels.)  With one pair at ±ε (the fit over ±1, 2, 3 ε undone) the touchdown's jitter
+    put the multiplier at 0.386 and the decay ran 1.03, 1.14, 1.32 × |λ|^k."""
     from biped.batch.executor import executor
     from biped.replay.walk import Controller
     from biped.robustness import floquet as fq
@@ -342,22 +337,27 @@ def test_placement_columns_move_the_ankle_forward(plan):
 
 def test_placement_lands_the_pushed_step_further(plan):
     """After a forward push in step 2, the foot that ends step 2 lands further ahead with
-    swing-foot placement than without (measured in MuJoCo: the new stance ankle's x)."""
+    swing-foot placement than without (measured in MuJoCo: the new stance ankle's x), with and
+    without a dead band; before the push the dead band leaves the walk to PD (the same first
+    touchdown, to the bit, where the lever without a band already moves it)."""
     from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
     dist = Disturbance(pushes=(Push(15.0, 0.3),), push_step=2, steps_after=1)
-    landed = {}
-    for gain in (0.0, 0.3):
-        ctrl = Controller(placement=gain)
+    landed, first = {}, {}
+    for gain, band in ((0.0, 0.0), (0.3, 0.0), (0.3, 0.1)):
+        ctrl = Controller(placement=gain, placement_deadband=band)
         run = start(plan, ctrl, make_sim(plan, ctrl, dist))
         advance(run, 2, hooks=(PushHook(dist, plan.duration),))
         assert len(run.walk.touchdowns) == 2
-        landed[gain] = run.walk.footprint
-    assert landed[0.3] - landed[0.0] > 0.02, landed
+        landed[gain, band], first[gain, band] = run.walk.footprint, run.walk.touchdowns[0]
+    assert first[0.3, 0.1] == first[0.0, 0.0] != first[0.3, 0.0]
+    assert landed[0.3, 0.0] - landed[0.0, 0.0] > 0.02, landed
+    assert landed[0.3, 0.1] - landed[0.0, 0.0] > 0.01, landed
 
 
 def test_foot_placement_bad_input_exits_2(small_gait, tmp_path, capsys):
     for cmd in ("replay", "robustness"):
-        assert main([cmd, str(small_gait), "--foot-placement", "-0.1", "--out", str(tmp_path)]) == 2
-        err = capsys.readouterr().err.strip()
-        assert "--foot-placement" in err and len(err.splitlines()) == 1
+        for option in ("--foot-placement", "--placement-deadband"):
+            assert main([cmd, str(small_gait), option, "-0.1", "--out", str(tmp_path)]) == 2
+            err = capsys.readouterr().err.strip()
+            assert option in err and len(err.splitlines()) == 1

@@ -24,17 +24,20 @@ from biped_fileio import atomic_write_text
 def controller_fields(case: Case) -> dict:
     """The law as ``--control`` names it, its gains and the replay's other settings."""
     c = case.ctrl
-    return {"control": c.control, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
+    library = {"file": case.library, "rule": case.rule, "within_step": c.control} if case.library else None
+    return {"control": "library" if case.library else c.control, "library": library, "gains": asdict(c.gains), "velocity": c.velocity, "index": c.index,
             "impact_window": c.impact_window, "torque_bound": c.torque_bound,
             "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
-                               "damping": placement.DAMPING} if c.placement else None}
+                               "damping": placement.DAMPING, "deadband": c.placement_deadband}
+            if c.placement else None}
 
 
 def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
     swing-foot placement ``pd+placement0.3`` (its gain [s])."""
     fp = controller.get("foot_placement")
-    return controller["control"] + (f"+placement{fp['gain']:g}" if fp else "")
+    band = f"-band{fp['deadband']:g}" if fp and fp.get("deadband") else ""
+    return controller["control"] + (f"+placement{fp['gain']:g}{band}" if fp else "")
 
 
 def definitions(case: Case, quick: bool) -> dict:
@@ -100,9 +103,9 @@ def summary_lines(rep: dict) -> list[str]:
              f"{rep['definitions']['survival_steps']} steps"]
     fq = rep["floquet"]
     if fq.get("max_modulus") is not None:
-        check = fq["max_modulus_at_2eps"]
+        check = fq.get("step_check")
         lines.append(f"  Floquet: largest |λ| {fq['max_modulus']:.3f} ({'stable' if fq['stable'] else 'UNSTABLE'}"
-                     + (f"; at 2ε {check:.3f})" if check is not None else ")"))
+                     + (f"; ± {check:.3f} leaving one amplitude out)" if check is not None else ")"))
     else:
         lines.append(f"  Floquet: {fq.get('error')}")
     if rep.get("push"):
