@@ -151,3 +151,27 @@ def valid_sequences(max_phases: int, min_phases: int = 1) -> list[Candidate]:
 def builtin_match(sequence: tuple[ContactSet, ...]) -> str:
     """The built-in gait (:data:`gaits.definitions.GAITS`) with these contacts, or ''."""
     return next((g.name for g in GAITS.values() if tuple(p.contacts for p in g.phases) == sequence), "")
+
+
+def closest_builtin(gait: Gait) -> str:
+    """The built-in gait nearest to ``gait`` whose optimum seeds it when nothing closer is
+    known: ``run`` if ``gait`` has a flight phase (both feet in the air), else ``ss``."""
+    return "run" if any(p.contacts.flight for p in gait.phases) else "ss"
+
+
+def automatic_seed(gait: Gait) -> str | None:
+    """The built-in gait whose optimum seeds a solve of ``gait`` (issue 22), or None for the
+    kinematic starts:
+
+    1. the gait's own ``seed``, when it names one;
+    2. a gait with a built-in gait's contact sequence (:func:`builtin_match`: ss, ds-ss or
+       run on a slope, with other bounds, constraints or phase names) is solved as that
+       built-in is: from its seed if it has one (heel-toe's ``ss``), else from the kinematic
+       starts (None);
+    3. any other gait from :func:`closest_builtin`'s optimum, cut into its phases."""
+    if gait.seed is not None:
+        return gait.seed
+    match = builtin_match(tuple(p.contacts for p in gait.phases))
+    if match:
+        return GAITS[match].seed
+    return closest_builtin(gait)

@@ -16,6 +16,7 @@ from gaits.builder import GaitBuilder, StepTask
 from gaits.cache import ensure_cache_configured
 from gaits.definitions import GAITS, Gait, with_ground
 from gaits.design import Design, DesignSolver, concretize
+from gaits.discovery import automatic_seed
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
 from models import BipedModel
@@ -91,6 +92,16 @@ NEAR_START = {"ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-8,
               "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
+#: Ipopt options of the solve from an automatic seed (:func:`gaits.discovery.automatic_seed`):
+#: the monotone barrier strategy (Fiacco–McCormick, μ decreased only once a barrier problem is
+#: solved) instead of the adaptive one.  From a seed cut into new phases (its contacts and
+#: impulses far from feasible: the primal infeasibility starts at 1.2e3) the adaptive strategy
+#: raises μ again and again (log10 μ back from −11 to +0.5, the cost up from 629 to 9319) and
+#: wanders; measured (heel-toe-loose, CK, 0.75 m/s, 40 intervals): 1606 iterations adaptive,
+#: 336 monotone, to the same optimum (899.8474, 1e-9 apart).
+AUTO_SEEDED = {"ipopt.mu_strategy": "monotone"}
+
+
 def _attempt(label: str, mesh: int, res: Result) -> dict:
     return dict(start=label, intervals=mesh, status=res.status, success=res.success,
                 cost=res.cost, iterations=res.iterations, solve_time=res.solve_time)
@@ -126,13 +137,18 @@ class GaitSolver:
         in half the time;
         with no coarser mesh than that, every start is solved on the requested mesh)
     starts : the kinematic starts
+    autoseed : seed a gait that names no ``seed`` from :func:`gaits.discovery.automatic_seed`'s
+        built-in gait (False: only the gait's own seed; without one, the kinematic starts)
     """
 
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
-                 ipopt: dict | None = None, design=None) -> None:
+                 ipopt: dict | None = None, design=None, autoseed: bool = True) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
+        #: the built-in gait whose optimum seeds the solves, or None (the kinematic starts)
+        self.seed = automatic_seed(gait) if autoseed else gait.seed
+        self.autoseed = autoseed
         self.intervals, self.starts, self.ipopt = intervals, starts, ipopt
         self.coarse = coarse or max(10, intervals // 4)
         self.builder = GaitBuilder(model, gait, cost, design)  # design: gaits.design.Design
@@ -143,7 +159,7 @@ class GaitSolver:
         """A solver like this one (model, gait, criterion, method, Ipopt options, design) on
         another mesh."""
         return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
-                          design=self.builder.design)
+                          design=self.builder.design, autoseed=self.autoseed)
 
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
@@ -187,15 +203,18 @@ class GaitSolver:
         if warm_start is not None:
             return self.solve_on(self.intervals, speed, step, warm_start, cost, robot=tuple(robot))
         attempts, events, candidates = [], [], []
-        if self.gait.seed is not None:  # homotopy from another gait's optimum
+        refined = []
+        if self.seed is not None:  # homotopy from another gait's optimum
             refined = [self._seeded(task, attempts, events)]
-        else:
+            if not refined[0].success and self.gait.seed is None:  # an automatic seed that failed
+                events.append(dict(kind="kinematic_fallback", seed=self.seed, status=refined[0].status))
+        if not refined or (not refined[0].success and self.gait.seed is None):
             candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
-            refined = self._refine_candidates(task, candidates, attempts, events)
+            refined += self._refine_candidates(task, candidates, attempts, events)
         best = min((r for r in refined if r.success), key=lambda r: r.cost, default=refined[-1])
         others = sorted((r for r in refined if r.success and r is not best), key=lambda r: r.cost)
         return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
-                            others, [c.cost for c in candidates[:len(refined)]])
+                            others, [c.cost for c in candidates[:len(refined) - (self.seed is not None)]])
 
     def solve_near(self, speed: float, step: float, guess: Guess, cost: str | None = None,
                    known: tuple[float, ...] = (), robot: tuple = ()) -> GaitSolution | None:
@@ -232,24 +251,29 @@ class GaitSolver:
         return fine
 
     def _seeded(self, task: StepTask, attempts: list, events: list) -> Result:
-        """The gait solved from the optimum of its seed gait (same model, task and mesh), cut
-        into this gait's phases at :func:`seed_durations` (measured: heel-toe from the ss
-        optimum converges where its kinematic starts stall for thousands of iterations)."""
+        """The gait solved from the optimum of its seed gait :attr:`seed` (same model, task,
+        mesh and ground), cut into this gait's phases at :func:`seed_durations` (measured:
+        heel-toe from the ss optimum converges where its kinematic starts stall for thousands
+        of iterations).  The ``seeded`` event says whether the seed was the gait's own or
+        automatic (:func:`gaits.discovery.automatic_seed`)."""
         seed = self._seed_solver.solve(task.speed, task.step, cost=task.cost, robot=task.robot)
-        attempts += [dict(a, start=f"seed {self.gait.seed}: {a['start']}") for a in seed.attempts]
+        attempts += [dict(a, start=f"seed {self.seed}: {a['start']}") for a in seed.attempts]
         if not seed.success:
-            events.append(dict(kind="seed_failed", seed=self.gait.seed, status=seed.result.status))
+            events.append(dict(kind="seed_failed", seed=self.seed, status=seed.result.status))
         design = self.builder.design
         if design.symbolic or design.step is not None:  # the seed's rows on its numeric robot
             rows_of = concretize(seed, design)
         else:
             rows_of = seed
         durations = [f * rows_of.task.period for f in seed_durations(self.gait)]
-        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, f"from {self.gait.seed}")
+        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, f"from {self.seed}")
         guess.static = seed.result.as_guess().static  # its design, if any
+        options = AUTO_SEEDED if self.gait.seed is None else None
         res = self._polished(lambda g: self.solve_on(self.intervals, task.speed, task.step, g, task.cost,
-                                                     robot=task.robot).result, guess, attempts, events)
-        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed.result.cost, cost=res.cost))
+                                                     ipopt=options, robot=task.robot).result,
+                             guess, attempts, events)
+        events.append(dict(kind="seeded", seed=self.seed, automatic=self.gait.seed is None,
+                           seed_cost=seed.result.cost, cost=res.cost))
         return res
 
     def _polished(self, solve: Callable[[Guess], Result], guess: Guess, attempts: list,
@@ -271,7 +295,7 @@ class GaitSolver:
     def _seed_solver(self) -> "GaitSolver":
         """The solver of the seed gait on the same model and mesh, built once (a speed sweep
         of a seeded gait reuses its NLPs), on this gait's ground."""
-        seed = with_ground(GAITS[self.gait.seed], self.gait.ground)
+        seed = with_ground(GAITS[self.seed], self.gait.ground)
         return GaitSolver(self.model, seed, self.cost, self.method, self.intervals,
                           ipopt=self.ipopt, design=self.builder.design)
 

@@ -39,9 +39,9 @@ from tqdm import tqdm
 
 from biped.batch.executor import PMap, executor
 from gaits.builder import StepTask
-from gaits.definitions import GAITS, Gait
-from gaits.discovery import (Candidate, builtin_match, candidate, enumerate_sequences, parse_sequence,
-                             valid_sequences)
+from gaits.definitions import GAITS
+from gaits.discovery import (Candidate, builtin_match, candidate, closest_builtin, enumerate_sequences,
+                             parse_sequence, valid_sequences)
 from gaits.guess import STARTS, guess_from_rows, kinematic_guess, seed_durations
 from gaits.refine import Verified, verify_and_refine
 from gaits.results import write_outputs
@@ -93,12 +93,6 @@ def _model(knee: str, params: tuple) -> BipedModel:
     return BipedModel(knee, RobotParams.from_dict(dict(params)))
 
 
-def seed_gait(gait: Gait) -> str:
-    """The built-in gait closest to ``gait``, whose optimum seeds it: ``run`` if it has a
-    flight phase, else ``ss``."""
-    return "run" if any(p.contacts.flight for p in gait.phases) else "ss"
-
-
 @functools.cache
 def seed_rows(task: DiscoverTask, knee: str, seed: str, speed: float) -> dict | None:
     """The rows of the built-in gait ``seed``'s optimum on the screen mesh (None if it
@@ -115,7 +109,7 @@ def seed_rows(task: DiscoverTask, knee: str, seed: str, speed: float) -> dict | 
 def screen_starts(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float) -> list[Guess]:
     """The screen's starts at ``speed``, in order: the kinematic start, then the closest
     built-in gait's optimum cut into the sequence's phases (if that gait converged)."""
-    seed = seed_gait(solver.gait)
+    seed = closest_builtin(solver.gait)
     rows = seed_rows(task, knee, seed, speed)
     starts = [kinematic_guess(solver.builder, StepTask(speed, task.step, task.cost, task.screen_intervals),
                               SCREEN_START)]
