@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary discover terrain walk-run running
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -199,6 +199,11 @@ discover: $(STAMP)
 	rm -rf $(DISCOVER_OUT)
 	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases $(DISCOVER_PHASES) --screen-intervals 12 \
 	  --screen-max-time 3 --refine-best 3 --refine-max-time 90 --workers 2 --out $(DISCOVER_OUT)
+
+# gait files without a seed (benchmarks/gaits): the automatic seed against the kinematic starts
+# alone, CK and RK, verified; the table, trajectories and figures in results/noseed
+noseed: $(STAMP)
+	$(PY) benchmarks/noseed_gaits.py --baseline-max-cpu 30 --out results/noseed
 
 # the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
 # worker at a time so that a file's module fixtures (a solved gait, a replay) are built once

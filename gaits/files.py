@@ -18,7 +18,8 @@ Schema (every length a fraction of the step time, every key checked by name)::
     [constraints]                          # optional: any field of gaits.definitions.Constraints
     clearance = 0.015
     seed = "ss"                            # optional, before the tables: a built-in gait whose
-                                           # optimum seeds this one instead of the kinematic starts
+                                           # optimum seeds this one instead of the kinematic starts;
+                                           # without it, gaits.discovery.automatic_seed picks one
     [terrain]                              # optional (gaits.ground): level by default
     slope = 5.0                            # [deg], uphill positive; or
     stair = 0.10                           # [m] rise per footprint, negative down
