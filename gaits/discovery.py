@@ -168,10 +168,16 @@ def automatic_seed(gait: Gait) -> str | None:
        run on a slope, with other bounds, constraints or phase names) is solved as that
        built-in is: from its seed if it has one (heel-toe's ``ss``), else from the kinematic
        starts (None);
-    3. any other gait from :func:`closest_builtin`'s optimum, cut into its phases."""
+    3. a gait whose step starts in double support (both feet on the ground in its first
+       phase) and has no flight, from ds-ss's optimum (measured on FT.F-.T-, CK, 0.75 m/s,
+       40 intervals: its optimum 2402 after 33 s of CPU from ds-ss; from ss not yet
+       converged after 130 s);
+    4. any other gait from :func:`closest_builtin`'s optimum (ss, or run with a flight
+       phase), cut into its phases."""
     if gait.seed is not None:
         return gait.seed
     match = builtin_match(tuple(p.contacts for p in gait.phases))
     if match:
         return GAITS[match].seed
-    return closest_builtin(gait)
+    flight = any(p.contacts.flight for p in gait.phases)
+    return "ds-ss" if len(gait.phases[0].contacts.grounded) == 2 and not flight else closest_builtin(gait)

@@ -24,7 +24,9 @@ def _sequence(name: str) -> Gait:
     (with_constraints(GAITS["ds-ss"], clearance=0.02), None),  # … with other constraints
     (_sequence("FF.F-"), None),  # ds-ss's contacts, other names and bounds: solved as ds-ss
     (dataclasses.replace(GAITS["heel-toe"], seed=None), "ss"),  # heel-toe's contacts: as heel-toe
-    (SS_TOE, "ss"), (_sequence("TT.T-.F-.T-"), "ss"), (_sequence("HF.H-.F-"), "ss"),  # no match: ss
+    (SS_TOE, "ss"), (_sequence("H-.F-.T-"), "ss"),  # no match, single support first: ss
+    (_sequence("TT.T-.F-.T-"), "ds-ss"), (_sequence("HF.H-.F-"), "ds-ss"),  # double support first: ds-ss
+    (_sequence("FT.F-.T-"), "ds-ss"),
     (_sequence("H-.--"), "run"), (_sequence("F-.T-.--"), "run"),  # a flight phase: run
     (dataclasses.replace(SS_TOE, seed="ds-ss"), "ds-ss"),  # a seed named in the file wins
 ])
