@@ -203,7 +203,7 @@ discover: $(STAMP)
 # gait files without a seed (benchmarks/gaits): the automatic seed against the kinematic starts
 # alone, CK and RK, verified; the table, trajectories and figures in results/noseed
 noseed: $(STAMP)
-	$(PY) benchmarks/noseed_gaits.py --baseline-max-cpu 30 --out results/noseed
+	$(PY) benchmarks/noseed_gaits.py --baseline-max-cpu 20 --out results/noseed
 
 # the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
 # worker at a time so that a file's module fixtures (a solved gait, a replay) are built once

@@ -1,7 +1,7 @@
 """Gait files written without a ``seed``: the automatic seed against the kinematic starts alone.
 
 Usage: .venv/bin/python benchmarks/noseed_gaits.py [--knees CK,RK] [--baseline-max-cpu 120]
-       [--out results/noseed] [FILE.toml ...]      (default: benchmarks/gaits/*.toml)
+       [--out results/noseed] [FILE.toml ...]      (default: the six of benchmarks/gaits)
 
 Each file is solved for each knee at 0.75 m/s and a 0.5 m step on the default mesh, twice,
 one after the other in the same process:
@@ -36,6 +36,9 @@ from ocp.budget import BudgetExceeded, monitored
 
 SPEED, STEP = 0.75, 0.5  # [m/s], [m]
 HERE = Path(__file__).resolve().parent
+#: the gait files of benchmarks/gaits, in the order run (the issue's cases first)
+FILES = ("heel-toe-loose.toml", "toe-walk.toml", "flat-ds-toe.toml", "heel-ds.toml", "heel-ss.toml",
+         "flat-toe.toml")
 
 
 def run(model: BipedModel, gait, autoseed: bool, max_cpu: float | None) -> dict:
@@ -84,7 +87,7 @@ def cell(r: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("files", nargs="*", default=sorted(str(p) for p in (HERE / "gaits").glob("*.toml")))
+    ap.add_argument("files", nargs="*", default=[str(HERE / "gaits" / f) for f in FILES])
     ap.add_argument("--knees", default="CK,RK")
     ap.add_argument("--baseline-max-cpu", type=float, default=120.0)
     ap.add_argument("--max-cpu", type=float, default=600.0, help="limit of the auto path [s CPU]")
@@ -113,8 +116,14 @@ def main() -> None:
                 line = f"| {Path(path).name} | {knee} | {label} | {cell(r)} | {r['start']} | {ratio} |"
                 lines.append(line)
                 print(line, flush=True)
+                write_table(out, lines)  # after every row: an interrupted run keeps its rows
     lines.append(f"\nload average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(lines[-1])
+    write_table(out, lines)
+
+
+def write_table(out: Path, lines: list[str]) -> None:
+    """OUT/table.md, atomically (a temporary file, then rename)."""
     tmp = out / "table.md.tmp"
     tmp.write_text("\n".join(lines) + "\n")
     tmp.replace(out / "table.md")
