@@ -192,13 +192,14 @@ terrain: $(STAMP)
 
 # gait discovery (docs/discovery.md): every contact sequence of 1 to 3 phases screened on a
 # 12-interval mesh at 0.75, 1.5 and 2.5 m/s for CK and RK, the 3 cheapest per speed and knee
-# solved and verified on the default mesh (results/gaits/discovery; budget 60 min on 2 cores)
+# solved and verified on the default mesh (results/gaits/discovery; budget 60 min on 2 cores).
+# CPU bound (docs/discovery.md): 122 screens <= 36 s, 18 refinements <= 75 s, seeds <= 6 min: <= 101 min
 DISCOVER_OUT ?= results/gaits/discovery
 DISCOVER_PHASES ?= 3
 discover: $(STAMP)
 	rm -rf $(DISCOVER_OUT)
 	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases $(DISCOVER_PHASES) --screen-intervals 12 \
-	  --screen-max-time 3 --refine-best 3 --refine-max-time 90 --workers 2 --out $(DISCOVER_OUT)
+	  --screen-max-time 3 --refine-best 3 --refine-max-time 75 --workers 2 --out $(DISCOVER_OUT)
 
 # the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
 # worker at a time so that a file's module fixtures (a solved gait, a replay) are built once

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import os
+import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -130,6 +131,7 @@ def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float
     """One sequence screened at one speed: the first coarse optimum of its starts
     (:func:`screen_starts`, then the previous speed's optimum), each solve stopped at
     ``screen_max_time``, as a record (``result``: that optimum, or None)."""
+    c0 = CPU()
     starts = screen_starts(task, knee, solver, speed)  # the seed solved before the clock starts
     t0, best, tried, limited = time.perf_counter(), None, [], 0
     for guess in starts + ([] if previous is None else [None]):
@@ -151,7 +153,7 @@ def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float
     return dict(screen_status="Solve_Succeeded" if best is not None else "; ".join(tried),
                 screened_cost=None if best is None else float(best.cost),
                 screen_start="" if best is None else best.label, screen_time=time.perf_counter() - t0,
-                screen_attempts="; ".join(tried), screen_limited=limited, result=best)
+                screen_cpu=CPU() - c0, screen_attempts="; ".join(tried), screen_limited=limited, result=best)
 
 
 def screen_job(job: tuple[DiscoverTask, str, str]) -> list[dict]:
@@ -192,13 +194,14 @@ def refine_job(job: tuple[DiscoverTask, str, str, float, Result]) -> dict:
     gait = candidate(parse_sequence(name)).gait
     solver = GaitSolver(_model(knee, task.params), gait, task.cost,
                         intervals=default_intervals(speed, task.step))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), CPU()
     with monitored(task.refine_max_time, clock=CPU):
         try:
             done = _refined(task, solver, speed, coarse)
         except BudgetExceeded as exc:
             return dict(refine_status=f"time limit of {task.refine_max_time:g} s ran out {exc}",
-                        success=False, verified=False, refine_time=time.perf_counter() - t0)
+                        success=False, verified=False, refine_time=time.perf_counter() - t0,
+                        refine_cpu=CPU() - c0)
     sol = done.solution
     out = Path(task.out) / "trajectories"
     out.mkdir(parents=True, exist_ok=True)
@@ -210,7 +213,7 @@ def refine_job(job: tuple[DiscoverTask, str, str, float, Result]) -> dict:
                 intervals=sol.task.intervals, failures="; ".join(failures) or done.stopped,
                 knee_share=_knee_share(sol) if sol.result.cost_terms is not None else None,
                 iterations=int(sol.result.iterations), refine_time=time.perf_counter() - t0,
-                csv=str(paths["csv"].relative_to(task.out)))
+                refine_cpu=CPU() - c0, csv=str(paths["csv"].relative_to(task.out)))
 
 
 def to_refine(task: DiscoverTask, screened: list[dict]) -> list[dict]:
@@ -284,7 +287,8 @@ def run_discovery(task: DiscoverTask, pmap: PMap, screened_tick: Callable[[], No
 #: the columns of ``summary.csv``, one row per valid sequence, knee and speed
 SUMMARY_COLUMNS = ("sequence", "knee", "speed", "cost", "verified", "status", "rank", "phases", "builtin",
                    "screened_cost", "rk_ck", "rk_ck_screened", "knee_share", "screen_start", "screen_time",
-                   "screen_attempts", "intervals", "iterations", "refine_time", "csv")
+                   "screen_cpu", "screen_attempts", "intervals", "iterations", "refine_time",
+                   "refine_cpu", "csv")
 #: the columns of ``refused.csv``, one row per sequence refused before any solve
 REFUSED_COLUMNS = ("sequence", "phases", "refusal", "reason")
 
@@ -320,11 +324,22 @@ def run_discover(task: DiscoverTask, workers: int | None, dask: str | None) -> t
         return run_discovery(task, pmap, first.update, second.update)
 
 
+def cpu_time() -> float:
+    """CPU time [s] (user + system) of this process and of its finished children (the
+    process pool's workers, joined when the executor closes; not a Dask cluster's)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def run_record(task: DiscoverTask, rows: list[dict], refused: list, wall: float,
                load: tuple[tuple[float, ...], tuple[float, ...]], workers: int | None) -> dict:
-    """What run.json holds: the wall time [s], the counts, the load averages, the options."""
+    """What run.json holds: the wall time [s], the CPU time [s] (:func:`cpu_time`, and the
+    screens' and refinements' own, summed over the rows), the counts, the load averages,
+    the options."""
     count = lambda pred: sum(1 for r in rows if pred(r))  # noqa: E731
-    return dict(wall_time=wall, sequences_valid=len({r["sequence"] for r in rows}),
+    total = lambda key: sum(r.get(key) or 0.0 for r in rows)  # noqa: E731
+    return dict(wall_time=wall, cpu_time=cpu_time(), cpu_time_screens=total("screen_cpu"),
+                cpu_time_refinements=total("refine_cpu"), sequences_valid=len({r["sequence"] for r in rows}),
                 sequences_refused=len(refused), screened=len(rows),
                 screened_converged=count(lambda r: r["screened_cost"] is not None),
                 refined=count(lambda r: "refine_status" in r), ranked=count(lambda r: r["rank"]),
