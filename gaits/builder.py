@@ -285,12 +285,13 @@ class GaitBuilder:
     def _swing_clearance(self, spec: PhaseSpec, side: str, args: list, heights: ca.SX) -> Constraint:
         """heights − h_min(σ) ≥ 0 (:meth:`Constraints.required_clearance`), a timed
         constraint: σ is the point's fraction of the swing of foot ``side``,
-        (Σ τ_j of the swing's earlier phases + s·τ_k) / Σ τ_j of its phases."""
+        (Σ τ_j of the swing's earlier phases + s·τ_k) / Σ τ_j of its phases, the phases
+        of a swing that crosses the step's end (:meth:`Gait.carried_swing`) included."""
         k = [ph.name for ph in self.gait.phases].index(spec.name)
-        swing = self.gait.swing_phases(k, side)
+        swing, (carried_in, carried_out) = self.gait.swing_phases(k, side), self.gait.carried_swing(k, side)
         s, tau = ca.SX.sym("s"), ca.SX.sym("tau", len(self.gait.phases))
-        before = sum((tau[j] for j in swing if j < k), ca.SX(0))
-        sigma = (before + s * tau[k]) / sum((tau[j] for j in swing), ca.SX(0))
+        before = sum((tau[j] for j in carried_in + tuple(j for j in swing if j < k)), ca.SX(0))
+        sigma = (before + s * tau[k]) / sum((tau[j] for j in carried_in + swing + carried_out), ca.SX(0))
         need = self.gait.constraints.required_clearance(sigma)
         fn = ca.Function(f"swing_clearance_{side}", args[:POINT_INPUTS] + [s, tau] + args[POINT_INPUTS:], [heights - need])
         return Constraint(f"swing_clearance_{side}", fn, 0.0, timed=True)

@@ -187,7 +187,9 @@ class Constraints:
         profile is in the swing's time, not in the foot's position: a position profile lets
         the foot linger on the ground where it lifted off or will land (on the ss gait at
         0.3 m/s the swing heel stayed at 0.0 mm for over 10 % of the swing).  A swing that
-        spans several phases measures σ over all of them (:meth:`Gait.swing_phases`).
+        spans several phases measures σ over all of them (:meth:`Gait.swing_phases`), and one
+        that crosses the step's end (the rear foot in flight at the right foot's landing) over
+        both steps (:meth:`Gait.carried_swing`): its h_min does not fall to 0 at the landing.
         Works on numbers, arrays and CasADi expressions (returns a CasADi value).
         """
         if self.clearance is None:
@@ -307,6 +309,22 @@ class Gait:
         while last < len(air) - 1 and air[last + 1]:
             last += 1
         return tuple(range(first, last + 1))
+
+    def carried_swing(self, index: int, side: str = "R") -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """(before, after): the phases of the neighbouring steps over which the swing of foot
+        ``side`` that phase ``index`` is in continues, as indices of this step's phases.  The
+        step is repeated mirrored, so a left foot in the air at the step's end (the rear foot
+        in flight when the right lands) is the next step's right foot in the air from its
+        start: its swing goes on over that step's leading right swing (``after``), and that
+        right swing began over the previous step's trailing left one (``before``).  Else
+        both are empty (the swing ends at its own landing and starts at its own lift-off)."""
+        swing, last = self.swing_phases(index, side), len(self.phases) - 1
+        crosses = self.phases[last].contact_L == "none" and self.phases[0].contact_R == "none"
+        if side == "L" and crosses and swing[-1] == last:
+            return (), self.swing_phases(0, "R")
+        if side == "R" and crosses and swing[0] == 0:
+            return self.swing_phases(last, "L"), ()
+        return (), ()
 
 
 SS = Gait(

@@ -157,6 +157,20 @@ def swing_windows(tr: Trajectory, side: str) -> list[tuple[float, float]]:
     return out
 
 
+def step_swing_windows(gait: Gait, tr: Trajectory) -> dict[str, list[tuple[float, float]]]:
+    """The swing windows of both feet (:func:`swing_windows`), a swing that crosses the
+    step's end (:meth:`Gait.carried_swing`) stretched over its part in the neighbouring
+    step: the rear foot's window in flight at the step's end by the right foot's first
+    window, and that window back by the rear foot's, as in the transcription."""
+    windows = {side: swing_windows(tr, side) for side in SIDES}
+    last = len(gait.phases) - 1
+    if gait.phases[last].contact_L == "none" and gait.carried_swing(last, "L")[1] \
+            and windows["L"] and windows["R"]:
+        (a, b), (c, d) = windows["L"][-1], windows["R"][0]
+        windows["L"][-1], windows["R"][0] = (a, b + (d - c)), (c - (b - a), d)
+    return windows
+
+
 def swing_fraction(windows: dict[str, list], t: float) -> dict[str, float]:
     out = {}
     for side, spans in windows.items():
@@ -178,7 +192,7 @@ def point_margins(model: BipedModel, gait: Gait, tr: Trajectory,
     contacts, t) triples on the interpolant), a swinging foot placed in its swing by t, on
     the terrain of a step of length ``step`` [m] (default the rows')."""
     terrain = step_terrain(model, gait, tr.step if step is None else step)
-    windows = {side: swing_windows(tr, side) for side in SIDES}
+    windows = step_swing_windows(gait, tr)
     return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t), terrain)
             for X, contact, t in between]
 
@@ -188,7 +202,7 @@ def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
     """Worst margin of each imposed path constraint over the rows of ``tr``, and of the
     geometric ones over the points between them (:func:`point_margins`), as ``between_*``."""
     c, out, terrain = gait.constraints, {}, step_terrain(model, gait, tr.step if step is None else step)
-    windows = {side: swing_windows(tr, side) for side in SIDES}
+    windows = step_swing_windows(gait, tr)
     for k in range(len(tr.t)):
         contact = {"L": str(tr.contact_L[k]), "R": str(tr.contact_R[k])}
         sigma = swing_fraction(windows, tr.t[k])

@@ -169,6 +169,23 @@ def test_run_solves_verifies_and_its_flight_is_free_fall(ck, run_cli):
     for side in "LR":  # both feet clear of the ground in mid-flight (the clearance of each foot)
         for point in ("heel", "toe"):
             assert float(ck.point(f"{point}_{side}")(tr.X[mid])[1]) >= 0.01 - 1e-6
+    assert _rear_foot_height_at_landing(ck.params, tr) >= _rear_foot_need_at_landing(tr) - 1e-6
+
+
+def _rear_foot_need_at_landing(tr: Trajectory, c: float = 0.01, r: float = 0.1) -> float:
+    """The clearance [m] the rear (left) foot needs at the landing that ends a run's flight,
+    written here: its swing lasts the flight τ_f and then, relabeled, the next step's whole
+    right swing T, so at the landing σ = τ_f / (τ_f + T), and h_min = c·S(min(σ, 1 − σ) / r),
+    S(x) = 10x³ − 15x⁴ + 6x⁵ on [0, 1] (c = 10 mm, r = 0.1 by default)."""
+    flight = np.flatnonzero(np.asarray(tr.phase) == "flight")
+    tau_f, period = tr.t[flight[-1]] - tr.t[flight[0]], tr.t[-1] - tr.t[0]
+    x = min(1.0, min(sigma := tau_f / (tau_f + period), 1 - sigma) / r)
+    return c * (10 * x**3 - 15 * x**4 + 6 * x**5)
+
+
+def _rear_foot_height_at_landing(p, tr: Trajectory) -> float:
+    """The lowest of the rear foot's heel and toe (written here) at the landing row [m]."""
+    return float(min(pt[1] for pt in sole_here(p, tr.X[-1], "L").values()))
 
 
 def _broken(monkeypatch, extra) -> None:
@@ -277,3 +294,13 @@ def test_run_lands_within_the_flight_landing_bound(ck, run_cli):
     lost = kinetic_energy_here(p, X, dX) - kinetic_energy_here(p, tr.X[first], tr.dX[first])  # CK legs alike
     assert lost > 0 and abs(figures["impact_loss"] - lost) < 1e-4 * lost
     assert min(figures[f"margin_impulse_{k}"] for k in ("normal", "friction", "cop")) >= -1e-6
+
+
+def test_a_swing_across_the_step_end_is_carried_over():
+    """The rear foot in flight at the landing is the next step's right foot in the air from
+    its start: run's left swing (the flight, phase 1) goes on over the right one (phases 0
+    and 1), and that began over the left one; a swing that ends at its own landing is not."""
+    run, ss, ds_ss = GAITS["run"], GAITS["ss"], GAITS["ds-ss"]
+    assert run.carried_swing(1, "L") == ((), (0, 1))
+    assert run.carried_swing(0, "R") == run.carried_swing(1, "R") == ((1,), ())
+    assert ss.carried_swing(0, "R") == ds_ss.carried_swing(1, "R") == ((), ())
