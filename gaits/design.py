@@ -286,22 +286,24 @@ class DesignSolver:
         """The design solved on another mesh (for uniform refinement)."""
         return DesignSolver(self.inner.with_intervals(intervals), self.design, self.robot)
 
-    def _numeric(self, sol):
+    def concrete(self, sol):
+        """``sol`` on its numeric optimal robot and step (:func:`concretize`), without its
+        alternatives (they are the symbolic robot's)."""
         return dataclasses.replace(concretize(sol, self.design), alternatives=[])
 
     def solve(self, speed: float, step: float, warm_start=None, cost: str | None = None,
               robot: tuple = ()):
         """:meth:`GaitSolver.solve`, on the numeric robot."""
-        return self._numeric(self.inner.solve(speed, step, warm_start, cost, robot=robot or self.robot))
+        return self.concrete(self.inner.solve(speed, step, warm_start, cost, robot=robot or self.robot))
 
     def solve_near(self, speed: float, step: float, guess, cost: str | None = None,
                    known: tuple[float, ...] = (), robot: tuple = ()):
         """:meth:`GaitSolver.solve_near`, on the numeric robot (None: a known optimum)."""
         sol = self.inner.solve_near(speed, step, guess, cost, known, robot=robot or self.robot)
-        return None if sol is None else self._numeric(sol)
+        return None if sol is None else self.concrete(sol)
 
     def solve_on(self, mesh, speed: float, step: float, guess, cost: str | None = None,
                  ipopt: dict | None = None, robot: tuple = ()):
         """:meth:`GaitSolver.solve_on`, on the numeric robot."""
-        return self._numeric(self.inner.solve_on(mesh, speed, step, guess, cost, ipopt,
+        return self.concrete(self.inner.solve_on(mesh, speed, step, guess, cost, ipopt,
                                                  robot=robot or self.robot))

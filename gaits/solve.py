@@ -139,6 +139,11 @@ class GaitSolver:
         self._problems: dict[Mesh, MultiPhaseProblem] = {}
         self._solvers: dict[tuple, ca.Function] = {}
 
+    def concrete(self, sol: GaitSolution) -> GaitSolution:
+        """``sol`` on a numeric robot and step: itself, since this solver's are numeric
+        (:meth:`gaits.design.DesignSolver.concrete` is a design's)."""
+        return sol
+
     def with_intervals(self, intervals: int) -> "GaitSolver":
         """A solver like this one (model, gait, criterion, method, Ipopt options, design) on
         another mesh."""

@@ -53,7 +53,7 @@ class Frozen:
         kept = {f.name: getattr(self, f.name) for f in fields(self)}
         sol = GaitSolution(model=solver.model, gait=solver.gait, builder=solver.builder,
                            **{k: list(v) if isinstance(v, list) else v for k, v in kept.items()})
-        return solver._numeric(sol) if isinstance(solver, DesignSolver) else sol
+        return solver.concrete(sol)
 
 
 _SOLVERS: dict[tuple, GaitSolver] = {}  # per process: every job of a series and mesh reuses its NLPs
