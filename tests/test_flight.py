@@ -304,3 +304,22 @@ def test_a_swing_across_the_step_end_is_carried_over():
     assert run.carried_swing(1, "L") == ((), (0, 1))
     assert run.carried_swing(0, "R") == run.carried_swing(1, "R") == ((1,), ())
     assert ss.carried_swing(0, "R") == ds_ss.carried_swing(1, "R") == ((), ())
+
+
+@pytest.mark.parametrize("tau", [(0.7, 0.3), (0.4, 0.6)])
+def test_the_rear_foot_needs_its_clearance_at_the_landing(ck, tau):
+    """The transcription's clearance of run's left foot in flight, at the landing (s = 1), a
+    swing of the flight τ_f and then the next step's whole right swing (written here,
+    :func:`_rear_foot_need_at_landing`'s profile): h − h_min(σ = τ_f / (τ_f + 1)), h the
+    heel and toe heights written here (level ground), τ as fractions of the period."""
+    phase, _ = GaitBuilder(ck, GAITS["run"]).phase(GAITS["run"].phases[1], 4)
+    fn = next(c for c in phase.constraints if c.name == "swing_clearance_L").fn
+    X = random_state(np.random.default_rng(3))[0]
+    inputs = [ca.DM.zeros(fn.size_in(i)) for i in range(fn.n_in())]
+    inputs[0], inputs[6], inputs[7] = X, 1.0, ca.DM(tau)
+    value = np.array(fn(*inputs)).ravel()
+    heights = sorted(float(pt[1]) for pt in sole_here(ck.params, X, "L").values())
+    sigma = tau[1] / (tau[1] + 1.0)
+    x = min(1.0, min(sigma, 1 - sigma) / 0.1)
+    need = 0.01 * (10 * x**3 - 15 * x**4 + 6 * x**5)
+    assert np.allclose(sorted(value + need), heights, atol=1e-12)
