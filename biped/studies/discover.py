@@ -8,12 +8,12 @@ the wall time):
 
 1. **Screen**, one job per knee and sequence (one NLP for all the speeds: v is an NLP
    parameter).  At each speed the starts are, in order: the kinematic start ``straight``,
-   the closest built-in gait's optimum cut into the sequence's phases
-   (:func:`gaits.guess.guess_from_rows`: ``run`` for a sequence with a flight phase, ``ss``
-   otherwise, solved on the same coarse mesh), then the previous speed's optimum
-   (continuation); the first to reach an Ipopt optimum gives the screened cost.  Each of
-   these solves is stopped at ``screen_max_time`` seconds of the worker's CPU time
-   (:func:`ocp.budget.monitored` with :data:`CPU`), so a screen takes at most three times that.
+   then the previous speed's optimum (continuation); the first to reach an Ipopt optimum
+   gives the screened cost.  Each of these solves is stopped at ``screen_max_time`` seconds
+   of the worker's CPU time (:func:`ocp.budget.monitored` with :data:`CPU`), so a screen
+   takes at most twice that.  (A third start, the closest built-in gait's coarse optimum cut
+   into the sequence's phases, was dropped: in the 1–2-phase run it gave 4 of 80 coarse
+   optima and none of the ranked ones, for a third of the screen's CPU time.)
 2. **Refine**, one job per knee, speed and one of the ``refine_best`` cheapest screened
    sequences: the sequence on the default mesh (:func:`gaits.solve.default_intervals`), started
    from its coarse optimum, then from the kinematic starts if that fails, verified and
@@ -40,10 +40,9 @@ from tqdm import tqdm
 
 from biped.batch.executor import PMap, executor
 from gaits.builder import StepTask
-from gaits.definitions import GAITS, Gait
 from gaits.discovery import (Candidate, builtin_match, candidate, enumerate_sequences, parse_sequence,
                              valid_sequences)
-from gaits.guess import STARTS, guess_from_rows, kinematic_guess, seed_durations
+from gaits.guess import STARTS, kinematic_guess
 from gaits.refine import Verified, verify_and_refine
 from gaits.results import write_outputs
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals
@@ -94,47 +93,15 @@ def _model(knee: str, params: tuple) -> BipedModel:
     return BipedModel(knee, RobotParams.from_dict(dict(params)))
 
 
-def seed_gait(gait: Gait) -> str:
-    """The built-in gait closest to ``gait``, whose optimum seeds it: ``run`` if it has a
-    flight phase, else ``ss``."""
-    return "run" if any(p.contacts.flight for p in gait.phases) else "ss"
-
-
-@functools.cache
-def seed_rows(task: DiscoverTask, knee: str, seed: str, speed: float) -> dict | None:
-    """The rows of the built-in gait ``seed``'s optimum on the screen mesh (None if it
-    fails or runs past five screen limits), solved once per process."""
-    solver = GaitSolver(_model(knee, task.params), GAITS[seed], task.cost, intervals=task.screen_intervals)
-    with monitored(5 * task.screen_max_time, clock=CPU):
-        try:
-            sol = solver.solve(speed, task.step)
-        except BudgetExceeded:
-            return None
-    return sol.trajectory if sol.success else None
-
-
-def screen_starts(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float) -> list[Guess]:
-    """The screen's starts at ``speed``, in order: the kinematic start, then the closest
-    built-in gait's optimum cut into the sequence's phases (if that gait converged)."""
-    seed = seed_gait(solver.gait)
-    rows = seed_rows(task, knee, seed, speed)
-    starts = [kinematic_guess(solver.builder, StepTask(speed, task.step, task.cost, task.screen_intervals),
-                              SCREEN_START)]
-    if rows is not None:
-        durations = [f * task.step / speed for f in seed_durations(solver.gait)]
-        starts.append(guess_from_rows(solver.builder, rows, durations, f"from {seed}"))
-    return starts
-
-
 def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float,
                  previous: Result | None) -> dict:
-    """One sequence screened at one speed: the first coarse optimum of its starts
-    (:func:`screen_starts`, then the previous speed's optimum), each solve stopped at
-    ``screen_max_time``, as a record (``result``: that optimum, or None)."""
-    c0 = CPU()
-    starts = screen_starts(task, knee, solver, speed)  # the seed solved before the clock starts
-    t0, best, tried, limited = time.perf_counter(), None, [], 0
-    for guess in starts + ([] if previous is None else [None]):
+    """One sequence screened at one speed: the first coarse optimum of its starts (the
+    kinematic start :data:`SCREEN_START`, then the previous speed's optimum), each solve
+    stopped at ``screen_max_time``, as a record (``result``: that optimum, or None)."""
+    c0, t0, best, tried, limited = CPU(), time.perf_counter(), None, [], 0
+    start = kinematic_guess(solver.builder, StepTask(speed, task.step, task.cost, task.screen_intervals),
+                            SCREEN_START)
+    for guess in [start] + ([] if previous is None else [None]):
         if best is not None:  # the first optimum is the screened one
             break
         if guess is None:
