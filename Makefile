@@ -193,7 +193,7 @@ terrain: $(STAMP)
 # gait discovery (docs/discovery.md): every contact sequence of 1 to 3 phases screened on a
 # 12-interval mesh at 0.75, 1.5 and 2.5 m/s for CK and RK, the 3 cheapest per speed and knee
 # solved and verified on the default mesh (results/gaits/discovery; budget 60 min on 2 cores).
-# CPU bound (docs/discovery.md): 122 screens <= 36 s, 18 refinements <= 75 s, seeds <= 6 min: <= 101 min
+# CPU bound (docs/discovery.md): 122 screens <= 27 s, 18 refinements <= 75 s: <= 78 min
 DISCOVER_OUT ?= results/gaits/discovery
 DISCOVER_PHASES ?= 3
 discover: $(STAMP)
