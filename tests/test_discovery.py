@@ -151,6 +151,9 @@ def test_a_tiny_discovery_ranks_verified_gaits_and_says_why_of_the_others(tmp_pa
     assert len(refused) == 13 and all(r["refusal"] == GRAMMAR and r["reason"] for r in refused)
     run = json.loads((tmp_path / "run.json").read_text())
     assert run["screened"] == 3 and run["refined"] == 1 and run["ranked"] == 1 and run["wall_time"] > 0
+    # the run's CPU time (getrusage of the process and its workers) holds the rows' own
+    # (process_time within each screen and refinement)
+    assert run["cpu_time"] >= run["cpu_time_screens"] + run["cpu_time_refinements"] > 0
     assert (tmp_path / "figures" / f"v0.75_CK_1_{ranked[0]['sequence']}_chronophotography.png").exists()
 
 
