@@ -323,3 +323,19 @@ def test_the_rear_foot_needs_its_clearance_at_the_landing(ck, tau):
     x = min(1.0, min(sigma, 1 - sigma) / 0.1)
     need = 0.01 * (10 * x**3 - 15 * x**4 + 6 * x**5)
     assert np.allclose(sorted(value + need), heights, atol=1e-12)
+
+
+def test_the_verification_measures_the_rear_foot_over_both_steps():
+    """The verification's swing windows (gaits.margins) on rows of a run: stance to 0.3 s,
+    flight to 0.4 s.  Written here: the rear foot's swing is its flight (0.1 s) and then the
+    next step's whole right swing (0.4 s), so at the landing σ_L = 0.1 / 0.5, and the right
+    foot at the step's start has been in the air for the previous flight: σ_R = 0.1 / 0.5."""
+    from types import SimpleNamespace
+
+    from gaits.margins import step_swing_windows, swing_fraction
+    tr = SimpleNamespace(t=np.array([0.0, 0.1, 0.2, 0.3, 0.3, 0.4]),
+                         contact_L=["flat"] * 4 + ["none"] * 2, contact_R=["none"] * 6)
+    windows = step_swing_windows(GAITS["run"], tr)
+    assert swing_fraction(windows, 0.4)["L"] == pytest.approx(0.2)
+    assert swing_fraction(windows, 0.0)["R"] == pytest.approx(0.2)
+    assert swing_fraction(windows, 0.4)["R"] == pytest.approx(1.0)
