@@ -8,12 +8,12 @@ the wall time):
 
 1. **Screen**, one job per knee and sequence (one NLP for all the speeds: v is an NLP
    parameter).  At each speed the starts are, in order: the kinematic start ``straight``,
-   the closest built-in gait's optimum cut into the sequence's phases
-   (:func:`gaits.guess.guess_from_rows`: ``run`` for a sequence with a flight phase, ``ss``
-   otherwise, solved on the same coarse mesh), then the previous speed's optimum
-   (continuation); the first to reach an Ipopt optimum gives the screened cost.  Each of
-   these solves is stopped at ``screen_max_time`` seconds of the worker's CPU time
-   (:func:`ocp.budget.monitored` with :data:`CPU`), so a screen takes at most three times that.
+   then the previous speed's optimum (continuation); the first to reach an Ipopt optimum
+   gives the screened cost.  Each of these solves is stopped at ``screen_max_time`` seconds
+   of the worker's CPU time (:func:`ocp.budget.monitored` with :data:`CPU`), so a screen
+   takes at most twice that.  (A third start, the closest built-in gait's coarse optimum cut
+   into the sequence's phases, was dropped: in the 1–2-phase run it gave 4 of 80 coarse
+   optima and none of the ranked ones, for a third of the screen's CPU time.)
 2. **Refine**, one job per knee, speed and one of the ``refine_best`` cheapest screened
    sequences: the sequence on the default mesh (:func:`gaits.solve.default_intervals`), started
    from its coarse optimum, then from the kinematic starts if that fails, verified and
@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import os
+import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,10 +40,9 @@ from tqdm import tqdm
 
 from biped.batch.executor import PMap, executor
 from gaits.builder import StepTask
-from gaits.definitions import GAITS
-from gaits.discovery import (Candidate, builtin_match, candidate, closest_builtin, enumerate_sequences,
-                             parse_sequence, valid_sequences)
-from gaits.guess import STARTS, guess_from_rows, kinematic_guess, seed_durations
+from gaits.discovery import (Candidate, builtin_match, candidate, enumerate_sequences, parse_sequence,
+                             valid_sequences)
+from gaits.guess import STARTS, kinematic_guess
 from gaits.refine import Verified, verify_and_refine
 from gaits.results import write_outputs
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals
@@ -93,40 +93,15 @@ def _model(knee: str, params: tuple) -> BipedModel:
     return BipedModel(knee, RobotParams.from_dict(dict(params)))
 
 
-@functools.cache
-def seed_rows(task: DiscoverTask, knee: str, seed: str, speed: float) -> dict | None:
-    """The rows of the built-in gait ``seed``'s optimum on the screen mesh (None if it
-    fails or runs past five screen limits), solved once per process."""
-    solver = GaitSolver(_model(knee, task.params), GAITS[seed], task.cost, intervals=task.screen_intervals)
-    with monitored(5 * task.screen_max_time, clock=CPU):
-        try:
-            sol = solver.solve(speed, task.step)
-        except BudgetExceeded:
-            return None
-    return sol.trajectory if sol.success else None
-
-
-def screen_starts(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float) -> list[Guess]:
-    """The screen's starts at ``speed``, in order: the kinematic start, then the closest
-    built-in gait's optimum cut into the sequence's phases (if that gait converged)."""
-    seed = closest_builtin(solver.gait)
-    rows = seed_rows(task, knee, seed, speed)
-    starts = [kinematic_guess(solver.builder, StepTask(speed, task.step, task.cost, task.screen_intervals),
-                              SCREEN_START)]
-    if rows is not None:
-        durations = [f * task.step / speed for f in seed_durations(solver.gait)]
-        starts.append(guess_from_rows(solver.builder, rows, durations, f"from {seed}"))
-    return starts
-
-
 def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float,
                  previous: Result | None) -> dict:
-    """One sequence screened at one speed: the first coarse optimum of its starts
-    (:func:`screen_starts`, then the previous speed's optimum), each solve stopped at
-    ``screen_max_time``, as a record (``result``: that optimum, or None)."""
-    starts = screen_starts(task, knee, solver, speed)  # the seed solved before the clock starts
-    t0, best, tried, limited = time.perf_counter(), None, [], 0
-    for guess in starts + ([] if previous is None else [None]):
+    """One sequence screened at one speed: the first coarse optimum of its starts (the
+    kinematic start :data:`SCREEN_START`, then the previous speed's optimum), each solve
+    stopped at ``screen_max_time``, as a record (``result``: that optimum, or None)."""
+    c0, t0, best, tried, limited = CPU(), time.perf_counter(), None, [], 0
+    start = kinematic_guess(solver.builder, StepTask(speed, task.step, task.cost, task.screen_intervals),
+                            SCREEN_START)
+    for guess in [start] + ([] if previous is None else [None]):
         if best is not None:  # the first optimum is the screened one
             break
         if guess is None:
@@ -145,7 +120,7 @@ def screen_speed(task: DiscoverTask, knee: str, solver: GaitSolver, speed: float
     return dict(screen_status="Solve_Succeeded" if best is not None else "; ".join(tried),
                 screened_cost=None if best is None else float(best.cost),
                 screen_start="" if best is None else best.label, screen_time=time.perf_counter() - t0,
-                screen_attempts="; ".join(tried), screen_limited=limited, result=best)
+                screen_cpu=CPU() - c0, screen_attempts="; ".join(tried), screen_limited=limited, result=best)
 
 
 def screen_job(job: tuple[DiscoverTask, str, str]) -> list[dict]:
@@ -186,13 +161,14 @@ def refine_job(job: tuple[DiscoverTask, str, str, float, Result]) -> dict:
     gait = candidate(parse_sequence(name)).gait
     solver = GaitSolver(_model(knee, task.params), gait, task.cost,
                         intervals=default_intervals(speed, task.step))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), CPU()
     with monitored(task.refine_max_time, clock=CPU):
         try:
             done = _refined(task, solver, speed, coarse)
         except BudgetExceeded as exc:
             return dict(refine_status=f"time limit of {task.refine_max_time:g} s ran out {exc}",
-                        success=False, verified=False, refine_time=time.perf_counter() - t0)
+                        success=False, verified=False, refine_time=time.perf_counter() - t0,
+                        refine_cpu=CPU() - c0)
     sol = done.solution
     out = Path(task.out) / "trajectories"
     out.mkdir(parents=True, exist_ok=True)
@@ -204,7 +180,7 @@ def refine_job(job: tuple[DiscoverTask, str, str, float, Result]) -> dict:
                 intervals=sol.task.intervals, failures="; ".join(failures) or done.stopped,
                 knee_share=_knee_share(sol) if sol.result.cost_terms is not None else None,
                 iterations=int(sol.result.iterations), refine_time=time.perf_counter() - t0,
-                csv=str(paths["csv"].relative_to(task.out)))
+                refine_cpu=CPU() - c0, csv=str(paths["csv"].relative_to(task.out)))
 
 
 def to_refine(task: DiscoverTask, screened: list[dict]) -> list[dict]:
@@ -278,7 +254,8 @@ def run_discovery(task: DiscoverTask, pmap: PMap, screened_tick: Callable[[], No
 #: the columns of ``summary.csv``, one row per valid sequence, knee and speed
 SUMMARY_COLUMNS = ("sequence", "knee", "speed", "cost", "verified", "status", "rank", "phases", "builtin",
                    "screened_cost", "rk_ck", "rk_ck_screened", "knee_share", "screen_start", "screen_time",
-                   "screen_attempts", "intervals", "iterations", "refine_time", "csv")
+                   "screen_cpu", "screen_attempts", "intervals", "iterations", "refine_time",
+                   "refine_cpu", "csv")
 #: the columns of ``refused.csv``, one row per sequence refused before any solve
 REFUSED_COLUMNS = ("sequence", "phases", "refusal", "reason")
 
@@ -314,11 +291,22 @@ def run_discover(task: DiscoverTask, workers: int | None, dask: str | None) -> t
         return run_discovery(task, pmap, first.update, second.update)
 
 
+def cpu_time() -> float:
+    """CPU time [s] (user + system) of this process and of its finished children (the
+    process pool's workers, joined when the executor closes; not a Dask cluster's)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def run_record(task: DiscoverTask, rows: list[dict], refused: list, wall: float,
                load: tuple[tuple[float, ...], tuple[float, ...]], workers: int | None) -> dict:
-    """What run.json holds: the wall time [s], the counts, the load averages, the options."""
+    """What run.json holds: the wall time [s], the CPU time [s] (:func:`cpu_time`, and the
+    screens' and refinements' own, summed over the rows), the counts, the load averages,
+    the options."""
     count = lambda pred: sum(1 for r in rows if pred(r))  # noqa: E731
-    return dict(wall_time=wall, sequences_valid=len({r["sequence"] for r in rows}),
+    total = lambda key: sum(r.get(key) or 0.0 for r in rows)  # noqa: E731
+    return dict(wall_time=wall, cpu_time=cpu_time(), cpu_time_screens=total("screen_cpu"),
+                cpu_time_refinements=total("refine_cpu"), sequences_valid=len({r["sequence"] for r in rows}),
                 sequences_refused=len(refused), screened=len(rows),
                 screened_converged=count(lambda r: r["screened_cost"] is not None),
                 refined=count(lambda r: "refine_status" in r), ranked=count(lambda r: r["rank"]),
