@@ -9,12 +9,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import cached_property
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
-from gaits.builder import GaitBuilder, StepTask
+from gaits.builder import GaitBuilder, StepTask, family
 from gaits.cache import ensure_cache_configured
-from gaits.definitions import GAITS, Gait, with_ground
+from gaits.definitions import COSTS, GAITS, Gait, GaitError, with_ground
 from gaits.design import Design, DesignSolver, concretize
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
@@ -234,8 +236,23 @@ class GaitSolver:
     def _seeded(self, task: StepTask, attempts: list, events: list) -> Result:
         """The gait solved from the optimum of its seed gait (same model, task and mesh), cut
         into this gait's phases at :func:`seed_durations` (measured: heel-toe from the ss
-        optimum converges where its kinematic starts stall for thousands of iterations)."""
-        seed = self._seed_solver.solve(task.speed, task.step, cost=task.cost, robot=task.robot)
+        optimum converges where its kinematic starts stall for thousands of iterations); when
+        that fails, through a sibling criterion (:meth:`_through_sibling`)."""
+        seed_cost, guess = self._seed_guess(task, task.cost, attempts, events)
+        res = self._polished(self._solve_as(task, task.cost), guess, attempts, events)
+        if not res.success:
+            res = self._through_sibling(task, res, attempts, events)
+        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed_cost, cost=res.cost))
+        return res
+
+    def _solve_as(self, task: StepTask, cost: str) -> Callable[[Guess], Result]:
+        """guess → the task solved under criterion ``cost`` on the requested mesh."""
+        return lambda g: self.solve_on(self.intervals, task.speed, task.step, g, cost, robot=task.robot).result
+
+    def _seed_guess(self, task: StepTask, cost: str, attempts: list, events: list) -> tuple[float, Guess]:
+        """(the seed's cost, the start): the seed gait solved under ``cost``, its rows cut
+        into this gait's phases."""
+        seed = self._seed_solver.solve(task.speed, task.step, cost=cost, robot=task.robot)
         attempts += [dict(a, start=f"seed {self.gait.seed}: {a['start']}") for a in seed.attempts]
         if not seed.success:
             events.append(dict(kind="seed_failed", seed=self.gait.seed, status=seed.result.status))
@@ -245,12 +262,44 @@ class GaitSolver:
         else:
             rows_of = seed
         durations = [f * rows_of.task.period for f in seed_durations(self.gait)]
-        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, f"from {self.gait.seed}")
+        label = f"from {self.gait.seed}" + ("" if cost == task.cost else f" as {cost}")
+        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, label)
         guess.static = seed.result.as_guess().static  # its design, if any
-        res = self._polished(lambda g: self.solve_on(self.intervals, task.speed, task.step, g, task.cost,
-                                                     robot=task.robot).result, guess, attempts, events)
-        events.append(dict(kind="seeded", seed=self.gait.seed, seed_cost=seed.result.cost, cost=res.cost))
-        return res
+        return seed.result.cost, guess
+
+    def _sibling_criteria(self, cost: str) -> list[str]:
+        """The other criteria of this NLP (:func:`gaits.builder.family`) with other joint
+        weights w than ``cost``'s: RK's torque and joint-torque (CK's w are equal: none)."""
+        own, out = self.builder.cost_weights(cost), []
+        for other in COSTS:
+            if other == cost or family(other) != family(cost):
+                continue
+            try:
+                if not np.array_equal(self.builder.cost_weights(other), own):
+                    out.append(other)
+            except GaitError:  # symbolic radii: the NLP serves its own criterion only
+                continue
+        return out
+
+    def _through_sibling(self, task: StepTask, failed: Result, attempts: list, events: list) -> Result:
+        """A homotopy in the joint weights when the seeded solve failed: the gait seeded and
+        solved under a sibling criterion (:meth:`_sibling_criteria`, its own seed solved under
+        it), then this criterion solved from that optimum; the two NLPs differ only in the
+        knees' weight, (r1/(r1+r2))² or 1.  The failed result when no sibling reaches it.
+
+        Measured (heel-toe, RK, 0.75 m/s; docs/terrain.md): on the +0.1 m stairs motor torque
+        from its ss seed ends in Restoration_Failed, joint torque from its own converges; on
+        +5° the reverse.  The sibling criterion from the failed criterion's seed failed too
+        (+0.1 m stairs: Restoration_Failed after 2686 iterations)."""
+        for other in self._sibling_criteria(task.cost):
+            _, guess = self._seed_guess(task, other, attempts, events)
+            via = self._polished(self._solve_as(task, other), guess, attempts, events)
+            res = self._polished(self._solve_as(task, task.cost), dataclasses.replace(
+                via.as_guess(), label=f"from {self.gait.name} as {other}"), attempts, events) if via.success else failed
+            events.append(dict(kind="criterion_homotopy", via=other, via_status=via.status, status=res.status))
+            if res.success:
+                return res
+        return failed
 
     def _polished(self, solve: Callable[[Guess], Result], guess: Guess, attempts: list,
                   events: list) -> Result:

@@ -114,3 +114,43 @@ def test_a_refined_candidate_stopped_at_acceptable_is_polished(models, monkeypat
     assert sol.success and len(seen) == 2
     assert [a["start"].endswith("polished") for a in sol.attempts if a["intervals"] == 12] == [False, True]
     assert any(e["kind"] == "polished" and e["status"] == "Solve_Succeeded" for e in sol.events)
+
+
+def test_a_failed_seeded_solve_goes_through_the_sibling_criterion(models, monkeypatch):
+    """RK: a seeded solve that fails under its criterion (motor torque) is seeded and solved
+    under the other weights of the same NLP (joint torque, its seed solved under them), then
+    solved under its own from that optimum, which is the answer; CK, whose two criteria
+    weigh the joints alike, has no sibling and returns its failure."""
+    from ocp.problem import Guess
+
+    assert GaitSolver(models["CK"], HEEL_TOE)._sibling_criteria("torque") == []
+    assert GaitSolver(models["RK"], HEEL_TOE)._sibling_criteria("torque") == ["joint-torque"]
+    assert GaitSolver(models["RK"], HEEL_TOE, cost="energy")._sibling_criteria("energy") == []
+    # one seed for both knees: the rows (X, Ẋ, Ẍ, Γ) have one layout, and solve_on is faked
+    seed = solve_gait(models["CK"], get_gait("ss"), StepTask(0.75, 0.5, intervals=12), starts=STARTS[:1])
+    for knee, expected in (("RK", ["torque", "joint-torque", "torque"]), ("CK", ["torque"])):
+        solver = GaitSolver(models[knee], HEEL_TOE, intervals=12)
+        seeds = []
+        solver.__dict__["_seed_solver"] = SimpleNamespace(
+            solve=lambda *a, seed=seed, seeds=seeds, cost=None, **k: seeds.append(cost) or seed)
+        calls = []
+
+        def fake_solve_on(mesh, speed, step, guess, cost=None, ipopt=None, robot=(), calls=calls):
+            calls.append((cost, guess.label, guess.static.get("mark")))
+            status = "Restoration_Failed" if len(calls) == 1 else "Solve_Succeeded"
+            result = SimpleNamespace(status=status, cost=float(len(calls)), success=status == "Solve_Succeeded",
+                                     as_guess=lambda n=len(calls): Guess([], label="p", static={"mark": n}),
+                                     iterations=1, solve_time=0.0)
+            return SimpleNamespace(result=result)
+
+        monkeypatch.setattr(solver, "solve_on", fake_solve_on)
+        events = []
+        res = solver._seeded(StepTask(0.75, 0.5, intervals=12), [], events)
+        assert [c for c, _, _ in calls] == expected and seeds == expected[:2]
+        if knee == "RK":
+            assert calls[1][1] == "from ss as joint-torque"
+            assert calls[2][1:] == ("from heel-toe as joint-torque", 2) and res.success and res.cost == 3.0
+            assert dict(kind="criterion_homotopy", via="joint-torque", via_status="Solve_Succeeded",
+                        status="Solve_Succeeded") in events
+        else:
+            assert res.status == "Restoration_Failed" and [e["kind"] for e in events] == ["seeded"]

@@ -519,7 +519,13 @@ def test_make_terrains_table_gathers_the_compare_rows(tmp_path):
                                        row("RK", "joint-torque", 1.0, 1.0, False, stair=0.1)])):
         (tmp_path / "ss" / folder).mkdir(parents=True)
         write_summary(rows, tmp_path / "ss" / folder / "summary.csv")
+    (tmp_path / "replay").mkdir()
+    (tmp_path / "replay" / "CK_ss_stair0.1.json").write_text(json.dumps(dict(
+        knee="CK", gait="ss", terrain={"slope": 0.0, "stair": 0.1}, control="pd", steps_requested=10,
+        steps_completed=10, completed=True, fell_at=None, mean_speed=0.75)))
     got = read_summary(write_terrain(tmp_path))
+    (walk,) = read_summary(tmp_path / "replay.csv")
+    assert (walk["name"], walk["stair"], walk["steps_completed"], walk["completed"]) == ("CK_ss_stair0.1", "0.1", "10", "True")
     assert [(r["stair"], r["knee"], r["criterion"]) for r in got] == [
         ("0.0", "CK", "torque"), ("0.0", "RK", "torque"), ("0.1", "CK", "torque"), ("0.1", "RK", "joint-torque")]
     assert float(got[1]["ratio_to_ck"]) == pytest.approx(1.15) and float(got[0]["knee_share"]) == pytest.approx(0.3)

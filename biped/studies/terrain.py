@@ -82,14 +82,33 @@ def free_steps(root: Path) -> list[dict]:
     return rows
 
 
+REPLAY_COLUMNS = ("name", "knee", "gait", "slope", "stair", "control", "steps_requested", "steps_completed", "completed",
+                  "fell_at", "fall_reason", "mean_speed", "planned_speed", "worst_tracking_error", "within_bound")
+
+
+def replays(root: Path) -> list[dict]:
+    """The MuJoCo walks, ``root/replay/*.json`` (``biped replay --steps 10``): steps
+    completed of those asked, on which ground (the replay's own record of its terrain),
+    the mean speed [m/s] against the plan's and the worst tracking error [rad]."""
+    rows = []
+    for path in sorted(Path(root).glob("replay/*.json")):
+        d = json.loads(path.read_text())
+        ground = d.get("terrain") or {}
+        rows.append({k: d.get(k) for k in REPLAY_COLUMNS} | dict(name=path.stem, slope=ground.get("slope", 0.0),
+                                                                 stair=ground.get("stair", 0.0)))
+    return rows
+
+
 def write_summary(root: str | Path) -> Path:
-    """``root/summary.csv`` (:data:`COLUMNS`), ``root/free_step.csv`` (:data:`FREE_COLUMNS`)
-    and the figure ``root/cost_vs_terrain.png``; returns the summary's path."""
+    """``root/summary.csv`` (:data:`COLUMNS`), ``root/free_step.csv`` (:data:`FREE_COLUMNS`),
+    ``root/replay.csv`` (:data:`REPLAY_COLUMNS`) and the figure ``root/cost_vs_terrain.png``;
+    returns the summary's path."""
     from biped.figures.terrain import terrain_figure
 
     root = Path(root)
     rows = gather(root)
     write_rows(rows, root / "summary.csv", COLUMNS)
     write_rows(free_steps(root), root / "free_step.csv", FREE_COLUMNS)
+    write_rows(replays(root), root / "replay.csv", REPLAY_COLUMNS)
     terrain_figure(rows, root / "cost_vs_terrain.png")
     return root / "summary.csv"
