@@ -158,13 +158,14 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     from biped.replay.walk import Controller
     from biped.robustness.perturb import Case, Disturbance, Push, disturbance
     case = Case(str(small_gait), str(small_gait.with_suffix(".json")),
-                Controller(control="computed-torque", placement=0.25))
+                Controller(control="computed-torque", placement=0.25, placement_deadband=0.05))
     for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
                  Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2)):
         argv = shlex.split(case.command(dist))
         assert argv[:2] == ["biped", "replay"]
         args = build_parser().parse_args(argv[1:])
         assert disturbance(args) == dist and args.control == "computed-torque" and args.foot_placement == 0.25
+        assert args.placement_deadband == 0.05
         assert args.steps == dist.steps()
 
 
