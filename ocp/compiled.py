@@ -44,6 +44,11 @@ from ocp.entries import read_entry
 CFLAGS = ("-O0", "-shared", "-fPIC")
 #: [s] a lock file older than this belongs to a compile that died
 STALE_LOCK = 600.0
+#: at most this many background compiles run at once on one cache (their live locks counted):
+#: measured, a `biped discover` pool, whose every new contact sequence is a new block, had
+#: 49 compilers queued at nice 19 and 9 GB of memory within 8 minutes; a block whose compile
+#: is skipped is compiled when a later process uses it
+MAX_COMPILES = 2
 #: relative agreement of a compiled Function with the virtual machine at the check point
 CHECK_RTOL = 1e-9
 #: the derivative Functions of a block that are compiled (``fn`` stays in the VM: Ipopt's
@@ -137,9 +142,10 @@ def launch_pending() -> None:
 
 
 def _launch(folder: Path, digest: str, cc: str, cap: int | None = None) -> bool:
-    """Take the entry's lock and start its compile in a detached process."""
+    """Take the entry's lock and start its compile in a detached process, unless
+    :data:`MAX_COMPILES` compiles already run on this cache."""
     lock = Path(f"{library(folder, digest)}.lock")
-    if not _take(lock):
+    if running_compiles(folder) >= MAX_COMPILES or not _take(lock):
         return False
     _SCHEDULED.add(digest)
     try:
@@ -150,6 +156,18 @@ def _launch(folder: Path, digest: str, cc: str, cap: int | None = None) -> bool:
         lock.unlink(missing_ok=True)
         return False
     return True
+
+
+def running_compiles(folder: Path) -> int:
+    """How many compiles run on the cache ``folder``: its lock files younger than
+    :data:`STALE_LOCK` (an older one is a compile that died)."""
+    now, live = time.time(), 0
+    for lock in folder.glob("*.so.lock"):
+        try:
+            live += now - lock.stat().st_mtime < STALE_LOCK
+        except FileNotFoundError:  # its compile just ended
+            pass
+    return live
 
 
 def _take(lock: Path) -> bool:

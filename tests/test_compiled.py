@@ -134,6 +134,23 @@ def test_a_held_lock_means_one_compile(disk):
     assert C.library(disk, entry.stem).exists()
 
 
+def test_no_more_than_max_compiles_run_at_once(disk, monkeypatch):
+    """Two other entries' live locks (compiles running) stop a third compile from starting;
+    a dead one (older than STALE_LOCK) does not count."""
+    started = []
+    monkeypatch.setattr(C.subprocess, "Popen", lambda *a, **kw: started.append(a))
+    monkeypatch.setattr(C, "MAX_COMPILES", 2)
+    for name in ("a", "b"):
+        (disk / f"{name}.so.lock").touch()
+    assert C.running_compiles(disk) == 2
+    assert not C.schedule(disk, "c", None) and started == []
+    old = time.time() - 2 * C.STALE_LOCK
+    os.utime(disk / "b.so.lock", (old, old))
+    assert C.running_compiles(disk) == 1
+    assert C.schedule(disk, "c", None) and len(started) == 1
+    assert (disk / "c.so.lock").exists()
+
+
 def test_the_background_compile_evicts_down_to_the_cap(disk, monkeypatch):
     """The library is written after the entry: its compile evicts the least recently used
     entries so that the cache stays under the cap with it."""
