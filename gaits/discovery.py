@@ -179,5 +179,5 @@ def automatic_seed(gait: Gait) -> str | None:
     match = builtin_match(tuple(p.contacts for p in gait.phases))
     if match:
         return GAITS[match].seed
-    flight = any(p.contacts.flight for p in gait.phases)
-    return "ds-ss" if len(gait.phases[0].contacts.grounded) == 2 and not flight else closest_builtin(gait)
+    closest = closest_builtin(gait)  # run with a flight phase, else ss
+    return "ds-ss" if closest == "ss" and len(gait.phases[0].contacts.grounded) == 2 else closest

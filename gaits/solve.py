@@ -6,10 +6,9 @@ the best optimal one is interpolated onto the requested mesh and solved again.
 """
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from functools import cached_property
-
-import dataclasses
 
 import casadi as ca
 import numpy as np
@@ -157,6 +156,12 @@ class GaitSolver:
         self._problems: dict[Mesh, MultiPhaseProblem] = {}
         self._solvers: dict[tuple, ca.Function] = {}
 
+    @property
+    def _automatic(self) -> bool:
+        """Whether the solves start from an automatic seed (:attr:`seed` chosen by
+        :func:`gaits.discovery.automatic_seed`, not named by the gait)."""
+        return self.seed is not None and self.gait.seed is None
+
     def concrete(self, sol: GaitSolution) -> GaitSolution:
         """``sol`` on a numeric robot and step: itself, since this solver's are numeric
         (:meth:`gaits.design.DesignSolver.concrete` is a design's)."""
@@ -210,12 +215,13 @@ class GaitSolver:
         if warm_start is not None:
             return self.solve_on(self.intervals, speed, step, warm_start, cost, robot=tuple(robot))
         attempts, events, candidates = [], [], []
-        refined = []
-        if self.seed is not None:  # homotopy from another gait's optimum
-            refined = [self._seeded(task, attempts, events)]
-            if not refined[0].success and self.gait.seed is None:  # an automatic seed that failed
-                events.append(dict(kind="kinematic_fallback", seed=self.seed, status=refined[0].status))
-        if not refined or (not refined[0].success and self.gait.seed is None):
+        # homotopy from another gait's optimum; the kinematic starts without a seed, or after
+        # an automatic seed that failed
+        refined = [self._seeded(task, attempts, events)] if self.seed is not None else []
+        fallback = bool(refined) and not refined[0].success and self._automatic
+        if fallback:
+            events.append(dict(kind="kinematic_fallback", seed=self.seed, status=refined[0].status))
+        if not refined or fallback:
             candidates = self._coarse_candidates(task, attempts, events) if self.coarse < self.intervals else []
             refined += self._refine_candidates(task, candidates, attempts, events)
         best = min((r for r in refined if r.success), key=lambda r: r.cost, default=refined[-1])
@@ -268,14 +274,14 @@ class GaitSolver:
         res = self._polished(self._solve_as(task, task.cost), guess, attempts, events)
         if not res.success:
             res = self._through_sibling(task, res, attempts, events)
-        events.append(dict(kind="seeded", seed=self.seed, automatic=self.gait.seed is None,
+        events.append(dict(kind="seeded", seed=self.seed, automatic=self._automatic,
                            seed_cost=seed_cost, cost=res.cost))
         return res
 
     def _solve_as(self, task: StepTask, cost: str) -> Callable[[Guess], Result]:
         """guess → the task solved under criterion ``cost`` on the requested mesh, with
         :data:`AUTO_SEEDED`'s Ipopt options when the seed is automatic."""
-        options = AUTO_SEEDED if self.gait.seed is None else None
+        options = AUTO_SEEDED if self._automatic else None
         return lambda g: self.solve_on(self.intervals, task.speed, task.step, g, cost, ipopt=options,
                                        robot=task.robot).result
 

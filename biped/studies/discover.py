@@ -48,7 +48,7 @@ from gaits.results import write_outputs
 from gaits.solve import GaitSolution, GaitSolver, cost_shares, default_intervals
 from models import JOINTS, BipedModel, RobotParams
 from ocp.budget import BudgetExceeded, monitored
-from ocp.problem import Guess, Result
+from ocp.problem import Result
 
 #: the kinematic start of the screen (:data:`gaits.guess.STARTS`)
 SCREEN_START = STARTS[0]
