@@ -8,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
+from gaits.seedfit import fitted_rows
+from models import BipedModel
 from ocp.problem import Guess, PhaseGuess
 
 
@@ -120,15 +122,18 @@ def phase_guess(spec, s: np.ndarray, rows: Mapping[str, np.ndarray], forces: np.
 
 
 def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], label: str,
-                    n: int = 41) -> Guess:
+                    n: int = 41, task: StepTask | None = None, model: BipedModel | None = None) -> Guess:
     """A start for the builder's gait from another gait's rows of the same step (a homotopy
     seed: say the ss optimum, for a gait that splits its stance into heel, flat and toe).
 
     ``rows`` holds t, X, dX, ddX, G (as :func:`gaits.solve.trajectory`); ``durations`` [s]
     are the phases' durations, which cut the rows' time span in order.  Each phase takes
-    its own coordinates of the interpolated X, Ẋ, Ẍ (the contacts it adds hold only
-    approximately, which the solve then corrects), its torques, and each foot on the
-    ground carries its share of the weight; impulses start at zero.
+    its own coordinates of the interpolated X, Ẋ, Ẍ, its torques, and each foot on the
+    ground carries its share of the weight; impulses start at zero.  With the ``task`` (and
+    ``model``, the numeric robot of the rows; by default the builder's), a phase that holds
+    a contact the rows do not takes its coordinates from :func:`gaits.seedfit.fitted_rows`
+    (the body kept where the rows have it, the contact held); without, its contacts hold
+    only approximately, which the solve then corrects.
     """
     t = rows["t"] - rows["t"][0]
     keep = np.r_[True, np.diff(t) > 0]
@@ -141,7 +146,10 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
         tt = t0 + s * dur * scale
         at = {k: np.column_stack([np.interp(tt, t, rows[k][keep][:, j]) for j in range(rows[k].shape[1])])
               for k in ("X", "dX", "ddX", "G")}
-        phases.append(phase_guess(spec, s, at, weight_shares(builder, spec, n), dur * scale, builder.nu))
+        pg = phase_guess(spec, s, at, weight_shares(builder, spec, n), dur * scale, builder.nu)
+        fit = None if task is None else fitted_rows(model or builder.model, builder.chart(spec),
+                                                    builder.numeric_inputs(task), tt, at["X"])
+        phases.append(pg if fit is None else PhaseGuess(pg.s, dict(pg.values, **fit), pg.duration))
     lambdas = [np.zeros(sum(imp.after.force_sizes) if imp else 0)
                for imp in (builder.gait.impact(i) for i in range(len(builder.gait.phases)))]
     return Guess(phases, lambdas, label=label)

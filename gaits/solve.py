@@ -142,6 +142,10 @@ class GaitSolver:
         built-in gait (False: only the gait's own seed; without one, the kinematic starts)
     """
 
+    #: fit the seed's rows to the phases' contacts (:mod:`gaits.seedfit`); False gives the
+    #: plain cut of the rows, for benchmarks/heel_toe_seed.py's before/after
+    fit_seed = True
+
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
@@ -299,7 +303,8 @@ class GaitSolver:
             rows_of = seed
         durations = [f * rows_of.task.period for f in seed_durations(self.gait)]
         label = f"from {self.seed}" + ("" if cost == task.cost else f" as {cost}")
-        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, label)
+        guess = guess_from_rows(self.builder, rows_of.trajectory, durations, label,
+                                task=task if self.fit_seed else None, model=rows_of.model)
         guess.static = seed.result.as_guess().static  # its design, if any
         return seed.result.cost, guess
 
