@@ -1,7 +1,7 @@
 """Wall time of the default `biped solve` process, CK and RK, interleaved; medians.
 
 Usage: .venv/bin/python benchmarks/bench_solve.py [--repeats 5] [--cache warm,cold]
-       [--gait ss] [--schemes hermite-simpson:40,radau3:20,radau4:10]
+       [--gait ss] [--schemes hermite-simpson:40,radau3:20,radau4:10] [--knees CK,RK]
 
 Prints, per cache state, the median whole-process wall time, the median CPU time of the
 process (user + system: on a shared machine the wall time is an upper bound, the CPU time
@@ -61,9 +61,11 @@ def main() -> None:
     ap.add_argument("--cache", default="warm,cold", help="comma-separated: warm, cold, none")
     ap.add_argument("--gait", default="ss")
     ap.add_argument("--schemes", default=None, help="METHOD:INTERVALS,… timed against each other (warm cache)")
+    ap.add_argument("--knees", default="CK,RK", help="with --schemes: the knees timed")
     args = ap.parse_args()
     if args.schemes:
-        return compare_schemes(args.repeats, args.gait, [tuple(x.split(":")) for x in args.schemes.split(",")])
+        return compare_schemes(args.repeats, args.gait, [tuple(x.split(":")) for x in args.schemes.split(",")],
+                               args.knees.split(","))
     n, modes = args.repeats, args.cache.split(",")
     res = {(m, k): [] for m in modes for k in ("CK", "RK")}
     with tempfile.TemporaryDirectory() as d:
@@ -82,11 +84,11 @@ def main() -> None:
         print(f"{m:>5} RK/CK: wall {statistics.median(x[0] for x in rk) / statistics.median(x[0] for x in ck):.2f}")
 
 
-def compare_schemes(n: int, gait: str, schemes: list[tuple[str, str]]) -> None:
-    """Each (method, intervals) of ``schemes`` for CK and RK on ``gait``, warm cache, ``n``
+def compare_schemes(n: int, gait: str, schemes: list[tuple[str, str]], knees: list[str]) -> None:
+    """Each (method, intervals) of ``schemes`` for each of ``knees`` on ``gait``, warm cache, ``n``
     interleaved repeats: median wall, CPU and Ipopt time, the verdict and cost, and the wall
     time over the first scheme's of the same knee."""
-    res: dict[tuple, list] = {(k, m, i): [] for k in ("CK", "RK") for m, i in schemes}
+    res: dict[tuple, list] = {(k, m, i): [] for k in knees for m, i in schemes}
     verdicts: dict[tuple, tuple] = {}
     with tempfile.TemporaryDirectory() as d:
         warm = str(Path(d) / "warm-cache")
