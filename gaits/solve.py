@@ -78,7 +78,11 @@ def build_problem(builder: GaitBuilder, mesh: Mesh, method: str) -> MultiPhasePr
 #: (relative, |C_fine − C_coarse| / C_fine) away from it was an artefact of the coarse mesh:
 #: the next coarse candidate is refined too, and the cheapest refined optimum is kept.
 #: (Seen: 727.6 on the coarse mesh refined to 1654, +127 %; a resolved optimum moves by
-#: the 1-3 % of the mesh study.)
+#: the 1-3 % of the mesh study.)  A candidate whose coarse cost is already above the
+#: cheapest refined optimum is not refined: its coarse cost, the only estimate of its
+#: refined one, gives no sign that it could beat an optimum in hand.  (Seen: RK ``run`` at
+#: 0.75 m/s, 0.5 m: ``crouched``'s 2715.1 refined down to 2477.6, −8.7 %; ``straight``'s
+#: 2773.9 took 834 iterations, 172 s, to reach the same 2477.618.)
 ARTEFACT_TOL = 0.05
 #: Two coarse starts whose costs agree to this relative tolerance reached the same optimum;
 #: the remaining kinematic starts are then skipped (they would only find it again).
@@ -380,8 +384,10 @@ class GaitSolver:
     def _refine_candidates(self, task: StepTask, candidates: list[Result], attempts: list,
                            events: list) -> list[Result]:
         """The solves on the requested mesh: the best coarse candidate refined, and the next
-        ones too while each refinement shows its start to be a mesh artefact; without
-        candidates, every kinematic start solved on the requested mesh."""
+        ones too while each refinement shows its start to be a mesh artefact, but only those
+        whose coarse cost is below the cheapest refined optimum (:data:`ARTEFACT_TOL`'s rule;
+        the rest are listed as ``not_refined``); without candidates, every kinematic start
+        solved on the requested mesh."""
         b, p = self.builder, self.builder.nlp_parameters(task)
         fine, fine_solver = self.problem(self.intervals)
         guesses = [c.as_guess() for c in candidates] or [kinematic_guess(b, task, s) for s in self.starts]
@@ -394,8 +400,13 @@ class GaitSolver:
             coarse = candidates[k].cost
             if not (res.success and is_artefact(coarse, res.cost)):
                 break  # refined a coarse optimum that the fine mesh confirms
+            best = min(r.cost for r in refined if r.success)
+            hopeless = [c for c in candidates[k + 1:] if c.cost > best]  # sorted: the rest of them
             events.append(dict(kind="artefact", start=guess.label, coarse_cost=coarse, fine_cost=res.cost,
-                               next=guesses[k + 1].label if k + 1 < len(guesses) else None))
+                               next=guesses[k + 1].label if k + 1 < len(guesses) - len(hopeless) else None,
+                               not_refined=[dict(start=c.label, coarse_cost=c.cost) for c in hopeless]))
+            if k + 1 >= len(guesses) - len(hopeless):
+                break
         return refined
 
 

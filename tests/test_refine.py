@@ -159,6 +159,25 @@ def test_a_coarse_artefact_makes_the_next_candidate_refined(models, monkeypatch)
     assert len(log) == 4 and sol.result.cost == 740.0 and sol.events == []
 
 
+def test_a_candidate_costlier_than_a_refined_optimum_is_not_refined(models, monkeypatch):
+    """After an artefact, a coarse candidate whose cost is above the cheapest refined optimum
+    is not refined (its coarse cost gives no sign it could beat it): the RK run at 0.75 m/s,
+    where crouched's 2715.1 refined down to 2477.6 and straight's 2773.9 took 834 iterations
+    to reach it again.  Below the refined optimum, the next candidate is still refined."""
+    from gaits.guess import STARTS
+    solver, log = _scripted_solver(models, monkeypatch, [2773.9, 2715.1, 3100.0], [2477.6])
+    sol = solver.solve(0.75, 0.5)
+    assert log[3:] == [f"coarse {STARTS[1].label}"] and sol.result.cost == 2477.6
+    (event,) = sol.events
+    assert event["kind"] == "artefact" and event["next"] is None
+    assert [c["coarse_cost"] for c in event["not_refined"]] == [2773.9, 3100.0]
+    # an artefact upwards (1000 -> 1200): 1100 is below the refined optimum, refined; 1300 not
+    solver, log = _scripted_solver(models, monkeypatch, [1100.0, 1000.0, 1300.0], [1200.0, 1130.0])
+    sol = solver.solve(0.75, 0.5)
+    assert log[3:] == [f"coarse {STARTS[1].label}", f"coarse {STARTS[0].label}"] and sol.result.cost == 1130.0
+    assert [c["coarse_cost"] for c in sol.events[0]["not_refined"]] == [1300.0]
+
+
 def test_a_neighbours_start_is_tested_on_the_coarse_mesh(models, monkeypatch):
     """solve_near: a start whose coarse optimum is already refined is skipped; a new coarse
     optimum below the known ones gets the start itself solved on the fine mesh, one above
