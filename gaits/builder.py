@@ -331,6 +331,9 @@ class GaitBuilder:
         if c.joint_range is not None:
             cons.append(Constraint("joint_range", ca.Function("range", args, [theta]),
                                    -c.joint_range, c.joint_range))
+        if c.hip_range is not None:
+            cons.append(Constraint("hip_range", ca.Function("hips", args, [theta[[2, 3]]]),
+                                   -c.hip_range, c.hip_range))
         return cons
 
     def _design_rules(self, spec: PhaseSpec, args: list) -> list[Constraint]:

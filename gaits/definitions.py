@@ -124,6 +124,10 @@ class Constraints:
         makes physically absurd requests (say 20 m/s) fail instead of "succeeding" with
         kilonewton-metre torques
     joint_range : |θi| ≤ joint_range [rad] for every joint, or ``None``
+    hip_range : |θ3|, |θ4| ≤ hip_range [rad], the hips' flexion and extension (the thigh
+        against the trunk), or ``None`` (default): a robot's hip stop.  Without it the CK
+        free-step run at 2.5 m/s swings its thigh to 122° from the trunk, a windmill kick
+        (docs/running.md)
     """
 
     unilateral: bool = True
@@ -141,6 +145,7 @@ class Constraints:
     ankle_range: float | None = 0.8
     torque_bound: float | None = 200.0
     joint_range: float | None = None
+    hip_range: float | None = None
 
     def __post_init__(self) -> None:
         if not self.mu > 0:
@@ -148,7 +153,7 @@ class Constraints:
         if not 0 < self.clearance_ramp <= 0.5:
             raise GaitError(f"clearance_ramp: must be in (0, 0.5], got {self.clearance_ramp}")
         for name in ("clearance", "ankle_range", "torque_bound", "joint_range", "landing_speed",
-                     "flight_landing_speed"):
+                     "flight_landing_speed", "hip_range"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")

@@ -24,6 +24,7 @@ between_*         the geometric margins on the transcription's interpolant betwe
 knee [rad]        knee flexion θ2, θ5
 ankle_range [rad] range − |θ1|, range − |θ6|
 joint_range [rad] range − |θi|
+hip_range [rad]   range − |θ3|, range − |θ4|
 torque [N·m]      bound − |Γi|
 reach [m²]        (REACH·2·l2)² − |w|², w the knee-to-knee vector of a closed double support
 touchdown [m/s]   −n·ṗ of each landing point just before an impact (−ż on level ground)
@@ -130,6 +131,8 @@ def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact:
         out["ankle_range"] = c.ankle_range - max(abs(theta[0]), abs(theta[5]))
     if c.joint_range is not None:
         out["joint_range"] = c.joint_range - np.abs(theta).max()
+    if c.hip_range is not None:
+        out["hip_range"] = c.hip_range - max(abs(theta[2]), abs(theta[3]))
     if cs.double:  # a closed double support within reach, on any pair of contacts
         p = model.params
         w = np.array(knee_gap(p, ca.DM(pts["ankle_L"]), ca.DM(pts["ankle_R"]), X[1], X[4])).ravel()
