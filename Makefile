@@ -125,7 +125,9 @@ replay: $(STAMP)
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
 # A law is a --control name, or `placement`: PD with swing-foot placement of gain
 # ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py); the law band is placement
-# with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband).  ROBUST_GAITS and
+# with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband); the law lean is band with the
+# trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
+# (--trunk-lean, --lean-deadband; biped/replay/lean.py).  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -135,6 +137,8 @@ ROBUST_KNEES ?= CK RK
 ROBUST_LAWS ?= pd placement
 ROBUST_PLACEMENT ?= 0.3
 ROBUST_DEADBAND ?= 0.1
+ROBUST_LEAN ?= 1.0
+ROBUST_LEAN_DEADBAND ?= 0.1
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
 ROBUST_OUT ?= results/robustness
@@ -147,6 +151,7 @@ robustness: $(STAMP)
 	  for law in $(ROBUST_LAWS); do \
 	    case $$law in placement) opts="--control pd --foot-placement $(ROBUST_PLACEMENT)";; \
 	      band) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND)";; \
+	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \

@@ -158,14 +158,15 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     from biped.replay.walk import Controller
     from biped.robustness.perturb import Case, Disturbance, Push, disturbance
     case = Case(str(small_gait), str(small_gait.with_suffix(".json")),
-                Controller(control="computed-torque", placement=0.25, placement_deadband=0.05))
+                Controller(control="computed-torque", placement=0.25, placement_deadband=0.05,
+                           lean=0.75, lean_deadband=0.125))
     for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
                  Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2)):
         argv = shlex.split(case.command(dist))
         assert argv[:2] == ["biped", "replay"]
         args = build_parser().parse_args(argv[1:])
         assert disturbance(args) == dist and args.control == "computed-torque" and args.foot_placement == 0.25
-        assert args.placement_deadband == 0.05
+        assert args.placement_deadband == 0.05 and args.trunk_lean == 0.75 and args.lean_deadband == 0.125
         assert args.steps == dist.steps()
 
 
@@ -356,9 +357,9 @@ def test_placement_lands_the_pushed_step_further(plan):
     assert landed[0.3, 0.1] - landed[0.0, 0.0] > 0.01, landed
 
 
-def test_foot_placement_bad_input_exits_2(small_gait, tmp_path, capsys):
+def test_lever_bad_input_exits_2(small_gait, tmp_path, capsys):
     for cmd in ("replay", "robustness"):
-        for option in ("--foot-placement", "--placement-deadband"):
+        for option in ("--foot-placement", "--placement-deadband", "--trunk-lean", "--lean-deadband"):
             assert main([cmd, str(small_gait), option, "-0.1", "--out", str(tmp_path)]) == 2
             err = capsys.readouterr().err.strip()
             assert option in err and len(err.splitlines()) == 1

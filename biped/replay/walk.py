@@ -36,6 +36,7 @@ import numpy as np
 from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
+from biped.replay.lean import TrunkLean
 from biped.replay.mj import SOLES, MjBiped
 from biped.replay.placement import FootPlacement
 from gaits.ground import LEVEL, Ground
@@ -71,6 +72,8 @@ class Controller:
     torque_bound : |Γ| clip of every motor [N·m]
     placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
     placement_deadband : the hip's speed error below which the placement does nothing [m/s]
+    lean : trunk-lean gain k [rad/s] (``biped.replay.lean``); 0: none
+    lean_deadband : how late on its plan the robot may be before the lean acts [s]
     """
 
     control: str = "pd"
@@ -81,6 +84,8 @@ class Controller:
     torque_bound: float = 200.0
     placement: float = 0.0
     placement_deadband: float = 0.0
+    lean: float = 0.0
+    lean_deadband: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -97,7 +102,7 @@ class Plan:
     #: through it (None: it leaves), e.g. ("heel", "toe") for heel-toe
     closing_impact: tuple[str, str | None]
     s: np.ndarray  # (n,) phase of each row
-    columns: dict[str, np.ndarray]  # (n, k) blocks: X, dX, ddX, G, FL, FR
+    columns: dict[str, np.ndarray]  # (n, k) blocks: X, dX, ddX, G, FL, FR, t (the time from the step's start [s])
     #: (n,) the plan's contact set of each row, {side: mode}, the row's own phase
     contacts: list[dict[str, str]] = field(default_factory=list)
     #: the ground the step was solved on (the result's [terrain])
@@ -116,6 +121,7 @@ class Plan:
             raise InputFileError(f"{source}: the solve summary (knee, gait, step, speed) is needed")
         keep = np.concatenate([[True], np.diff(tr.t) > 0])  # phase boundaries appear twice
         cols = {k: getattr(tr, k)[keep] for k in BLOCKS}
+        cols["t"] = (tr.t[keep] - tr.t[0])[:, None]  # the plan's time at each row [s]
         xH = cols["X"][:, COORDINATES.index("xH")]
         s = (xH - xH[0]) / tr.gait.ground.footprint(1, float(tr.step))[0]
         if np.any(np.diff(s) <= 0):
@@ -227,9 +233,9 @@ def _landed(sim: MjBiped, plan: Plan, walk: Walk, s: float, force: float) -> boo
 
 def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Controller,
                   law: Callable[..., np.ndarray], X: np.ndarray, dX: np.ndarray,
-                  placement: FootPlacement | None = None) -> float:
+                  placement: FootPlacement | None = None, lean: TrunkLean | None = None) -> float:
     """Set the motors for the plan-frame state (X, Ẋ) (the swing foot's reference moved by
-    ``placement`` if given); returns the phase s."""
+    ``placement``, the trunk's leaned by ``lean``, if given); returns the phase s."""
     if ctrl.index == "phase":
         s = (X[XH] - plan.hip_x0) / plan.run
     else:
@@ -238,6 +244,8 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
     ref = reference(at, phase_rate(at, dX, ctrl.velocity), s)
     if placement is not None:
         ref = placement(plan, ref, at, dX, s, plan.contacts_at(s))
+    if lean is not None:
+        ref = lean(ref, at, dX, sim.data.time - walk.t_step, s)
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
@@ -304,6 +312,7 @@ class Run:
     k: int = 0  # MuJoCo steps taken
     contacts: dict[str, float] = field(default_factory=dict)  # the ground's normal forces [N]
     placement: FootPlacement | None = None  # the swing foot's shift (Controller.placement)
+    lean: TrunkLean | None = None  # the trunk's lean (Controller.lean)
 
 
 def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = None, steps: int = 10) -> Run:
@@ -319,7 +328,8 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     placement = FootPlacement(terms.model, ctrl.placement, ctrl.placement_deadband) if ctrl.placement else None
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
                                                       plan.ground.terrain(plan.params, plan.step)),
-               probe, weight, low, 0, sim.floor_contacts(), placement)
+               probe, weight, low, 0, sim.floor_contacts(), placement,
+               TrunkLean(ctrl.lean, ctrl.lean_deadband) if ctrl.lean else None)
 
 
 def _failure(run: Run) -> str | None:
@@ -350,7 +360,7 @@ def advance(run: Run, steps: int, record: Callable[[MjBiped], None] | None = Non
         plan = run.plan  # a hook may switch it at a touchdown (biped.replay.library)
         X, dX = terms.to_plan(*sim.state(), walk.stance, walk.footprint)
         run.probe.update(sim, dX, run.contacts)
-        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX, run.placement)
+        s = _control_step(sim, plan, terms, walk, run.ctrl, run.law, X, dX, run.placement, run.lean)
         for hook in hooks:
             hook.before(run)
         mujoco.mj_step(sim.model, sim.data)

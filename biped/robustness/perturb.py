@@ -278,6 +278,10 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
         argv += ["--foot-placement", repr(ctrl.placement)]
         if ctrl.placement_deadband:
             argv += ["--placement-deadband", repr(ctrl.placement_deadband)]
+    if ctrl.lean:
+        argv += ["--trunk-lean", repr(ctrl.lean)]
+        if ctrl.lean_deadband:
+            argv += ["--lean-deadband", repr(ctrl.lean_deadband)]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())

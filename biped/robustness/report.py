@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from biped.replay import placement
+from biped.replay import lean, placement
 from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
                                       specs, summarize)
 from biped.robustness.floquet import CONVERGE_STEPS, floquet
@@ -29,15 +29,20 @@ def controller_fields(case: Case) -> dict:
             "impact_window": c.impact_window, "torque_bound": c.torque_bound,
             "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
                                "damping": placement.DAMPING, "deadband": c.placement_deadband}
-            if c.placement else None}
+            if c.placement else None,
+            "trunk_lean": {"gain": c.lean, "max_lean": lean.MAX_LEAN, "window": list(lean.WINDOW),
+                           "deadband": c.lean_deadband} if c.lean else None}
 
 
 def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
-    swing-foot placement ``pd+placement0.3`` (its gain [s])."""
+    swing-foot placement ``pd+placement0.3`` (its gain [s]), with the trunk's lean ``+lean3`` (its gain [rad/s])."""
     fp = controller.get("foot_placement")
     band = f"-band{fp['deadband']:g}" if fp and fp.get("deadband") else ""
-    return controller["control"] + (f"+placement{fp['gain']:g}{band}" if fp else "")
+    tl = controller.get("trunk_lean")
+    lean_band = f"-band{tl['deadband']:g}" if tl and tl.get("deadband") else ""
+    return (controller["control"] + (f"+placement{fp['gain']:g}{band}" if fp else "")
+            + (f"+lean{tl['gain']:g}{lean_band}" if tl else ""))
 
 
 def definitions(case: Case, quick: bool) -> dict:
