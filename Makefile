@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-summary discover terrain walk-run running noseed
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-entries robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -157,6 +157,17 @@ robustness: $(STAMP)
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
 	  done; done; done; done
 	$(MAKE) robustness-summary ROBUST_OUT=$(ROBUST_OUT)
+
+# the weakest push entries alone (benchmarks/push_entries.py: the envelope's own bisection) for the
+# law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json
+ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
+robustness-entries: $(STAMP)
+	mkdir -p $(ROBUST_OUT)/lean
+	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
+	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
+	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
+	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --out $(ROBUST_OUT)/lean/$${stem}_entries.json \
+	    > $(ROBUST_OUT)/lean/$${stem}_entries.txt || exit $$?; done
 
 robustness-summary: $(STAMP)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"

@@ -17,7 +17,7 @@ import pytest
 from biped.cli import main
 from biped.cli.app import build_parser
 from conftest import require
-from models import RobotParams
+from models import COORDINATES, RobotParams
 from models.terrain import Terrain
 
 
@@ -341,20 +341,24 @@ def test_placement_lands_the_pushed_step_further(plan):
     """After a forward push in step 2, the foot that ends step 2 lands further ahead with
     swing-foot placement than without (measured in MuJoCo: the new stance ankle's x), with and
     without a dead band; before the push the dead band leaves the walk to PD (the same first
-    touchdown, to the bit, where the lever without a band already moves it)."""
+    touchdown, to the bit, where the lever without a band already moves it), and the trunk's
+    lean, with no dead band but its lateness gate, leaves it alone through the push (the same two
+    touchdowns; broken on purpose by dropping the gate, it fails)."""
     from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
     dist = Disturbance(pushes=(Push(15.0, 0.3),), push_step=2, steps_after=1)
-    landed, first = {}, {}
-    for gain, band in ((0.0, 0.0), (0.3, 0.0), (0.3, 0.1)):
-        ctrl = Controller(placement=gain, placement_deadband=band)
+    landed, first, touchdowns = {}, {}, {}
+    for gain, band, lean in ((0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.3, 0.1, 0.0), (0.3, 0.1, 1.0)):
+        ctrl = Controller(placement=gain, placement_deadband=band, lean=lean)
         run = start(plan, ctrl, make_sim(plan, ctrl, dist))
         advance(run, 2, hooks=(PushHook(dist, plan.duration),))
         assert len(run.walk.touchdowns) == 2
-        landed[gain, band], first[gain, band] = run.walk.footprint, run.walk.touchdowns[0]
-    assert first[0.3, 0.1] == first[0.0, 0.0] != first[0.3, 0.0]
-    assert landed[0.3, 0.0] - landed[0.0, 0.0] > 0.02, landed
-    assert landed[0.3, 0.1] - landed[0.0, 0.0] > 0.01, landed
+        landed[gain, band, lean], first[gain, band, lean] = run.walk.footprint, run.walk.touchdowns[0]
+        touchdowns[gain, band, lean] = run.walk.touchdowns
+    assert first[0.3, 0.1, 0.0] == first[0.0, 0.0, 0.0] != first[0.3, 0.0, 0.0]
+    assert touchdowns[0.3, 0.1, 1.0] == touchdowns[0.3, 0.1, 0.0]  # pushed forward: never late
+    assert landed[0.3, 0.0, 0.0] - landed[0.0, 0.0, 0.0] > 0.02, landed
+    assert landed[0.3, 0.1, 0.0] - landed[0.0, 0.0, 0.0] > 0.01, landed
 
 
 def test_lever_bad_input_exits_2(small_gait, tmp_path, capsys):
@@ -363,3 +367,39 @@ def test_lever_bad_input_exits_2(small_gait, tmp_path, capsys):
             assert main([cmd, str(small_gait), option, "-0.1", "--out", str(tmp_path)]) == 2
             err = capsys.readouterr().err.strip()
             assert option in err and len(err.splitlines()) == 1
+
+
+# ------------------------------------------------------------------ trunk lean
+def test_trunk_lean_carries_an_early_backward_push_over_mid_stance(plan):
+    """A backward push at the touchdown that starts step 2 stalls the small gait before
+    mid-stance under PD with the swing-foot placement's dead band (its hip never reaches the
+    plan's phase 0.5 within 1.6 s); with the trunk's lean the step ends in a touchdown, MuJoCo's
+    trunk having leaned forward of the plan's by more than 0.1 rad.  (Unpushed, the lean leaves
+    the walk PD's: test_placement_lands_the_pushed_step_further.)"""
+    from biped.replay.walk import Controller, advance, start
+    from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
+
+    class Watch:  # the lowest trunk angle against the plan's, and a stop 1.6 s into step 2
+        lean, phase = 0.0, 0.0
+
+        def before(self, run):
+            pass
+
+        def after(self, run):
+            if len(run.walk.touchdowns) == 1 and run.k % 10 == 0:
+                X, _ = run.terms.to_plan(*run.sim.state(), run.walk.stance, run.walk.footprint)
+                s = (X[COORDINATES.index("xH")] - plan.hip_x0) / plan.run
+                ahead = plan.at(s)["X"][COORDINATES.index("q6")] - X[COORDINATES.index("q6")]
+                self.lean, self.phase = max(self.lean, ahead), max(self.phase, s)
+            return bool(run.walk.touchdowns) and run.sim.data.time > run.walk.touchdowns[0] + 1.6
+
+    band = Controller(placement=0.3, placement_deadband=0.1)
+    lean = Controller(placement=0.3, placement_deadband=0.1, lean=1.0, lean_deadband=0.1)
+    dist = Disturbance(pushes=(Push(-30.0, 0.0),), push_step=2, steps_after=1)
+    watches = {}
+    for name, ctrl in (("band", band), ("lean", lean)):
+        run, watches[name] = start(plan, ctrl, make_sim(plan, ctrl, dist)), Watch()
+        advance(run, 2, hooks=(PushHook(dist, plan.duration), watches[name]))
+        watches[name].touchdowns = len(run.walk.touchdowns)
+    assert watches["band"].touchdowns == 1 and watches["band"].phase < 0.5, vars(watches["band"])
+    assert watches["lean"].touchdowns == 2 and watches["lean"].lean > 0.1, vars(watches["lean"])

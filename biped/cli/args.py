@@ -53,10 +53,11 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
                    metavar="V", help="the hip's speed error [m/s] below which --foot-placement does nothing "
                                      "(default 0)")
     s.add_argument("--trunk-lean", type=nonnegative_float("--trunk-lean"), default=0.0, metavar="K",
-                   help="trunk-lean gain [rad/s]: before mid-stance the trunk's reference leans forward by "
-                        "K × how late the robot is on its plan, at most 0.3 rad (biped/replay/lean.py; default 0: off)")
-    s.add_argument("--lean-deadband", type=nonnegative_float("--lean-deadband"), default=0.0, metavar="B",
-                   help="how late on its plan [s] the robot may be before --trunk-lean acts (default 0)")
+                   help="trunk-lean gain [rad·s/m]: before mid-stance, while the robot is late on its plan, the "
+                        "trunk's reference leans forward by K × the hip's speed deficit, at most 0.3 rad "
+                        "(biped/replay/lean.py; default 0: off)")
+    s.add_argument("--lean-deadband", type=nonnegative_float("--lean-deadband"), default=0.0, metavar="V",
+                   help="the hip's speed deficit [m/s] below which --trunk-lean does nothing (default 0)")
 
 
 def interval_count(text: str) -> int:

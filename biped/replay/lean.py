@@ -14,22 +14,26 @@ leaning it forward by Δ moves the whole centre of mass forward by
 which puts it ahead of the heel so that gravity pulls it over the foot.  The trunk's reference
 angle is changed by
 
-    Δq6(s) = −w(s) · clip(k · (τ − b), 0, Δmax),    τ = (t − t_touchdown) − t_plan(s),
+    Δq6(s) = −w(s) · clip(k · (ẋH_plan(s) − ẋH − b), 0, Δmax)   while τ > τ_late, else 0,
+    τ = (t − t_touchdown) − t_plan(s),
 
-τ [s] how late the robot is on its plan: the time since the step's touchdown less the plan's
-time at the phase s the hip has reached (a stalling step's τ grows without bound; it is
-continuous through the impacts, where the measured hip speed jumps); k the gain
-``Controller.lean`` [rad/s], b ≥ 0 the dead band ``Controller.lean_deadband`` [s], Δmax =
-:data:`MAX_LEAN` [rad] and w(s) = 1 up to s_off, then linearly to 0 at mid-stance s_end
-(:data:`WINDOW`), so that the lean acts only before mid-stance, where the stall happens, and
-the trunk is back on the plan through the second half of the step.  In the undisturbed walk
-τ stays below 3.6 ms before mid-stance (CK and RK ss at 0.75 m/s, 12 steps), so with b = 0.02 s
-the walk is PD's to the bit; after a backward push of 28 N·s at the touchdown it is 0.07 s
-0.2 s later.  Only forward (q6 < 0 leans forward: the trunk points along (−sin q6, cos q6)),
-only for a late robot: one pushed forward is left to the swing-foot placement
-(``biped.replay.placement``).  The joint references follow from q6 through θ = T·X: both hip
-joints take the change, the legs' absolute angles stay the plan's.  The reference velocities
-are not changed.
+ẋH the measured hip speed [m/s], ẋH_plan(s) the plan's at the same phase s, k the gain
+``Controller.lean`` [rad·s/m], b ≥ 0 the dead band ``Controller.lean_deadband`` [m/s],
+Δmax = :data:`MAX_LEAN` [rad], w(s) = 1 up to s_off, then linearly to 0 at mid-stance s_end
+(:data:`WINDOW`): the lean acts only before mid-stance, where the stall happens, and the trunk
+is back on the plan through the second half of the step.  τ [s] is how late the robot is on
+its plan: the time since the step's touchdown less the plan's time at the phase the hip has
+reached.  The gate τ > τ_late = :data:`LATE` keeps the lean out of the walk's own speed errors:
+the measured hip speed runs up to 0.155 m/s below the plan's in the impact's first 4 ms of the
+undisturbed walk, but τ, continuous through the impacts, stays below 3.6 ms before mid-stance
+(CK and RK ss at 0.75 m/s, 12 steps), so the undisturbed walk is PD's to the bit even with b = 0;
+after a backward push of 28 N·s at the touchdown τ reaches 20 ms 0.1 s later.  The deficit, not
+τ, sets the size: a lean on τ alone (an integral of the deficit, which stays large after the
+speed has recovered) lost pushes of 20–24 N·s that PD survives (k = 10 rad/s; not traced further).  Only forward
+(q6 < 0 leans forward: the trunk points along (−sin q6, cos q6)), only for a late, slow robot:
+one pushed forward is left to the swing-foot placement (``biped.replay.placement``).  The joint
+references follow from q6 through θ = T·X: both hip joints take the change, the legs' absolute
+angles stay the plan's.  The reference velocities are not changed.
 """
 from __future__ import annotations
 

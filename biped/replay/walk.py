@@ -72,8 +72,8 @@ class Controller:
     torque_bound : |Γ| clip of every motor [N·m]
     placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
     placement_deadband : the hip's speed error below which the placement does nothing [m/s]
-    lean : trunk-lean gain k [rad/s] (``biped.replay.lean``); 0: none
-    lean_deadband : how late on its plan the robot may be before the lean acts [s]
+    lean : trunk-lean gain k [rad·s/m] (``biped.replay.lean``); 0: none
+    lean_deadband : the hip's speed deficit below which the lean does nothing [m/s]
     """
 
     control: str = "pd"

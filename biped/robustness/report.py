@@ -36,7 +36,7 @@ def controller_fields(case: Case) -> dict:
 
 def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
-    swing-foot placement ``pd+placement0.3`` (its gain [s]), with the trunk's lean ``+lean3`` (its gain [rad/s])."""
+    swing-foot placement ``pd+placement0.3`` (its gain [s]), with the trunk's lean ``+lean1`` (its gain [rad·s/m])."""
     fp = controller.get("foot_placement")
     band = f"-band{fp['deadband']:g}" if fp and fp.get("deadband") else ""
     tl = controller.get("trunk_lean")
