@@ -127,7 +127,7 @@ replay: $(STAMP)
 # ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py); the law band is placement
 # with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband); the law lean is band with the
 # trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
-# (--trunk-lean, --lean-deadband; biped/replay/lean.py).  ROBUST_GAITS and
+# (--trunk-lean, --lean-deadband; biped/replay/placement.py).  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only

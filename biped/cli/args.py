@@ -55,7 +55,7 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--trunk-lean", type=nonnegative_float("--trunk-lean"), default=0.0, metavar="K",
                    help="trunk-lean gain [rad·s/m]: before mid-stance, while the robot is late on its plan, the "
                         "trunk's reference leans forward by K × the hip's speed deficit, at most 0.3 rad "
-                        "(biped/replay/lean.py; default 0: off)")
+                        "(biped/replay/placement.py; default 0: off)")
     s.add_argument("--lean-deadband", type=nonnegative_float("--lean-deadband"), default=0.0, metavar="V",
                    help="the hip's speed deficit [m/s] below which --trunk-lean does nothing (default 0)")
 

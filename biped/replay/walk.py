@@ -36,9 +36,8 @@ import numpy as np
 from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
-from biped.replay.lean import TrunkLean
 from biped.replay.mj import SOLES, MjBiped
-from biped.replay.placement import FootPlacement
+from biped.replay.placement import FootPlacement, TrunkLean
 from gaits.ground import LEVEL, Ground
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
@@ -72,7 +71,7 @@ class Controller:
     torque_bound : |Γ| clip of every motor [N·m]
     placement : swing-foot placement gain k [s] (``biped.replay.placement``); 0: none
     placement_deadband : the hip's speed error below which the placement does nothing [m/s]
-    lean : trunk-lean gain k [rad·s/m] (``biped.replay.lean``); 0: none
+    lean : trunk-lean gain k [rad·s/m] (``biped.replay.placement``); 0: none
     lean_deadband : the hip's speed deficit below which the lean does nothing [m/s]
     """
 

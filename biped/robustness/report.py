@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from biped.replay import lean, placement
+from biped.replay import placement
 from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
                                       specs, summarize)
 from biped.robustness.floquet import CONVERGE_STEPS, floquet
@@ -30,7 +30,7 @@ def controller_fields(case: Case) -> dict:
             "foot_placement": {"gain": c.placement, "max_shift": placement.MAX_SHIFT, "ramp": list(placement.RAMP),
                                "damping": placement.DAMPING, "deadband": c.placement_deadband}
             if c.placement else None,
-            "trunk_lean": {"gain": c.lean, "max_lean": lean.MAX_LEAN, "window": list(lean.WINDOW),
+            "trunk_lean": {"gain": c.lean, "max_lean": placement.MAX_LEAN, "window": list(placement.WINDOW),
                            "deadband": c.lean_deadband} if c.lean else None}
 
 
