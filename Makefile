@@ -159,14 +159,16 @@ robustness: $(STAMP)
 	$(MAKE) robustness-summary ROBUST_OUT=$(ROBUST_OUT)
 
 # the weakest push entries alone (benchmarks/push_entries.py: the envelope's own bisection) for the
-# law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json
+# law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
+# ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
+ROBUST_SCAN ?=
 robustness-entries: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/lean
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
 	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
 	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
-	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --out $(ROBUST_OUT)/lean/$${stem}_entries.json \
+	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --out $(ROBUST_OUT)/lean/$${stem}_entries.json \
 	    > $(ROBUST_OUT)/lean/$${stem}_entries.txt || exit $$?; done
 
 robustness-summary: $(STAMP)
