@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-entries robustness-summary discover terrain walk-run running noseed
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -170,6 +170,15 @@ robustness-entries: $(STAMP)
 	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
 	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --out $(ROBUST_OUT)/lean/$${stem}_entries.json \
 	    > $(ROBUST_OUT)/lean/$${stem}_entries.txt || exit $$?; done
+
+# single trials of the lean's entries at ROBUST_SCAN [N·s] (no bisection): KNEE_ss_v0.75_scan.json
+robustness-scan: $(STAMP)
+	mkdir -p $(ROBUST_OUT)/lean
+	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
+	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
+	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
+	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --scan-only \
+	    --out $(ROBUST_OUT)/lean/$${stem}_scan.json > $(ROBUST_OUT)/lean/$${stem}_scan.txt || exit $$?; done
 
 robustness-summary: $(STAMP)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"

@@ -8,7 +8,7 @@ command recorded for the last survived and the first failed value), one job per 
 
     .venv/bin/python benchmarks/push_entries.py RESULT.csv --entries backward@0,backward@0.25
         [--foot-placement K --placement-deadband V --trunk-lean K --lean-deadband V]
-        [--workers 1] [--scan 4,8,12] --out FILE.json
+        [--workers 1] [--scan 4,8,12 [--scan-only]] --out FILE.json
 
 ``--scan`` also tries each entry at the magnitudes given (one trial each, survived or not): the
 bisection assumes that survival is monotone in the impulse, and a scan shows where it is not.
@@ -49,6 +49,7 @@ def main() -> None:
         ap.add_argument(option, type=float, default=0.0)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--scan", default="", help="magnitudes [N·s] to try each entry at, comma-separated")
+    ap.add_argument("--scan-only", action="store_true", help="the scan alone, no bisection")
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
     ctrl = Controller(placement=args.foot_placement, placement_deadband=args.placement_deadband,
@@ -57,18 +58,19 @@ def main() -> None:
     specs = [entry(e) for e in args.entries.split(",")]
     t0, c0 = time.perf_counter(), time.process_time()
     with executor(args.workers) as pmap:
-        results = pmap(bisection_job, [(case, s) for s in specs])
+        results = [] if args.scan_only else pmap(bisection_job, [(case, s) for s in specs])
         magnitudes = [float(a) for a in args.scan.split(",") if a]
         scans = pmap(scan_job, [(case, s, a) for s in specs for a in magnitudes])
     rep = {"result": args.result, "controller": controller_fields(case),
            "entries": {s.label: r for s, r in zip(specs, results)}, "scan": scans,
            "wall_s": time.perf_counter() - t0, "cpu_s_main": time.process_time() - c0}
     atomic_write_text(Path(args.out), json.dumps(rep, indent=1))
-    for s, r in zip(specs, results):
-        print(f"{s.label}: {r['limit']} N·s  (last survived: {r['last_survived']['command'] if r['last_survived'] else None})")
+    for s, r in zip(specs, results or [None] * len(specs)):
+        if r is not None:
+            print(f"{s.label}: {r['limit']} N·s  (last survived: {r['last_survived']['command'] if r['last_survived'] else None})")
         lost = [f"{x['magnitude']:g}" for x in scans if x["entry"] == s.label and not x["survived"]]
         if magnitudes:
-            print(f"  scan {args.scan}: lost at {', '.join(lost) or 'none'}")
+            print(f"{s.label}, scan {args.scan}: lost at {', '.join(lost) or 'none'}")
 
 
 if __name__ == "__main__":
