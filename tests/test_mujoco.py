@@ -253,7 +253,9 @@ def test_plan_phase_runs_from_0_to_1(small_gait):
     plan = Plan.load(small_gait, small_gait.with_suffix(".json"))
     assert plan.s[0] == 0 and abs(plan.s[-1] - 1) < 1e-6 and np.all(np.diff(plan.s) > 0)
     mid = plan.at(0.5)
-    assert set(mid) == {"X", "dX", "ddX", "G", "FL", "FR"} and mid["X"].shape == (9,)
+    assert set(mid) == {"X", "dX", "ddX", "G", "FL", "FR", "t"} and mid["X"].shape == (9,)
+    # the plan's time block (the trunk lean's lateness): 0 at the touchdown, d/v at the landing
+    assert plan.at(0.0)["t"][0] == 0.0 and plan.at(1.0)["t"][0] == pytest.approx(plan.duration, rel=1e-9)
 
 
 def test_computed_torque_reproduces_the_plan_on_its_own_states(small_gait, models):
