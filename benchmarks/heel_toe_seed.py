@@ -1,7 +1,7 @@
 """The built-in heel-toe's seeded solve with and without the seed fitted to its contacts.
 
 Usage: nice -n 19 .venv/bin/python benchmarks/heel_toe_seed.py [--knees CK,RK]
-       [--costs torque,joint-torque] [--intervals 40] [--speed 0.75] [--step 0.5]
+       [--costs torque,joint-torque] [--seeds plain,fitted] [--intervals 40] [--speed 0.75] [--step 0.5]
        [--slope DEG | --stair H]
 
 Each case is solved twice in the same process, interleaved: ``plain`` (the ss optimum's rows
@@ -49,6 +49,7 @@ def main() -> None:
     ap.add_argument("--intervals", type=int, default=40)
     ap.add_argument("--speed", type=float, default=0.75)
     ap.add_argument("--step", type=float, default=0.5)
+    ap.add_argument("--seeds", default="plain,fitted")
     ap.add_argument("--slope", type=float, default=None)
     ap.add_argument("--stair", type=float, default=None)
     a = ap.parse_args()
@@ -60,7 +61,7 @@ def main() -> None:
     for knee in a.knees.split(","):
         model = BipedModel(knee)
         for cost in a.costs.split(","):
-            for fit in (False, True):
+            for fit in (name == "fitted" for name in a.seeds.split(",")):
                 r = run(model, gait, cost, a.intervals, a.speed, a.step, fit)
                 print(f"| {knee} | {cost} | {'fitted' if fit else 'plain'} | {r['status']} | {r['cost']:.3f} | "
                       f"{r['iterations']} ({r['attempts']}) | {r['cpu']:.1f} | {r['wall']:.1f} | {r['verified']} | "

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
-from gaits.seedfit import fitted_rows
+from gaits.seedfit import fitted_forces, fitted_rows
 from models import BipedModel
 from ocp.problem import Guess, PhaseGuess
 
@@ -130,10 +130,9 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
     are the phases' durations, which cut the rows' time span in order.  Each phase takes
     its own coordinates of the interpolated X, Ẋ, Ẍ, its torques, and each foot on the
     ground carries its share of the weight; impulses start at zero.  With the ``task`` (and
-    ``model``, the numeric robot of the rows; by default the builder's), a phase that holds
-    a contact the rows do not takes its coordinates from :func:`gaits.seedfit.fitted_rows`
-    (the body kept where the rows have it, the contact held); without, its contacts hold
-    only approximately, which the solve then corrects.
+    ``model``, the numeric robot of the rows; by default the builder's), each phase is fitted
+    to its contacts and dynamics (:func:`fitted_phase`); without, a contact the rows do not
+    hold holds only approximately, which the solve then corrects.
     """
     t = rows["t"] - rows["t"][0]
     keep = np.r_[True, np.diff(t) > 0]
@@ -147,9 +146,30 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
         at = {k: np.column_stack([np.interp(tt, t, rows[k][keep][:, j]) for j in range(rows[k].shape[1])])
               for k in ("X", "dX", "ddX", "G")}
         pg = phase_guess(spec, s, at, weight_shares(builder, spec, n), dur * scale, builder.nu)
-        fit = None if task is None else fitted_rows(model or builder.model, builder.chart(spec),
-                                                    builder.numeric_inputs(task), tt, at["X"])
-        phases.append(pg if fit is None else PhaseGuess(pg.s, dict(pg.values, **fit), pg.duration))
+        if task is not None:
+            pg = fitted_phase(builder, spec, task, pg, tt, at["X"], model or builder.model)
+        phases.append(pg)
     lambdas = [np.zeros(sum(imp.after.force_sizes) if imp else 0)
                for imp in (builder.gait.impact(i) for i in range(len(builder.gait.phases)))]
     return Guess(phases, lambdas, label=label)
+
+
+def fitted_phase(builder: GaitBuilder, spec, task: StepTask, pg: PhaseGuess, t: np.ndarray,
+                 X_seed: np.ndarray, model: BipedModel) -> PhaseGuess:
+    """Phase guess ``pg`` cut from seed rows ``X_seed`` (n, 9) at times ``t`` [s], fitted:
+    its coordinates and rates projected onto its contacts where it holds one the rows do
+    not (:func:`gaits.seedfit.fitted_rows`), then its contact forces fitted to its dynamics
+    with the rows' torques (:func:`gaits.seedfit.fitted_forces`, in every phase: the weight
+    shares balance no row).
+
+    Measured (benchmarks/heel_toe_seed.py, heel-toe from ss, 0.75 m/s, 40 intervals, motor
+    torque; docs/performance.md): Ipopt iterations from the plain cut CK 567, RK 371; this
+    fit CK 239, RK 385 (joint torque: RK 381 → 308), every one at the same optimum.  Tried on
+    the way: the projection alone, CK 190 but RK 736; the forces fitted in the projected
+    phase only, RK 794; the projection's offset of the rear leg carried into the next phase
+    (fading out linearly), RK 617."""
+    inputs = builder.numeric_inputs(task)
+    fit = fitted_rows(model, builder.chart(spec), inputs, t, X_seed) or {}
+    values = dict(pg.values, **fit)
+    values["f"] = fitted_forces(builder.phase(spec, 1)[0].dynamics, values, inputs)
+    return PhaseGuess(pg.s, values, pg.duration)

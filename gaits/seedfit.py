@@ -20,6 +20,11 @@ chart moves and :data:`KEEP` everything else (the other leg, the trunk and the h
 by Gauss–Newton from y = X̂[coords].  The rates follow from the projected path itself,
 ẏ = dy/dt and ÿ = dẏ/dt (second-order differences on the phase's nodes), so that the
 start is consistent with the collocation's ẏ = v.
+
+Then, in every phase, the contact forces f are fitted to the phase's own dynamics residual
+(the NLP's, r = D·Ẍ + H + Q − B·Γ − Σ Acᵀ·F, affine in f) with the seed's torques Γ, by
+least squares node by node: where the contacts agree with the seed's this gives back the
+seed's own forces, which the fixed weight shares (Fz = M·g per foot, Fx = M = 0) do not.
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ from models.kinematics import LEG_INDICES, NQ
 
 #: Weight of the coordinates a projection keeps (hip, trunk, the legs the chart leaves in place),
 #: against 1 for the angles of a leg whose ankle the chart moves.
-KEEP = 100.0
+KEEP = 1e4
 #: [m] an ankle the chart moves by more than this marks a contact the seed does not hold (the
 #: linear interpolation of the rows between their nodes moves a held one by some 1e-5).
 MOVED = 1e-3
@@ -79,6 +84,21 @@ def project(fn: ca.Function, X_seed: np.ndarray, y0: np.ndarray, w: np.ndarray) 
         if np.max(np.abs(step)) < GN_TOL:
             break
     return y
+
+
+def fitted_forces(dynamics: ca.Function, rows: dict[str, np.ndarray], inputs: list[np.ndarray]) -> np.ndarray:
+    """The contact forces f (n, nf) [N, N·m] closest to balancing the phase's dynamics on
+    ``rows`` (y, v, a, u, f as the phase's guess), node by node: the residual
+    r = D·Ẍ + H + Q − B·Γ − Σ Acᵀ·F is affine in f, so f = f₀ − (∂r/∂f)⁺·r(f₀)."""
+    f = ca.SX.sym("f", rows["f"].shape[1])
+    syms = [ca.SX.sym(f"x{k}", rows[k].shape[1]) for k in ("y", "v", "a", "u")]
+    r = dynamics(*syms, f, *[ca.DM(i) for i in inputs])
+    fn = ca.Function("force_fit", [*syms, f], [r, ca.jacobian(r, f)])
+    out = np.array(rows["f"], dtype=float)
+    for k in range(len(out)):
+        res, J = (np.array(o) for o in fn(*[rows[key][k] for key in ("y", "v", "a", "u")], out[k]))
+        out[k] -= np.linalg.lstsq(J, res.ravel(), rcond=None)[0]
+    return out
 
 
 def fitted_rows(model: BipedModel, chart: Chart, inputs: list[np.ndarray], t: np.ndarray,
