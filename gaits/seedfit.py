@@ -41,7 +41,7 @@ from models.kinematics import LEG_INDICES, NQ
 KEEP = 1e4
 #: [m] an ankle the chart moves by more than this marks a contact the seed does not hold (the
 #: linear interpolation of the rows between their nodes moves a held one by up to 2e-4 from
-#: a 12-interval ss optimum, tests/test_seedfit.py; 16 times less on 40 intervals).
+#: a 12-interval ss optimum, tests/test_seedfit.py; as dt², some 16 times less on 40, not measured).
 MOVED = 1e-3
 #: Gauss–Newton iterations at most, and the step size [rad, m] below which it stops.
 GN_ITERATIONS, GN_TOL = 30, 1e-12
