@@ -27,7 +27,7 @@ from gaits.contacts import FOOT, SIDES, ContactSet, Impact, other
 from gaits.definitions import COSTS, Gait, GaitError, PhaseSpec
 from gaits.design import BoundModel, Design
 from models import BipedModel
-from models.kinematics import REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
+from models.kinematics import PAIRED_JOINTS, REACH, joint_angles, knee_gap, knee_ratio, relabel_matrix
 from ocp.names import function_name
 from ocp.phase import Constraint, Phase, Transition
 from ocp.problem import Guess, PhaseGuess
@@ -324,15 +324,15 @@ class GaitBuilder:
         c, theta = self.gait.constraints, joint_angles(X)
         cons = []
         if c.knee_limit:
-            cons.append(Constraint("knee_limit", ca.Function("knee", args, [theta[[1, 4]]]), 0.0))
+            cons.append(Constraint("knee_limit", ca.Function("knee", args, [theta[list(PAIRED_JOINTS["knee"])]]), 0.0))
         if c.ankle_range is not None:
-            cons.append(Constraint("ankle_range", ca.Function("ankles", args, [theta[[0, 5]]]),
+            cons.append(Constraint("ankle_range", ca.Function("ankles", args, [theta[list(PAIRED_JOINTS["ankle"])]]),
                                    -c.ankle_range, c.ankle_range))
         if c.joint_range is not None:
             cons.append(Constraint("joint_range", ca.Function("range", args, [theta]),
                                    -c.joint_range, c.joint_range))
         if c.hip_range is not None:
-            cons.append(Constraint("hip_range", ca.Function("hips", args, [theta[[2, 3]]]),
+            cons.append(Constraint("hip_range", ca.Function("hips", args, [theta[list(PAIRED_JOINTS["hip"])]]),
                                    -c.hip_range, c.hip_range))
         return cons
 

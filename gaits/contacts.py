@@ -17,13 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.kinematics import COORDINATES, other_side
+from models.kinematics import COORDINATES, TRUNK, other_side
 
 MODES = ("none", "flat", "heel", "toe")
 SIDES = ("L", "R")
 FOOT = {"L": 0, "R": 5}
 SHIN = {"L": 1, "R": 4}
-TRUNK = 6
 #: Size of the contact force of a foot in each mode: (Fx, Fz, M) flat, (Fx, Fz) on a point.
 FORCE_SIZE = {"none": 0, "flat": 3, "heel": 2, "toe": 2}
 #: The points of a foot (heel, toe) that are on the ground in each mode.

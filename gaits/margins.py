@@ -41,7 +41,7 @@ import numpy as np
 from gaits.contacts import FOOT, SIDES, ContactSet, other
 from gaits.definitions import Constraints, Gait
 from models import BipedModel
-from models.kinematics import REACH, joint_angles, knee_gap
+from models.kinematics import PAIRED_JOINTS, REACH, joint_angles, knee_gap
 from models.terrain import Terrain
 
 if TYPE_CHECKING:
@@ -126,13 +126,13 @@ def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact:
             out["clearance"] = min(heights) - need
     theta = np.array(joint_angles(X)).ravel()
     if c.knee_limit:
-        out["knee"] = min(theta[1], theta[4])
+        out["knee"] = min(theta[j] for j in PAIRED_JOINTS["knee"])
     if c.ankle_range is not None:
-        out["ankle_range"] = c.ankle_range - max(abs(theta[0]), abs(theta[5]))
+        out["ankle_range"] = c.ankle_range - max(abs(theta[j]) for j in PAIRED_JOINTS["ankle"])
     if c.joint_range is not None:
         out["joint_range"] = c.joint_range - np.abs(theta).max()
     if c.hip_range is not None:
-        out["hip_range"] = c.hip_range - max(abs(theta[2]), abs(theta[3]))
+        out["hip_range"] = c.hip_range - max(abs(theta[j]) for j in PAIRED_JOINTS["hip"])
     if cs.double:  # a closed double support within reach, on any pair of contacts
         p = model.params
         w = np.array(knee_gap(p, ca.DM(pts["ankle_L"]), ca.DM(pts["ankle_R"]), X[1], X[4])).ravel()

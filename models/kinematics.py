@@ -26,6 +26,8 @@ RELABEL = (5, 4, 3, 2, 1, 0, 6, 7, 8)
 COORDINATES = ("q0", "q1", "q2", "q3", "q4", "q5", "q6", "xH", "zH")
 #: Names of the joint angles θ and of the motor torques Γ acting on them.
 JOINTS = ("ankle_L", "knee_L", "hip_L", "hip_R", "knee_R", "ankle_R")
+#: Per joint kind, the indices in :data:`JOINTS` (and in θ) of its left and right joints.
+PAIRED_JOINTS = {kind: tuple(JOINTS.index(f"{kind}_{side}") for side in SIDES) for kind in ("ankle", "knee", "hip")}
 #: Sizes: coordinates of Xe (nq = 9) and motors (nu = 6).
 NQ, NU = len(COORDINATES), len(JOINTS)
 #: Index in Xe of the trunk angle q6, and the slice of the hip position (xH, zH) [m].

@@ -80,6 +80,7 @@ import numpy as np
 
 from biped.replay.control import NQ, XH, Reference
 from models import COORDINATES, BipedModel
+from models.kinematics import TRUNK
 
 SWING = (COORDINATES.index("q3"), COORDINATES.index("q4"))  # plan frame: the right leg swings
 MAX_SHIFT = 0.5  # |Δx| ≤ this × the step length [1]
@@ -137,7 +138,6 @@ class FootPlacement:
 
 
 # ------------------------------------------------------------------ the trunk's lean
-TRUNK = COORDINATES.index("q6")
 MAX_LEAN = 0.3  # Δmax [rad]: (m3/m)·s3·sin(0.3) = 6.3 cm of the centre of mass, about lp
 WINDOW = (0.4, 0.5)  # (s_off, s_end): full lean up to s_off, none from mid-stance on [1]
 LATE = 0.02  # no lean unless the robot is this late on its plan [s] (the undisturbed walk: < 3.6 ms)
