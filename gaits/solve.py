@@ -97,6 +97,17 @@ NEAR_START = {"ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-8,
               "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
+#: The mesh of a seeded gait's second try on a slope or stairs, when it found no optimum on
+#: the requested one, as a multiple of its intervals (:meth:`GaitSolver._on_finer_mesh`).
+#: Measured (heel-toe, CK, +10°, 0.75 m/s): on 40 intervals 3000 iterations without an
+#: optimum (the ss seed at 4385.7, the iterate at 3335 with its local error at 1e-2); on 80,
+#: an optimum after 1167 iterations, 3951.8, with its double support at its 15 % bound: the
+#: rear toe's push-off up the slope, 4 intervals on 40, 8 on 80.  A homotopy in the slope
+#: from level (rungs of 0.1-2.5°) did not reach it: its optimum's branch, with the double
+#: support at 1-5 % of the step, ends near +6°.
+FINER_MESH = 2
+
+
 #: Ipopt options of the solve from an automatic seed (:func:`gaits.discovery.automatic_seed`):
 #: the monotone barrier strategy (Fiacco–McCormick, μ decreased only once a barrier problem is
 #: solved) instead of the adaptive one.  From a seed cut into new phases (its contacts and
@@ -234,8 +245,34 @@ class GaitSolver:
             refined += self._refine_candidates(task, candidates, attempts, events)
         best = min((r for r in refined if r.success), key=lambda r: r.cost, default=refined[-1])
         others = sorted((r for r in refined if r.success and r is not best), key=lambda r: r.cost)
-        return GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
-                            others, [c.cost for c in candidates[:len(refined) - (self.seed is not None)]])
+        sol = GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
+                           others, [c.cost for c in candidates[:len(refined) - (self.seed is not None)]])
+        return sol if sol.success or not self._finer_fallback else self._on_finer_mesh(sol)
+
+    @property
+    def _finer_fallback(self) -> bool:
+        """Whether a failed solve is tried again on twice the mesh (:meth:`_on_finer_mesh`):
+        a seeded gait on a slope or stairs, once."""
+        return self.seed is not None and not self.gait.ground.is_level and not self._is_fallback
+
+    #: set on the solver of :meth:`_on_finer_mesh`, which does not fall back again
+    _is_fallback = False
+
+    def _on_finer_mesh(self, failed: GaitSolution) -> GaitSolution:
+        """``failed``'s task solved again, its seed too, on twice the intervals
+        (:data:`FINER_MESH`): a terrain's phases that the requested mesh resolves too coarsely.
+        The ``finer_mesh`` event says so; ``failed`` (with the event) when that fails too."""
+        finer = self.with_intervals(FINER_MESH * self.intervals)
+        finer._is_fallback = True
+        t = failed.task
+        sol = finer.solve(t.speed, t.step, cost=t.cost, robot=t.robot)
+        event = dict(kind="finer_mesh", intervals=finer.intervals, failed=failed.result.status,
+                     status=sol.result.status, cost=sol.result.cost)
+        sol.attempts, sol.events = failed.attempts + sol.attempts, failed.events + [event] + sol.events
+        if sol.success:
+            return sol
+        failed.events.append(event)
+        return failed
 
     def solve_near(self, speed: float, step: float, guess: Guess, cost: str | None = None,
                    known: tuple[float, ...] = (), robot: tuple = ()) -> GaitSolution | None:

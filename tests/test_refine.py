@@ -237,3 +237,47 @@ def test_a_costlier_verified_optimum_beats_a_cheaper_unverified_one(coarse, monk
     assert [h["verified"] for h in done.history] == [False, True]
     alone = dataclasses.replace(two, alternatives=[])
     assert not R.verify_and_refine(solver, alone).verified  # nothing else to fall back on
+
+
+# ------------------------------------------------------------- the finer mesh of a terrain's failed solve
+def _failing_below(monkeypatch, works_from: int | None) -> list[int]:
+    """GaitSolver._seeded scripted: it fails on fewer than ``works_from`` intervals (always
+    with None); the meshes it was asked for, in order."""
+    import gaits.solve as S
+    asked = []
+
+    def seeded(self, task, attempts, events):
+        asked.append(task.intervals)
+        ok = works_from is not None and task.intervals >= works_from
+        res = _fake(3951.8 if ok else 3335.3, f"from ss on {task.intervals}")
+        res.status, res.success = ("Solve_Succeeded", True) if ok else ("Maximum_Iterations_Exceeded", False)
+        attempts.append(dict(start=res.label, intervals=task.intervals, success=ok))
+        return res
+
+    monkeypatch.setattr(S.GaitSolver, "_seeded", seeded)
+    return asked
+
+
+def test_a_seeded_gait_that_fails_on_a_slope_is_solved_again_on_twice_the_mesh(models, monkeypatch):
+    """Heel-toe on +10°: no optimum on 40 intervals, one on 80 (measured, FINER_MESH); the
+    solution is the 80-interval one, its task says so, the attempts of both are kept and the
+    ``finer_mesh`` event says what happened.  It falls back once (not to 160), and not on
+    level ground nor for a gait without a seed (ss), whose failures stand as they are."""
+    from gaits.definitions import with_ground
+    from gaits.ground import Ground
+    slope = Ground(slope=10.0)
+    asked = _failing_below(monkeypatch, 80)
+    sol = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), slope), intervals=40).solve(0.75, 0.5)
+    assert asked == [40, 80] and sol.success and sol.task.intervals == 80 and sol.result.cost == 3951.8
+    assert [a["intervals"] for a in sol.attempts] == [40, 80]
+    (event,) = [e for e in sol.events if e["kind"] == "finer_mesh"]
+    assert event["intervals"] == 80 and event["failed"] == "Maximum_Iterations_Exceeded" and event["cost"] == 3951.8
+    asked = _failing_below(monkeypatch, None)  # fails on both: the first failure, with the event
+    sol = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), slope), intervals=40).solve(0.75, 0.5)
+    assert asked == [40, 80] and not sol.success and sol.task.intervals == 40
+    assert [e["kind"] for e in sol.events] == ["finer_mesh"] and sol.events[0]["status"] == "Maximum_Iterations_Exceeded"
+    asked = _failing_below(monkeypatch, None)
+    assert not GaitSolver(models["CK"], get_gait("heel-toe"), intervals=40).solve(0.75, 0.5).success
+    assert asked == [40]  # level: no second try
+    solver = GaitSolver(models["CK"], with_ground(get_gait("ss"), slope), intervals=40)
+    assert solver.seed is None and not solver._finer_fallback
