@@ -13,7 +13,8 @@ result verified again.
 Limits: at most :data:`MAX_ROUNDS` refinements, and no mesh of more than
 :data:`~gaits.solve.MAX_INTERVALS` intervals; refinement stops earlier when a refined
 solve does not reach an optimum (the previous optimum is kept) or when the failures are
-not of the mesh (nothing to split: a contact, impact or closed-loop figure alone).
+not of the mesh (nothing to split: a contact or impact figure alone).  A closed-loop
+error alone splits the intervals with the largest local errors (:data:`CLOSED_LOOP_SPLIT`).
 
 ``uniform`` is the older doubling of the whole mesh until the cost changes by less than a
 relative tolerance (:func:`double_mesh`); ``none`` solves once.
@@ -47,6 +48,12 @@ MAX_ROUNDS = 4
 #: error below the threshold by that estimate, at least 2 and at most MAX_PIECES.
 ORDER = {name: cls().order + 1 for name, cls in TRANSCRIPTIONS.items()}
 MAX_PIECES = 4
+#: When the closed-loop re-simulation alone fails, every interval within its thresholds, the
+#: intervals whose local error is above this fraction of its threshold are split (by the same
+#: ORDER estimate, against the fraction): the closed loop carries the local errors through
+#: the step, and theirs are the largest.  (Seen: heel-toe, RK motor torque, up the 0.1 m
+#: stairs: local error 9.9e-5 against 1e-4, closed loop 0.0108 against 0.01.)
+CLOSED_LOOP_SPLIT = 0.25
 
 
 @dataclass
@@ -90,6 +97,16 @@ def pieces(report: Report, method: str, thresholds: dict | None = None) -> list[
     return out
 
 
+def split_counts(report: Report, method: str) -> list[np.ndarray]:
+    """The refinement's :func:`pieces`; when the closed-loop error is the report's only
+    failure and no interval misses its thresholds, :func:`pieces` against
+    :data:`CLOSED_LOOP_SPLIT` × the local-error threshold."""
+    counts = pieces(report, method)
+    if not any((c > 1).any() for c in counts) and _closed_loop_only(report):
+        counts = pieces(report, method, {"local_error": CLOSED_LOOP_SPLIT * THRESHOLDS["local_error"]})
+    return counts
+
+
 def _entry(round_: int, sol: GaitSolution, rep: Report | None, seconds: float, split: int = 0) -> dict:
     r = sol.result
     errors = np.concatenate(rep.local_errors) if rep is not None and rep.local_errors else np.zeros(0)
@@ -109,7 +126,7 @@ def refine_auto(solver: GaitSolver, first: GaitSolution, report: Report, seconds
         if rep.passed:
             out.stopped = "verified"
             return out
-        counts = pieces(rep, solver.method)
+        counts = split_counts(rep, solver.method)
         split = int(sum((c > 1).sum() for c in counts))
         if split == 0 or len(counts) != len(sol.result.phases):
             out.stopped = "nothing to split: the failures are not of the mesh"
@@ -134,6 +151,11 @@ def refine_auto(solver: GaitSolver, first: GaitSolution, report: Report, seconds
         out.solution, out.report = sol, rep
     out.stopped = "verified" if rep.passed else f"round limit ({max_rounds} refinements)"
     return out
+
+
+def _closed_loop_only(report: Report) -> bool:
+    """Whether the closed-loop re-simulation's error is the report's only failure."""
+    return bool(report.failures) and all(f.startswith("closed_loop_error ") for f in report.failures)
 
 
 def _guess(sol: GaitSolution, round_: int) -> Guess:

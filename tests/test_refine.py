@@ -281,3 +281,20 @@ def test_a_seeded_gait_that_fails_on_a_slope_is_solved_again_on_twice_the_mesh(m
     assert asked == [40]  # level: no second try
     solver = GaitSolver(models["CK"], with_ground(get_gait("ss"), slope), intervals=40)
     assert solver.seed is None and not solver._finer_fallback
+
+
+def test_a_closed_loop_failure_alone_splits_the_largest_local_errors():
+    """Every interval within its thresholds but the closed loop over its own (heel-toe, RK,
+    +0.1 m stairs: local error 9.9e-5, closed loop 0.0108): the intervals above a quarter of
+    the local-error threshold are split, into pieces by the method's order against it; with
+    any other failure, or none, the mesh is left as it is."""
+    from gaits.refine import CLOSED_LOOP_SPLIT, split_counts
+    rep = Report(local_errors=[np.array([9.9e-5, 2e-5, 1e-6]), np.array([3e-5])],
+                 between_margins=[np.zeros(3), np.zeros(1)])
+    rep.check("local_error", 9.9e-5, THRESHOLDS["local_error"])
+    assert [c.tolist() for c in split_counts(rep, "hermite-simpson")] == [[1, 1, 1], [1]]  # passes
+    rep.check("closed_loop_error", 0.0108, THRESHOLDS["closed_loop_error"])
+    assert CLOSED_LOOP_SPLIT * THRESHOLDS["local_error"] == pytest.approx(2.5e-5)
+    assert [c.tolist() for c in split_counts(rep, "hermite-simpson")] == [[2, 1, 1], [2]]
+    rep.check("contact_drift", 1e-3, THRESHOLDS["contact_drift"])  # not of the mesh
+    assert [c.tolist() for c in split_counts(rep, "hermite-simpson")] == [[1, 1, 1], [1]]
