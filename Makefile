@@ -127,7 +127,8 @@ replay: $(STAMP)
 # ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py); the law band is placement
 # with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband); the law lean is band with the
 # trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
-# (--trunk-lean, --lean-deadband; biped/replay/placement.py).  ROBUST_GAITS and
+# (--trunk-lean, --lean-deadband; biped/replay/placement.py); the law latch is lean latched, at most
+# ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back).  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -139,6 +140,7 @@ ROBUST_PLACEMENT ?= 0.3
 ROBUST_DEADBAND ?= 0.1
 ROBUST_LEAN ?= 1.0
 ROBUST_LEAN_DEADBAND ?= 0.1
+ROBUST_LEAN_RATE ?= 10
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
 ROBUST_OUT ?= results/robustness
@@ -152,6 +154,7 @@ robustness: $(STAMP)
 	    case $$law in placement) opts="--control pd --foot-placement $(ROBUST_PLACEMENT)";; \
 	      band) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND)";; \
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
+	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
@@ -161,24 +164,27 @@ robustness: $(STAMP)
 # the weakest push entries alone (benchmarks/push_entries.py: the envelope's own bisection) for the
 # law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
 # ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
+# ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
+ROBUST_ENTRY_LAW ?= lean
+ENTRY_RATE = $(if $(filter latch,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)
 robustness-entries: $(STAMP)
-	mkdir -p $(ROBUST_OUT)/lean
+	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
 	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
 	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
-	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --out $(ROBUST_OUT)/lean/$${stem}_entries.json \
-	    > $(ROBUST_OUT)/lean/$${stem}_entries.txt || exit $$?; done
+	    --lean-deadband $(ROBUST_LEAN_DEADBAND) $(ENTRY_RATE) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --out $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_entries.json \
+	    > $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_entries.txt || exit $$?; done
 
 # single trials of the lean's entries at ROBUST_SCAN [N·s] (no bisection): KNEE_ss_v0.75_scan.json
 robustness-scan: $(STAMP)
-	mkdir -p $(ROBUST_OUT)/lean
+	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
 	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
 	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
-	    --lean-deadband $(ROBUST_LEAN_DEADBAND) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --scan-only \
-	    --out $(ROBUST_OUT)/lean/$${stem}_scan.json > $(ROBUST_OUT)/lean/$${stem}_scan.txt || exit $$?; done
+	    --lean-deadband $(ROBUST_LEAN_DEADBAND) $(ENTRY_RATE) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --scan-only \
+	    --out $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_scan.json > $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_scan.txt || exit $$?; done
 
 robustness-summary: $(STAMP)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"

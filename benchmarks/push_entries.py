@@ -7,7 +7,7 @@ command recorded for the last survived and the first failed value), one job per 
 ``biped compare``'s executor, and writes them with the controller and the CPU time to one JSON.
 
     .venv/bin/python benchmarks/push_entries.py RESULT.csv --entries backward@0,backward@0.25
-        [--foot-placement K --placement-deadband V --trunk-lean K --lean-deadband V]
+        [--foot-placement K --placement-deadband V --trunk-lean K --lean-deadband V [--lean-rate R]]
         [--workers 1] [--scan 4,8,12 [--scan-only]] --out FILE.json
 
 ``--scan`` also tries each entry at the magnitudes given (one trial each, survived or not): the
@@ -45,7 +45,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("result")
     ap.add_argument("--entries", default="backward@0,backward@0.25")
-    for option in ("--foot-placement", "--placement-deadband", "--trunk-lean", "--lean-deadband"):
+    for option in ("--foot-placement", "--placement-deadband", "--trunk-lean", "--lean-deadband", "--lean-rate"):
         ap.add_argument(option, type=float, default=0.0)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--scan", default="", help="magnitudes [N·s] to try each entry at, comma-separated")
@@ -53,7 +53,7 @@ def main() -> None:
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
     ctrl = Controller(placement=args.foot_placement, placement_deadband=args.placement_deadband,
-                      lean=args.trunk_lean, lean_deadband=args.lean_deadband)
+                      lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate)
     case = Case(args.result, str(Path(args.result).with_suffix(".json")), ctrl)
     specs = [entry(e) for e in args.entries.split(",")]
     t0, c0 = time.perf_counter(), time.process_time()

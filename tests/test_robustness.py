@@ -190,6 +190,24 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
     assert plain.walk.touchdowns != resumed  # the push did change the walk
 
 
+def test_a_resumed_trial_does_not_inherit_the_latched_lean(plan):
+    """Two push trials from one prefix under the latched lean: the first (pushed back hard at
+    the touchdown, it stalls with the lean on) must not leave its latch to the second, which is
+    the fresh replay with its push (the same touchdowns to the bit).  Broken on purpose by not
+    restoring the lean's state (``restore`` without ``run.lean``), it fails."""
+    from biped.replay.walk import Controller, advance, start
+    from biped.robustness.perturb import Disturbance, Prefix, Push, PushHook, make_sim
+    ctrl = Controller(placement=0.3, placement_deadband=0.1, lean=1.0, lean_deadband=0.1, lean_rate=10.0)
+    prefix = Prefix(plan, ctrl, 0.0, push_step=2)
+    hard = prefix.trial(Disturbance(pushes=(Push(-120.0, 0.0),), push_step=2, steps_after=1))
+    assert not hard.survived and prefix.run.lean.lean > 0.0  # it fell or stalled leaning
+    dist = Disturbance(pushes=(Push(-10.0, 0.0),), push_step=2, steps_after=2)
+    prefix.trial(dist)
+    fresh = start(plan, ctrl, make_sim(plan, ctrl, dist))
+    advance(fresh, dist.steps(), hooks=(PushHook(dist, plan.duration),))
+    assert fresh.walk.touchdowns == prefix.run.walk.touchdowns
+
+
 # ------------------------------------------------------------------ Floquet
 @pytest.mark.slow  # about 35 s idle: 72 returns for DP, 6 for the decay
 def test_leading_multiplier_is_the_decay_along_its_eigenvector(small_gait):
@@ -348,8 +366,9 @@ def test_placement_lands_the_pushed_step_further(plan):
     from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
     dist = Disturbance(pushes=(Push(15.0, 0.3),), push_step=2, steps_after=1)
     landed, first, touchdowns = {}, {}, {}
-    for gain, band, lean in ((0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.3, 0.1, 0.0), (0.3, 0.1, 1.0)):
-        ctrl = Controller(placement=gain, placement_deadband=band, lean=lean)
+    for gain, band, lean in ((0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.3, 0.1, 0.0), (0.3, 0.1, 1.0), (0.3, 0.1, 2.0)):
+        # lean 2.0: the latched law (gain 1, at most 10 rad/s), keyed apart
+        ctrl = Controller(placement=gain, placement_deadband=band, lean=min(lean, 1.0), lean_rate=10.0 * (lean > 1))
         run = start(plan, ctrl, make_sim(plan, ctrl, dist))
         advance(run, 2, hooks=(PushHook(dist, plan.duration),))
         assert len(run.walk.touchdowns) == 2
@@ -357,6 +376,7 @@ def test_placement_lands_the_pushed_step_further(plan):
         touchdowns[gain, band, lean] = run.walk.touchdowns
     assert first[0.3, 0.1, 0.0] == first[0.0, 0.0, 0.0] != first[0.3, 0.0, 0.0]
     assert touchdowns[0.3, 0.1, 1.0] == touchdowns[0.3, 0.1, 0.0]  # pushed forward: never late
+    assert touchdowns[0.3, 0.1, 2.0] == touchdowns[0.3, 0.1, 0.0]  # nor under the latched law
     assert landed[0.3, 0.0, 0.0] - landed[0.0, 0.0, 0.0] > 0.02, landed
     assert landed[0.3, 0.1, 0.0] - landed[0.0, 0.0, 0.0] > 0.01, landed
 
@@ -403,3 +423,26 @@ def test_trunk_lean_carries_an_early_backward_push_over_mid_stance(plan):
         watches[name].touchdowns = len(run.walk.touchdowns)
     assert watches["band"].touchdowns == 1 and watches["band"].phase < 0.5, vars(watches["band"])
     assert watches["lean"].touchdowns == 2 and watches["lean"].lean > 0.1, vars(watches["lean"])
+
+
+def test_the_latched_lean_is_its_definition():
+    """LeanLatch against its definition, step by step (docs/robustness.md): nothing at s < 0
+    however late and slow; at s >= 0 the lean moves towards k·(deficit − V) by at most R·dt per
+    control step; once the deficit is back within V it goes back to 0 at the same rate and stays
+    there for the step whatever the deficit does; the next touchdown arms it again."""
+    from biped.replay.placement import MAX_LEAN, TrunkLean
+    k, V, R, dt = 1.0, 0.1, 10.0, 2e-4
+    lean = TrunkLean(k, V, R)
+    def step(deficit, s, late=0.05, n=1, touchdowns=1):
+        for _ in range(n):
+            out = lean.latch.update(lean, deficit, late, s, touchdowns, dt)
+        return out
+    assert step(0.8, -0.05, n=100) == 0.0  # behind the plan's start: no lateness is defined
+    assert step(0.8, 0.1, late=0.01, n=10) == 0.0  # not late enough (the 20 ms gate)
+    assert step(0.8, 0.1, n=10) == pytest.approx(10 * R * dt)  # rate-limited: 0.02 rad
+    assert step(0.8, 0.1, n=1000) == pytest.approx(MAX_LEAN)  # k·(0.8 − V) = 0.7, clipped at 0.3
+    assert step(0.3, 0.1, n=1000) == pytest.approx(k * (0.3 - V))  # follows the target: 0.2
+    assert step(0.05, 0.1, n=10) == pytest.approx(0.2 - 10 * R * dt)  # recovered: released, ramps out
+    assert step(0.8, 0.1, n=1000) == 0.0  # released for the rest of the step
+    assert step(0.8, 0.1, n=10, touchdowns=2) == pytest.approx(10 * R * dt)  # armed again
+    assert step(0.8, 0.3, n=1000, touchdowns=2) == pytest.approx(0.5 * MAX_LEAN)  # ramp 0.25 → 0.35

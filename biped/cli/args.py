@@ -58,6 +58,10 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
                         "(biped/replay/placement.py; default 0: off)")
     s.add_argument("--lean-deadband", type=nonnegative_float("--lean-deadband"), default=0.0, metavar="V",
                    help="the hip's speed deficit [m/s] below which --trunk-lean does nothing (default 0)")
+    s.add_argument("--lean-rate", type=nonnegative_float("--lean-rate"), default=0.0, metavar="R",
+                   help="> 0: the latched --trunk-lean (once per step from s >= 0, released once the speed or "
+                        "the lateness is recovered, phases 0.25-0.35 its ramp-out), moved at most R rad/s "
+                        "(default 0: the lean follows the deficit at once)")
 
 
 def interval_count(text: str) -> int:

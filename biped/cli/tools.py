@@ -111,7 +111,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
     ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound,
                       placement=args.foot_placement, placement_deadband=args.placement_deadband,
-                      lean=args.trunk_lean, lean_deadband=args.lean_deadband)
+                      lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate)
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
@@ -230,7 +230,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     law, _ = controller_parts(args.control, args.library, plan, rule=args.library_rule)  # exits 2 if unusable
     ctrl = Controller(control=law, placement=args.foot_placement, placement_deadband=args.placement_deadband,
-                      lean=args.trunk_lean, lean_deadband=args.lean_deadband)
+                      lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate)
     case = Case(str(csv_path), str(json_path), ctrl, args.library if args.control == "library" else None,
                 args.library_rule)
     with executor(args.workers, args.dask) as pmap, \

@@ -141,35 +141,87 @@ class FootPlacement:
 MAX_LEAN = 0.3  # Δmax [rad]: (m3/m)·s3·sin(0.3) = 6.3 cm of the centre of mass, about lp
 WINDOW = (0.4, 0.5)  # (s_off, s_end): full lean up to s_off, none from mid-stance on [1]
 LATE = 0.02  # no lean unless the robot is this late on its plan [s] (the undisturbed walk: < 3.6 ms)
+LATCH_WINDOW = (0.25, 0.35)  # the latched law's (s_off, s_end) [1] (LeanLatch)
 
 
-def lean_angle(gain: float, deadband: float, deficit: float, late: float, s: float) -> float:
+def lean_angle(gain: float, deadband: float, deficit: float, late: float, s: float,
+               window: tuple[float, float] = WINDOW) -> float:
     """The forward lean −Δq6 ≥ 0 [rad] at phase s of a robot whose hip runs ``deficit`` [m/s]
-    slower than the plan's and that is ``late`` [s] on its plan."""
+    slower than the plan's and that is ``late`` [s] on its plan; ``window`` = (s_off, s_end)."""
     if late <= LATE:
         return 0.0
-    s_off, s_end = WINDOW
+    s_off, s_end = window
     w = 1.0 if s <= s_off else min(max((s_end - s) / (s_end - s_off), 0.0), 1.0)
     return w * min(max(gain * (deficit - deadband), 0.0), MAX_LEAN)
 
 
 class TrunkLean:
     """The trunk's lean forward (the module's docstring) for gain ``gain`` [rad·s/m] and dead
-    band ``deadband`` [m/s]."""
+    band ``deadband`` [m/s]; with ``rate`` > 0 [rad/s] the latched law (:class:`LeanLatch`)."""
 
-    def __init__(self, gain: float, deadband: float = 0.0) -> None:
-        self.gain, self.deadband = gain, deadband
+    def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0) -> None:
+        self.gain, self.deadband, self.rate = gain, deadband, rate
         self.lean = 0.0  # the last lean applied [rad]
+        self.latch = LeanLatch()
 
     def __call__(self, ref: Reference, at: dict[str, np.ndarray], dX: np.ndarray, elapsed: float,
-                 s: float) -> Reference:
+                 s: float, step: int = 0, dt: float = 0.0) -> Reference:
         """``ref`` with the trunk's angle leaned forward by :func:`lean_angle`; ``at`` the plan at
         s (its ``t``: the plan's time there), Ẋ the measured rates, ``elapsed`` [s] the time
-        since the step began."""
-        self.lean = lean_angle(self.gain, self.deadband, float(at["dX"][XH] - dX[XH]),
-                               elapsed - float(at["t"][0]), s)
+        since the step began; ``step`` the touchdowns so far and ``dt`` [s] the control period
+        (the latched law's)."""
+        deficit, late = float(at["dX"][XH] - dX[XH]), elapsed - float(at["t"][0])
+        if self.rate:
+            self.lean = self.latch.update(self, deficit, late, s, step, dt)
+        else:
+            self.lean = lean_angle(self.gain, self.deadband, deficit, late, s)
         if self.lean == 0.0:
             return ref
         X = ref.X.copy()
         X[TRUNK] -= self.lean
         return replace(ref, X=X)
+
+
+class LeanLatch:
+    """The latched lean: once per step, and no longer than the speed needs it.
+
+    Measured on the law above (robust6, docs/robustness.md): its losses after a backward push at
+    25 % and a forward push at 50 % are not the pushed step's.  They come in later steps, in the
+    first 30 ms after a touchdown, where the landing's transient drops the measured hip speed
+    (to 0.1–0.3 m/s, from about 1 m/s 60 ms later) and the gate opens: (a) after a lengthened step
+    (swing-foot placement) the hip starts the step behind the plan's start, s < 0, where the
+    plan has no time and τ is the time since the touchdown; (b) the lean's step change of the
+    trunk's reference saturates the hip motors (200 N·m), whose reaction on the stance leg stops
+    the hip (ẋH 0.78 → −0.07 m/s in 20 ms), which deepens the deficit that leans the trunk
+    further; the trunk then ends 0.3–0.4 rad forward and the walk falls forward steps later.
+    So this law
+
+    - engages only at s ≥ 0, where τ is a lateness on the plan, with the gate of :func:`lean_angle`,
+      and only early in the stance: full up to s = 0.25, none from s = 0.35 on (:data:`LATCH_WINDOW`).
+      A lean near mid-stance throws the hip back over the stance ankle: the trunk turns about its
+      own centre of mass, 0.316 m above the hip, so the hip point moves back by 0.316 m × the
+      trunk's rate (pushed −40.5 N·s at 25 %, CK: the lean began at s = 0.43 and the hip went
+      from 0.27 to −0.52 m/s in 20 ms; PD alone walks on).  A push at 25 % ends near s = 0.4;
+      the early backward push (0 %) is leaned on at s = 0.17–0.23, before its stall at 0.27–0.38;
+    - moves the lean at most at ``rate`` [rad/s] towards its target, up and down;
+    - releases once the speed is recovered (deficit ≤ the dead band) or the lateness is
+      (τ ≤ τ_late): the target is then 0 until the next touchdown, however slow the robot gets.
+    """
+
+    def __init__(self) -> None:
+        self.step, self.engaged, self.released, self.value = -1, False, False, 0.0
+
+    def update(self, lean: TrunkLean, deficit: float, late: float, s: float, step: int, dt: float) -> float:
+        """The lean [rad] after one control period ``dt`` [s] in step ``step`` (0-based)."""
+        if step != self.step:  # a touchdown: armed again
+            self.step, self.engaged, self.released = step, False, False
+        target = 0.0
+        if not self.released and s >= 0.0:
+            target = lean_angle(lean.gain, lean.deadband, deficit, late, s, LATCH_WINDOW)
+            if target > 0.0:
+                self.engaged = True
+            elif self.engaged:
+                self.released = True
+        limit = lean.rate * dt
+        self.value += min(max(target - self.value, -limit), limit)
+        return self.value

@@ -73,6 +73,8 @@ class Controller:
     placement_deadband : the hip's speed error below which the placement does nothing [m/s]
     lean : trunk-lean gain k [rad·s/m] (``biped.replay.placement``); 0: none
     lean_deadband : the hip's speed deficit below which the lean does nothing [m/s]
+    lean_rate : > 0: the latched lean (``placement.LeanLatch``), moved at most this fast [rad/s];
+        0: the lean follows the deficit at once
     """
 
     control: str = "pd"
@@ -85,6 +87,7 @@ class Controller:
     placement_deadband: float = 0.0
     lean: float = 0.0
     lean_deadband: float = 0.0
+    lean_rate: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -244,7 +247,8 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
     if placement is not None:
         ref = placement(plan, ref, at, dX, s, plan.contacts_at(s))
     if lean is not None:
-        ref = lean(ref, at, dX, sim.data.time - walk.t_step, s)
+        ref = lean(ref, at, dX, sim.data.time - walk.t_step, s, len(walk.touchdowns),
+                   float(sim.model.opt.timestep))
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
@@ -328,7 +332,7 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
                                                       plan.ground.terrain(plan.params, plan.step)),
                probe, weight, low, 0, sim.floor_contacts(), placement,
-               TrunkLean(ctrl.lean, ctrl.lean_deadband) if ctrl.lean else None)
+               TrunkLean(ctrl.lean, ctrl.lean_deadband, ctrl.lean_rate) if ctrl.lean else None)
 
 
 def _failure(run: Run) -> str | None:

@@ -221,18 +221,21 @@ class Snapshot:
     k: int
     contacts: dict[str, float] = field(default_factory=dict)
     plan: Plan | None = None  # the plan being walked (a library chooser switches it)
+    lean: object = None  # the trunk lean's state (its latch)
 
 
 def snapshot(run: Run) -> Snapshot:
-    return Snapshot(copy.copy(run.sim.data), copy.deepcopy(run.walk), run.k, dict(run.contacts), run.plan)
+    return Snapshot(copy.copy(run.sim.data), copy.deepcopy(run.walk), run.k, dict(run.contacts), run.plan,
+                    copy.deepcopy(run.lean))
 
 
 def restore(run: Run, snap: Snapshot) -> Run:
     """``run`` put back at ``snap``: MuJoCo's data, the walk, the step count, the plan walked; a
-    fresh impact probe (it only measures: the dynamics never read it)."""
+    fresh impact probe (it only measures: the dynamics never read it), the trunk lean's latch."""
     mujoco.mj_copyData(run.sim.data, run.sim.model, snap.data)
     run.walk, run.k, run.contacts = copy.deepcopy(snap.walk), snap.k, dict(snap.contacts)
     run.plan = snap.plan or run.plan
+    run.lean = copy.deepcopy(snap.lean)
     run.probe = ImpactProbe(run.terms, run.plan.columns, run.plan.closing_impact, run.weight)
     return run
 
@@ -282,6 +285,8 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
         argv += ["--trunk-lean", repr(ctrl.lean)]
         if ctrl.lean_deadband:
             argv += ["--lean-deadband", repr(ctrl.lean_deadband)]
+        if ctrl.lean_rate:
+            argv += ["--lean-rate", repr(ctrl.lean_rate)]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())
