@@ -191,17 +191,18 @@ def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):
 
 
 def test_a_resumed_trial_does_not_inherit_the_latched_lean(plan):
-    """Two push trials from one prefix under the latched lean: the first (pushed back hard at
-    the touchdown, it stalls with the lean on) must not leave its latch to the second, which is
-    the fresh replay with its push (the same touchdowns to the bit).  Broken on purpose by not
-    restoring the lean's state (``restore`` without ``run.lean``), it fails."""
+    """Two push trials from one prefix under the latched lean: the first (pushed back at the
+    touchdown, it leans and is released in the pushed step, and stops at the next touchdown) must
+    not leave its latch to the second, which is the fresh replay with its push (the same
+    touchdowns to the bit).  Broken on purpose by not restoring the lean's state (``restore``
+    without ``run.lean``), it fails."""
     from biped.replay.walk import Controller, advance, start
     from biped.robustness.perturb import Disturbance, Prefix, Push, PushHook, make_sim
     ctrl = Controller(placement=0.3, placement_deadband=0.1, lean=1.0, lean_deadband=0.1, lean_rate=10.0)
     prefix = Prefix(plan, ctrl, 0.0, push_step=2)
-    hard = prefix.trial(Disturbance(pushes=(Push(-120.0, 0.0),), push_step=2, steps_after=1))
-    assert not hard.survived and prefix.run.lean.lean > 0.0  # it fell or stalled leaning
-    dist = Disturbance(pushes=(Push(-10.0, 0.0),), push_step=2, steps_after=2)
+    first = prefix.trial(Disturbance(pushes=(Push(-40.0, 0.0),), push_step=2, steps_after=1))
+    assert first.survived and prefix.run.lean.latch.released  # released, still in step 2
+    dist = Disturbance(pushes=(Push(-30.0, 0.0),), push_step=2, steps_after=1)
     prefix.trial(dist)
     fresh = start(plan, ctrl, make_sim(plan, ctrl, dist))
     advance(fresh, dist.steps(), hooks=(PushHook(dist, plan.duration),))
