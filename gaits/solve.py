@@ -271,6 +271,7 @@ class GaitSolver:
         sol.attempts, sol.events = failed.attempts + sol.attempts, failed.events + [event] + sol.events
         if sol.success:
             return sol
+        failed.attempts = sol.attempts  # the finer mesh's attempts are kept in the failed record too
         failed.events.append(event)
         return failed
 

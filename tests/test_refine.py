@@ -276,6 +276,7 @@ def test_a_seeded_gait_that_fails_on_a_slope_is_solved_again_on_twice_the_mesh(m
     sol = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), slope), intervals=40).solve(0.75, 0.5)
     assert asked == [40, 80] and not sol.success and sol.task.intervals == 40
     assert [e["kind"] for e in sol.events] == ["finer_mesh"] and sol.events[0]["status"] == "Maximum_Iterations_Exceeded"
+    assert [a["intervals"] for a in sol.attempts] == [40, 80]  # both meshes' attempts recorded
     asked = _failing_below(monkeypatch, None)
     assert not GaitSolver(models["CK"], get_gait("heel-toe"), intervals=40).solve(0.75, 0.5).success
     assert asked == [40]  # level: no second try
