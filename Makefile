@@ -202,10 +202,12 @@ TERRAIN_GROUNDS ?= level slope-10 slope-5 slope5 slope10 stair-0.15 stair-0.1 st
 TERRAIN_FREE ?= level slope10 stair0.1
 TERRAIN_REPLAY ?= slope10 stair0.1
 TERRAIN_OUT ?= results/terrain
+# processes per `biped compare` (its three criteria are independent solves; rows do not depend on it)
+TERRAIN_WORKERS ?= 1
 terrain: $(STAMP)
 	for gait in $(TERRAIN_GAITS); do for g in $(TERRAIN_GROUNDS); do \
 	  opt=$$(echo $$g | sed 's/^level$$//; s/^slope/--slope /; s/^stair/--stair /'); mkdir -p $(TERRAIN_OUT)/$$gait; \
-	  $(VENV)/bin/biped compare --gait $$gait $$opt --speeds 0.75 --figure-speed 0.75 --workers 1 \
+	  $(VENV)/bin/biped compare --gait $$gait $$opt --speeds 0.75 --figure-speed 0.75 --workers $(TERRAIN_WORKERS) \
 	    --out $(TERRAIN_OUT)/$$gait/$$g > $(TERRAIN_OUT)/$$gait/$$g.txt 2>&1; \
 	  rc=$$?; [ $$rc -ne 2 ] && [ $$rc -le 3 ] || exit $$rc; \
 	done; done
