@@ -83,11 +83,13 @@ WALK_RUN_SPEEDS ?= 0.5,1.0,1.5,2.0,2.5,3.0
 WALK_RUN_INTERVALS ?= 40
 # a part of the speeds solved on its own goes to GAIT@PART (e.g. WALK_RUN_PART=@1.5), merged too
 WALK_RUN_PART ?=
+# processes per `biped compare` (rows do not depend on it)
+WALK_RUN_WORKERS ?= 1
 walk-run: $(STAMP)
 	for gait in $(WALK_RUN_GAITS); do \
 	  figure=1; [ $$gait = run ] && figure=2.5; \
 	  spec=$$gait; [ -f docs/gaits/$$gait.toml ] && spec=docs/gaits/$$gait.toml; \
-	  $(VENV)/bin/biped compare --gait $$spec --speeds $(WALK_RUN_SPEEDS) --step free --workers 1 \
+	  $(VENV)/bin/biped compare --gait $$spec --speeds $(WALK_RUN_SPEEDS) --step free --workers $(WALK_RUN_WORKERS) \
 	    --intervals $(WALK_RUN_INTERVALS) --figure-speed $$figure --out $(WALK_RUN)/$$gait$(WALK_RUN_PART); \
 	  rc=$$?; [ $$rc -le 1 ] || [ $$rc -eq 3 ] || exit $$rc; \
 	done
