@@ -155,7 +155,7 @@ def refine_auto(solver: GaitSolver, first: GaitSolution, report: Report, seconds
 
 def _closed_loop_only(report: Report) -> bool:
     """Whether the closed-loop re-simulation's error is the report's only failure."""
-    return bool(report.failures) and all(f.startswith("closed_loop_error ") for f in report.failures)
+    return report.failed == ["closed_loop_error"]
 
 
 def _guess(sol: GaitSolution, round_: int) -> Guess:

@@ -164,8 +164,10 @@ class GaitSolver:
     def __init__(self, model: BipedModel, gait: Gait, cost: str = "torque",
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
-                 ipopt: dict | None = None, design=None, autoseed: bool = True) -> None:
+                 ipopt: dict | None = None, design=None, autoseed: bool = True,
+                 finer_fallback: bool = True) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
+        self._may_fall_back = finer_fallback
         #: the built-in gait whose optimum seeds the solves, or None (the kinematic starts)
         self.seed = automatic_seed(gait) if autoseed else gait.seed
         self.autoseed = autoseed
@@ -186,11 +188,12 @@ class GaitSolver:
         (:meth:`gaits.design.DesignSolver.concrete` is a design's)."""
         return sol
 
-    def with_intervals(self, intervals: int) -> "GaitSolver":
+    def with_intervals(self, intervals: int, finer_fallback: bool = True) -> "GaitSolver":
         """A solver like this one (model, gait, criterion, method, Ipopt options, design) on
-        another mesh."""
+        another mesh; ``finer_fallback`` False: one that does not fall back to a finer mesh
+        (:meth:`_on_finer_mesh`'s own)."""
         return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
-                          design=self.builder.design, autoseed=self.autoseed)
+                          design=self.builder.design, autoseed=self.autoseed, finer_fallback=finer_fallback)
 
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
@@ -252,18 +255,14 @@ class GaitSolver:
     @property
     def _finer_fallback(self) -> bool:
         """Whether a failed solve is tried again on twice the mesh (:meth:`_on_finer_mesh`):
-        a seeded gait on a slope or stairs, once."""
-        return self.seed is not None and not self.gait.ground.is_level and not self._is_fallback
-
-    #: set on the solver of :meth:`_on_finer_mesh`, which does not fall back again
-    _is_fallback = False
+        a seeded gait on a slope or stairs, once (the finer solver does not fall back again)."""
+        return self.seed is not None and not self.gait.ground.is_level and self._may_fall_back
 
     def _on_finer_mesh(self, failed: GaitSolution) -> GaitSolution:
         """``failed``'s task solved again, its seed too, on twice the intervals
         (:data:`FINER_MESH`): a terrain's phases that the requested mesh resolves too coarsely.
         The ``finer_mesh`` event says so; ``failed`` (with the event) when that fails too."""
-        finer = self.with_intervals(FINER_MESH * self.intervals)
-        finer._is_fallback = True
+        finer = self.with_intervals(FINER_MESH * self.intervals, finer_fallback=False)
         t = failed.task
         sol = finer.solve(t.speed, t.step, cost=t.cost, robot=t.robot)
         event = dict(kind="finer_mesh", intervals=finer.intervals, failed=failed.result.status,

@@ -86,6 +86,8 @@ class Report:
     figures: dict = field(default_factory=dict)
     passed: bool = True
     failures: list = field(default_factory=list)
+    #: the names of the failed checks (a figure's name, or ``"re-simulation"``), as data
+    failed: list = field(default_factory=list)
     local_errors: list = field(default_factory=list)
     between_margins: list = field(default_factory=list)
 
@@ -94,6 +96,7 @@ class Report:
         ok = value <= limit if below else value >= limit
         if not ok:
             self.passed = False
+            self.failed.append(name)
             self.failures.append(f"{name} = {value:.3g} ({'>' if below else '<'} {limit:g})")
 
 
@@ -275,7 +278,8 @@ def verify_solution(sol: Solved, tr: Trajectory | None = None, **kw) -> Report:
                       gait=sol.gait, **kw)
     except RuntimeError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return Report(passed=False, failures=[f"re-simulation: the integrator gave up ({first})"])
+        return Report(passed=False, failures=[f"re-simulation: the integrator gave up ({first})"],
+                      failed=["re-simulation"])
 
 
 def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarray,
