@@ -106,6 +106,7 @@ class GaitBuilder:
         if cost not in COSTS:
             raise GaitError(f"cost: must be one of {', '.join(COSTS)}, got {cost!r}")
         self.design = design = design or Design(model.params)
+        gait.constraints.check_cop_margin(float(design.base.Lp))
         self._symbols(design)
         self.weight = float(design.base.total_mass) * float(design.base.g)
         self._charts: dict[ContactSet, Chart] = {}
@@ -222,10 +223,10 @@ class GaitBuilder:
         if c.friction:
             out.append(Constraint(f"{name}_friction", ca.Function(
                 f"{name}_friction", args, [ca.vertcat(c.mu * Fz - Fx, c.mu * Fz + Fx)]), 0.0))
-        if c.cop and F.numel() == 3:
-            moment = F[2] - p.hp * Fx  # = ξ·Fz
+        if c.cop and F.numel() == 3:  # −lp + m ≤ ξ ≤ Lp − lp − m, times Fz ≥ 0
+            moment, m = F[2] - p.hp * Fx, c.cop_margin  # moment = ξ·Fz
             out.append(Constraint(f"{name}_cop", ca.Function(
-                f"{name}_cop", args, [ca.vertcat(moment + p.lp * Fz, (p.Lp - p.lp) * Fz - moment)]), 0.0))
+                f"{name}_cop", args, [ca.vertcat(moment + (p.lp - m) * Fz, (p.Lp - p.lp - m) * Fz - moment)]), 0.0))
         return out
 
     def cost_weights(self, cost: str | None = None) -> np.ndarray:

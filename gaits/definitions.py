@@ -10,6 +10,7 @@ at −d.  The step ends with the right foot landing at +d, and the legs are rela
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -96,7 +97,12 @@ class Constraints:
     unilateral : normal force Fz ≥ 0 on every foot in contact, and impulse Λz ≥ 0
     friction : |Fx| ≤ mu·Fz (and for impulses)
     mu : Coulomb friction coefficient [-]
-    cop : centre of pressure inside the sole, −lp ≤ ξ ≤ Lp − lp, ξ = (M − hp·Fx)/Fz [m]
+    cop : centre of pressure inside the sole, −lp + m ≤ ξ ≤ Lp − lp − m, ξ = (M − hp·Fx)/Fz [m],
+        for every flat foot's force and impulse, with m = ``cop_margin``
+    cop_margin : m [m], how far inside the heel and the toe the centre of pressure stays
+        (default 0: anywhere on the sole).  A margin leaves the ankle a reserve of moment,
+        (m·Fz either way) for a controller's corrections; below half the sole, 2m < Lp
+        (:meth:`check_cop_margin`)
     ground : heel and toe of every foot part off the ground at or above it, at every
         collocation point
     clearance : c [m], the swing clearance (``None`` to switch off): heel and toe of a foot
@@ -134,6 +140,7 @@ class Constraints:
     friction: bool = True
     mu: float = FRICTION_COEFFICIENT
     cop: bool = True
+    cop_margin: float = 0.0
     ground: bool = True
     clearance: float | None = 0.01
     clearance_ramp: float = 0.1
@@ -157,6 +164,15 @@ class Constraints:
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")
+        if not (math.isfinite(self.cop_margin) and self.cop_margin >= 0):
+            raise GaitError(f"cop_margin: must be a finite length >= 0 [m], got {self.cop_margin}")
+
+    def check_cop_margin(self, foot_length: float, name: str = "cop_margin") -> None:
+        """GaitError naming ``name`` unless the margin leaves the centre of pressure room on
+        a sole of length ``foot_length`` (Lp) [m]: 2·cop_margin < Lp."""
+        if not 2 * self.cop_margin < foot_length:
+            raise GaitError(f"{name}: must be below half the foot's length ({foot_length / 2:.4g} m), "
+                            f"got {self.cop_margin:g}")
 
     def as_dict(self) -> dict:
         """The settings by field name (as the solve JSON records them)."""

@@ -12,8 +12,8 @@ normal [N]        F_n of every foot on the ground, F_n = n·F across the ground 
                   terrain's normal, :class:`models.terrain.Terrain`; Fz on level ground)
 friction [N]      μ·F_n − |F_t|, F_t = t·F along the ground
 cop [N·m]         the contact wrench's moment about the heel, and minus it about the toe:
-                  (ξ_c − ξ_heel)·F_n and (ξ_toe − ξ_c)·F_n, ξ_c the point of the sole where
-                  the moment vanishes
+                  (ξ_c − ξ_heel − m)·F_n and (ξ_toe − m − ξ_c)·F_n, ξ_c the point of the sole
+                  where the moment vanishes, m the gait's ``cop_margin``
 ground [m]        height of every heel and toe not on the ground above the terrain under it,
                   along the normal, (z − z(x))·cos α, at the rows and between
 clearance [m]     h − h_min(σ) of the swing heel and toe, σ the fraction of the swing's
@@ -68,8 +68,9 @@ def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: n
     For a flat foot F = (Fx, Fz, M) acts at the ankle a, M about it; its moment about a
     point r is M_r = M + (a − r) × F, (u × F = u_x·Fz − u_z·Fx).  Along the ground's line
     under the ankle, r = g + s·t with g = (a_x, z(a_x)), M_r = M_g − s·F_n, so the CoP is at
-    s_c = M_g/F_n and the margins are (s_c − s_heel)·F_n and (s_toe − s_c)·F_n, s_p = t·(p − g)
-    (on level ground, (x_c − x_heel)·Fz and (x_toe − x_c)·Fz).
+    s_c = M_g/F_n and the margins are (s_c − s_heel − m)·F_n and (s_toe − m − s_c)·F_n,
+    s_p = t·(p − g), m = ``c.cop_margin`` (on level ground with m = 0, (x_c − x_heel)·Fz and
+    (x_toe − x_c)·Fz).
     """
     pts = points(model, X)
     where = pts[f"ankle_{side}"] if mode == "flat" else pts[f"{mode}_{side}"]
@@ -86,7 +87,8 @@ def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: n
         u = a - g
         moment = float(F[2]) + u[0] * float(F[1]) - u[1] * float(F[0])  # M_g
         s_heel, s_toe = (float(t @ (pts[f"{p}_{side}"] - g)) for p in ("heel", "toe"))
-        out["cop"] = min(moment - s_heel * Fn, s_toe * Fn - moment)
+        m = c.cop_margin  # the CoP at least m inside the heel and the toe
+        out["cop"] = min(moment - (s_heel + m) * Fn, (s_toe - m) * Fn - moment)
     return out
 
 

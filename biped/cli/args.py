@@ -7,7 +7,7 @@ import math
 import sys
 
 from biped.cli.common import UsageError
-from gaits.definitions import GAITS, Constraints, Gait, with_ground
+from gaits.definitions import GAITS, Constraints, Gait, GaitError, with_ground
 from gaits.ground import Ground, GroundError
 from gaits.solve import MAX_INTERVALS, MIN_INTERVALS
 
@@ -136,10 +136,28 @@ def add_executor_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
 
 
-def add_clearance_option(s: argparse.ArgumentParser) -> None:
+def add_plan_options(s: argparse.ArgumentParser) -> None:
+    """``--clearance`` and ``--cop-margin``: the plan's margins (:class:`Constraints` fields),
+    read back by :func:`plan_constraints`."""
     s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
                    metavar="M|none", help="least height of the swing heel and toe over the middle of the "
                    f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
+    s.add_argument("--cop-margin", type=nonnegative_float("--cop-margin"), default=Constraints.cop_margin,
+                   metavar="M", help="keep every flat foot's centre of pressure M [m] inside its heel and toe, "
+                   "a reserve of ankle moment for the controller (default 0: anywhere on the sole)")
+
+
+def plan_constraints(args: argparse.Namespace, params) -> tuple[tuple[str, float | None], ...]:
+    """The :class:`Constraints` fields of ``--clearance`` and ``--cop-margin`` as a batch's or
+    ``resolve_gait``'s (field, value) pairs; the margin only when it is not 0 (the default
+    gait stays the default), and checked against the robot's foot, 2M < Lp (exit 2 naming
+    ``--cop-margin``)."""
+    margin = getattr(args, "cop_margin", 0.0)
+    try:
+        Constraints(cop_margin=margin).check_cop_margin(float(params.Lp), "--cop-margin")
+    except GaitError as exc:
+        raise UsageError(str(exc)) from None
+    return (("clearance", args.clearance),) + ((("cop_margin", margin),) if margin else ())
 
 
 def add_gait_option(s: argparse.ArgumentParser) -> None:

@@ -19,8 +19,9 @@ from pathlib import Path
 from biped.batch import codesign, compare, executor, library, summary, sweep
 from biped.studies import discover
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
-                            add_executor_options, bounded_int, positive_float, terrain_constraints, value_list)
+from biped.cli.args import (add_plan_options, add_gait_option, add_intervals_option, add_terrain_options,
+                            add_executor_options, bounded_int, plan_constraints, positive_float, terrain_constraints,
+                            value_list)
 from biped.cli.common import UsageError, check_out_dir, file_stem, load_params
 from biped.cli.design import DEFAULT_STEP_BOUNDS, codesign_task, step_or_free
 from gaits.files import resolve_gait
@@ -40,10 +41,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if any(v <= 0 for v in args.speeds):
         raise UsageError(f"--speeds: every speed must be > 0, got {args.speeds}")
     params = load_params(args.params)
-    gait = resolve_gait(args.gait, clearance=args.clearance)  # validated first
+    plan = plan_constraints(args, params)
+    gait = resolve_gait(args.gait, **dict(plan))  # validated first
     free = args.step == "free"
-    constraints = (("clearance", args.clearance),) + terrain_constraints(args, gait, params,
-                                                                       None if free else args.step)
+    constraints = plan + terrain_constraints(args, gait, params, None if free else args.step)
     out = check_out_dir(Path(args.out))
     step, bounds = (sum(DEFAULT_STEP_BOUNDS) / 2, DEFAULT_STEP_BOUNDS) if free else (args.step, None)
     series = compare.comparison_series(args.gait, args.speeds, step, params, args.intervals, out,
@@ -89,7 +90,7 @@ def add_batch_options(s: argparse.ArgumentParser, default_out: str, parallel: bo
     """The options that ``compare``, ``sweep`` and ``codesign`` share (``free_step``: --step
     also takes 'free')."""
     add_gait_option(s)
-    add_clearance_option(s)
+    add_plan_options(s)
     add_terrain_options(s)
     if free_step:
         s.add_argument("--step", type=step_or_free, default=0.5, metavar="M|free",
@@ -124,7 +125,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     base = load_params(args.params)
     knees = args.knee or ["CK", "RK"]
     sweep.check_sweep(args.param, args.values, knees, base)  # every value, before solving anything
-    constraints = (("clearance", args.clearance),) + terrain_constraints(args, resolve_gait(args.gait), base,
+    constraints = plan_constraints(args, base) + terrain_constraints(args, resolve_gait(args.gait), base,
                                                                          args.step)
     out = check_out_dir(Path(args.out))
     series = sweep.sweep_series(knees, args.param, args.values, args.gait, args.speed, args.step, base,
@@ -198,12 +199,13 @@ def cmd_library(args: argparse.Namespace) -> int:
         params = load_params(args.params)
     except ParameterError as exc:
         raise UsageError(f"--params: {exc}") from None
-    resolve_gait(args.gait, clearance=args.clearance)  # validated before solving
+    plan = plan_constraints(args, params)
+    resolve_gait(args.gait, **dict(plan))  # validated before solving
     name = file_stem(args.name or f"{args.knee}_{Path(args.gait).stem}_{args.cost}_library")
     path = check_out_dir(Path(args.out)) / f"{name}.json"
     task = library.LibraryTask(args.knee, tuple(params.as_dict().items()), args.gait, args.cost,
                                tuple(args.speeds), tuple(args.steps), args.intervals,
-                               (("clearance", args.clearance),), args.refine)
+                               plan, args.refine)
     lib = library.run_library(task, args.workers, args.dask, command=args.command_line)
     lib.save(path)
     print("\n".join(library.library_lines(lib)))
@@ -224,7 +226,7 @@ def add_library(sub) -> None:
                        help=f"a,b,c or start:stop:step [{unit}] (default {default})")
     add_intervals_option(s, "mesh intervals per step of every point (default: the largest that biped "
                             "solve would use over the grid, at its longest step time)")
-    add_clearance_option(s)
+    add_plan_options(s)
     s.add_argument("--refine", choices=MODES, default="auto",
                    help="mesh refinement of a point whose optimum fails its verification (default auto)")
     add_executor_options(s)

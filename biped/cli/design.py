@@ -9,7 +9,7 @@ import argparse
 import math
 
 from biped.batch.codesign import Codesign
-from biped.cli.args import positive_float, terrain_constraints
+from biped.cli.args import plan_constraints, positive_float, terrain_constraints
 from gaits.design import DEFAULT_BOUNDS_HELP, Design, check_field
 from gaits.files import resolve_gait
 from gaits.solve import gait_solver
@@ -125,6 +125,6 @@ def codesign_task(args: argparse.Namespace, params: RobotParams, out: str):
     terrain = terrain_constraints(args, resolve_gait(args.gait), params, args.step)
     return Codesign(knee=args.knee, free=free, bounds=tuple(bounds.items()), speeds=speeds, step=args.step,
                     gait=args.gait, params=params.as_dict(), intervals=args.intervals, out=out,
-                    constraints=(("clearance", args.clearance),) + terrain, refine=args.refine,
+                    constraints=plan_constraints(args, params) + terrain, refine=args.refine,
                     landscape_speed=args.landscape_speed, grid=args.grid,
                     command=tuple(args.command_line))

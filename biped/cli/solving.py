@@ -9,8 +9,9 @@ import time
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_clearance_option, add_gait_option, add_intervals_option, add_terrain_options,
-                            bounded_int, gait_on_terrain, optional_bound, positive_float, terrain_suffix)
+from biped.cli.args import (add_plan_options, add_gait_option, add_intervals_option, add_terrain_options,
+                            bounded_int, gait_on_terrain, optional_bound, plan_constraints, positive_float,
+                            terrain_suffix)
 from biped.cli.common import (UsageError, add_result_arguments, check_out_dir, file_stem, load_params,
                               result_paths)
 from biped.cli.design import add_design_options, design_from_args, design_solver, step_or_free
@@ -73,7 +74,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     model = BipedModel(args.knee, params)
     design = design_from_args(args, params)  # None without --free or --step free
     step = design.step_guess if design and design.step else args.step
-    gait = resolve_gait(args.gait, torque_bound=args.torque_bound, clearance=args.clearance)
+    gait = resolve_gait(args.gait, torque_bound=args.torque_bound, **dict(plan_constraints(args, params)))
     gait = gait_on_terrain(args, gait, params, None if design and design.step else step)
     out = check_out_dir(Path(args.out))
     try:
@@ -206,7 +207,7 @@ def add_solve(sub) -> None:
                         "until the cost changes by < --refine-tol; none: solve once")
     s.add_argument("--refine-tol", type=positive_float("--refine-tol"), default=0.005,
                    help="relative cost change that stops --refine uniform (default 0.005)")
-    add_clearance_option(s)
+    add_plan_options(s)
     add_terrain_options(s)
     s.add_argument("--torque-bound", type=optional_bound, default=200.0, metavar="NM|none",
                    help="|torque| bound of every motor [N·m] (default 200; 'none' to switch off)")
