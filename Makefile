@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
+.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-cop robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -145,12 +145,14 @@ ROBUST_LEAN_DEADBAND ?= 0.1
 ROBUST_LEAN_RATE ?= 10
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
+# options of the plans' `biped solve` (e.g. --cop-margin 0.05)
+ROBUST_SOLVE_OPTS ?=
 ROBUST_OUT ?= results/robustness
 robustness: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/gaits
 	for v in $(ROBUST_SPEEDS); do for gait in $(ROBUST_GAITS); do for knee in $(ROBUST_KNEES); do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$${gait}_v$$v; \
-	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --speed $$v --out $(ROBUST_OUT)/gaits \
+	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --speed $$v $(ROBUST_SOLVE_OPTS) --out $(ROBUST_OUT)/gaits \
 	    --name $$stem > $(ROBUST_OUT)/gaits/$$stem.txt || exit $$?; \
 	  for law in $(ROBUST_LAWS); do \
 	    case $$law in placement) opts="--control pd --foot-placement $(ROBUST_PLACEMENT)";; \
@@ -187,6 +189,15 @@ robustness-scan: $(STAMP)
 	    --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) \
 	    --lean-deadband $(ROBUST_LEAN_DEADBAND) $(ENTRY_RATE) --workers $(ROBUST_WORKERS) --scan "$(ROBUST_SCAN)" --scan-only \
 	    --out $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_scan.json > $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_scan.txt || exit $$?; done
+
+# the plan's centre-of-pressure margin against the push envelope (docs/robustness.md): per margin
+# M of ROBUST_COP_MARGINS [m], the ss gaits at 0.75 m/s solved with --cop-margin M and their push
+# envelopes under PD and the band, in results/robustness/cop/M (margin 0: results/robustness itself)
+ROBUST_COP_MARGINS ?= 0.05 0.07
+robustness-cop: $(STAMP)
+	for m in $(ROBUST_COP_MARGINS); do \
+	  $(MAKE) robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS="pd band" ROBUST_OPTS=--pushes-only \
+	    ROBUST_SOLVE_OPTS="--cop-margin $$m" ROBUST_OUT=$(ROBUST_OUT)/cop/$$m || exit $$?; done
 
 robustness-summary: $(STAMP)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
