@@ -258,6 +258,12 @@ class BoundModel:
         return self._bind(self.model.contact_jacobian(side, mode))
 
 
+#: where a free step that found no optimum starts again (:meth:`DesignSolver._from_fixed_steps`),
+#: as fractions of the way from the step's lower bound to its start: 0.4 and 0.6 m for the
+#: bounds 0.2–1.0 m started at 0.6 m
+FIXED_STEP_STARTS = (1.0, 0.5)
+
+
 class DesignSolver:
     """A :class:`~gaits.solve.GaitSolver` of a design whose solutions come back on the
     numeric robot (:func:`concretize`), so that verification and refinement
@@ -272,6 +278,7 @@ class DesignSolver:
 
     def __init__(self, inner, design: Design, robot: tuple = ()) -> None:
         self.inner, self.design, self.robot = inner, design, tuple(robot)
+        self._fixed = None  # the fixed-step solver of _from_fixed_steps, built when first needed
 
     def __getattr__(self, name: str):  # model, gait, cost, method, intervals, builder …
         if name == "inner":  # not set yet (a copy being made): no recursion
@@ -293,8 +300,41 @@ class DesignSolver:
 
     def solve(self, speed: float, step: float, warm_start=None, cost: str | None = None,
               robot: tuple = ()):
-        """:meth:`GaitSolver.solve`, on the numeric robot."""
-        return self.concrete(self.inner.solve(speed, step, warm_start, cost, robot=robot or self.robot))
+        """:meth:`GaitSolver.solve`, on the numeric robot; a free step that finds no optimum
+        from its own starts is tried again from fixed steps (:meth:`_from_fixed_steps`)."""
+        sol = self.inner.solve(speed, step, warm_start, cost, robot=robot or self.robot)
+        if not sol.success and warm_start is None and self.design.step is not None and not self.design.symbolic:
+            sol = self._from_fixed_steps(sol, speed, cost)
+        return self.concrete(sol)
+
+    def _from_fixed_steps(self, failed, speed: float, cost: str | None):
+        """``failed``'s gait solved on each fixed step d_k = d_lo + f_k·(d_0 − d_lo) of
+        :data:`FIXED_STEP_STARTS` (d_lo the step's lower bound, d_0 its start), then with the
+        step free from each fixed optimum; the cheapest free optimum, or ``failed`` when none
+        converges.  Seen: heel-toe with a free step at 0.5 and 1.0 m/s, seeded from ss's
+        free-step optimum (0.29–0.34 m steps), ends in Restoration_Failed or at 3000
+        iterations for both knees; from a fixed 0.6 m step's optimum (CK, 40 intervals) it
+        converges in 4 s.  The ``fixed_step_start`` event records each start."""
+        if self._fixed is None:
+            self._fixed = self.inner.on_fixed_step()
+        lo, start = self.design.step[0], self.design.step_guess
+        attempts, starts, best = list(failed.attempts), [], None
+        for f in FIXED_STEP_STARTS:
+            d = lo + f * (start - lo)
+            fixed = self._fixed.solve(speed, d, None, cost)
+            attempts += fixed.attempts
+            entry = dict(step=d, fixed_status=fixed.result.status, fixed_cost=fixed.result.cost)
+            if fixed.success:
+                free = self.inner.solve(speed, start, fixed.result.as_guess(), cost, robot=self.robot)
+                attempts += free.attempts
+                entry.update(status=free.result.status, cost=free.result.cost)
+                if free.success and (best is None or free.result.cost < best.result.cost):
+                    best = free
+            starts.append(entry)
+        event = dict(kind="fixed_step_start", failed=failed.result.status, starts=starts)
+        out = best if best is not None else failed
+        return dataclasses.replace(out, attempts=attempts, events=failed.events + [event] + (
+            out.events if out is not failed else []))
 
     def solve_near(self, speed: float, step: float, guess, cost: str | None = None,
                    known: tuple[float, ...] = (), robot: tuple = ()):

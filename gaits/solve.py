@@ -195,6 +195,12 @@ class GaitSolver:
         return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
                           design=self.builder.design, autoseed=self.autoseed, finer_fallback=finer_fallback)
 
+    def on_fixed_step(self) -> "GaitSolver":
+        """A solver like this one (model, gait, criterion, method, mesh, Ipopt options) with
+        no design: the step length a constant of each solve."""
+        return GaitSolver(self.model, self.gait, self.cost, self.method, self.intervals, ipopt=self.ipopt,
+                          autoseed=self.autoseed)
+
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
         own), each built once per distinct mesh and options.  The first one configures the
