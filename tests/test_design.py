@@ -2,6 +2,7 @@
 optimum against fixed designs, the free step against fixed steps, and bad input."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -119,3 +120,83 @@ def test_bad_design_input_exits_2(capsys, tmp_path, argv, needle):
     code, out, err = run(capsys, "solve", *argv, "--out", str(tmp_path))
     assert code == 2, err
     assert needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+# ------------------------------------------------------------- a failed free step, again from fixed steps
+@dataclasses.dataclass
+class _Result:
+    status: str
+    cost: float
+    step: float | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.status == "Solve_Succeeded"
+
+    def as_guess(self):
+        return self  # the free solve reads the fixed optimum's step from it
+
+
+@dataclasses.dataclass
+class _Sol:
+    result: _Result
+    attempts: list
+    events: list
+
+    @property
+    def success(self) -> bool:
+        return self.result.success
+
+
+class _Scripted:
+    """A GaitSolver scripted: the free step fails from its own starts; a fixed step d solves
+    (or fails where ``fixed_fails``); the free step from the fixed optimum at d costs
+    ``free_cost[d]``.  ``calls`` records every solve."""
+
+    def __init__(self, free_cost: dict, fixed_fails=(), fixed=False, calls=None, free_ok=False):
+        self.free_cost, self.fixed_fails, self.fixed, self.free_ok = free_cost, fixed_fails, fixed, free_ok
+        self.calls = [] if calls is None else calls
+
+    def on_fixed_step(self):
+        return _Scripted(self.free_cost, self.fixed_fails, True, self.calls)
+
+    def solve(self, speed, step, warm_start=None, cost=None, robot=()):
+        kind = "fixed" if self.fixed else "free" if warm_start is None else "free from fixed"
+        self.calls.append((kind, round(step if warm_start is None else warm_start.step, 6)))
+        if self.fixed:
+            ok = round(step, 6) not in self.fixed_fails
+            res = _Result("Solve_Succeeded" if ok else "Restoration_Failed", 10 * step, step)
+        elif warm_start is None:
+            res = _Result("Solve_Succeeded" if self.free_ok else "Restoration_Failed", 3e4)
+        else:
+            res = _Result("Solve_Succeeded", self.free_cost[round(warm_start.step, 6)])
+        return _Sol(res, [dict(start=kind, step=step)], [])
+
+
+def test_a_failed_free_step_is_solved_again_from_fixed_steps(monkeypatch):
+    """Heel-toe at 1.0 m/s, CK, free step (measured): from ss's seed Restoration_Failed; from
+    the fixed 0.6 m step's optimum 2212.1, from 0.4 m's 1344.7.  The cheapest free optimum
+    is the solution, every attempt is kept and the ``fixed_step_start`` event lists both
+    starts; when every fixed step fails, the failure stands with the event; a converged free
+    step or a warm start never falls back."""
+    import gaits.design as D
+    monkeypatch.setattr(D.DesignSolver, "concrete", lambda self, sol: sol)
+    design = Design.make(RobotParams.default(), step=(0.2, 1.0), step_guess=0.6)
+    inner = _Scripted({0.6: 2212.1, 0.4: 1344.7})
+    sol = D.DesignSolver(inner, design).solve(1.0, 0.6)
+    assert sol.success and sol.result.cost == 1344.7
+    assert inner.calls == [("free", 0.6), ("fixed", 0.6), ("free from fixed", 0.6), ("fixed", 0.4),
+                           ("free from fixed", 0.4)]
+    assert len(sol.attempts) == 5
+    (event,) = sol.events
+    assert event["kind"] == "fixed_step_start" and event["failed"] == "Restoration_Failed"
+    assert [(s["step"], s["cost"]) for s in event["starts"]] == [(pytest.approx(0.6), 2212.1), (pytest.approx(0.4), 1344.7)]
+    inner = _Scripted({}, fixed_fails=(0.6, 0.4))
+    sol = D.DesignSolver(inner, design).solve(1.0, 0.6)
+    assert not sol.success and sol.result.status == "Restoration_Failed" and sol.result.cost == 3e4
+    assert [s["fixed_status"] for s in sol.events[0]["starts"]] == ["Restoration_Failed"] * 2
+    inner = _Scripted({0.6: 1.0})
+    D.DesignSolver(inner, design).solve(1.0, 0.6, warm_start=_Result("Solve_Succeeded", 1.0, 0.6))
+    assert inner.calls == [("free from fixed", 0.6)]  # a warm start: no fallback
+    inner = _Scripted({}, free_ok=True)
+    assert D.DesignSolver(inner, design).solve(1.0, 0.6).success and inner.calls == [("free", 0.6)]

@@ -26,7 +26,7 @@ def _panels(rows: list[dict], path: Path, value: str, ylabel: str, title: str) -
             ax.plot([r["speed"] for r in ok], [r[value] for r in ok], label=gait, **style)
             bad = [r["speed"] for r in mine if not r["verified"]]
             if bad:
-                ax.plot(bad, [0.0] * len(bad), "x", color=style["color"], label=f"{gait}: not verified")
+                ax.plot(bad, [0.0] * len(bad), "x", color=style["color"], label=f"{gait}: no verified optimum")
         ax.set_title(f"{knee}, {criterion}")
         ax.set_xlabel("speed v [m/s]")
         ax.grid(alpha=0.3)
