@@ -302,9 +302,10 @@ class DesignSolver:
               robot: tuple = ()):
         """:meth:`GaitSolver.solve`, on the numeric robot; a free step that finds no optimum
         from its own starts is tried again from fixed steps (:meth:`_from_fixed_steps`)."""
-        sol = self.inner.solve(speed, step, warm_start, cost, robot=robot or self.robot)
-        if not sol.success and warm_start is None and self.design.step is not None and not self.design.symbolic:
-            sol = self._from_fixed_steps(sol, speed, cost)
+        robot = robot or self.robot
+        sol = self.inner.solve(speed, step, warm_start, cost, robot=robot)
+        if not (sol.success or warm_start is not None or robot or self.design.step is None or self.design.symbolic):
+            sol = self._from_fixed_steps(sol, speed, cost)  # a free step alone, on a numeric robot
         return self.concrete(sol)
 
     def _from_fixed_steps(self, failed, speed: float, cost: str | None):
@@ -325,7 +326,7 @@ class DesignSolver:
             attempts += fixed.attempts
             entry = dict(step=d, fixed_status=fixed.result.status, fixed_cost=fixed.result.cost)
             if fixed.success:
-                free = self.inner.solve(speed, start, fixed.result.as_guess(), cost, robot=self.robot)
+                free = self.inner.solve(speed, start, fixed.result.as_guess(), cost)
                 attempts += free.attempts
                 entry.update(status=free.result.status, cost=free.result.cost)
                 if free.success and (best is None or free.result.cost < best.result.cost):
