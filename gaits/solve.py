@@ -192,14 +192,18 @@ class GaitSolver:
         """A solver like this one (model, gait, criterion, method, Ipopt options, design) on
         another mesh; ``finer_fallback`` False: one that does not fall back to a finer mesh
         (:meth:`_on_finer_mesh`'s own)."""
-        return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
-                          design=self.builder.design, autoseed=self.autoseed, finer_fallback=finer_fallback)
+        return self._like(intervals, self.builder.design, finer_fallback)
 
     def on_fixed_step(self) -> "GaitSolver":
         """A solver like this one (model, gait, criterion, method, mesh, Ipopt options) with
         no design: the step length a constant of each solve."""
-        return GaitSolver(self.model, self.gait, self.cost, self.method, self.intervals, ipopt=self.ipopt,
-                          autoseed=self.autoseed)
+        return self._like(self.intervals, None)
+
+    def _like(self, intervals: int, design, finer_fallback: bool = True) -> "GaitSolver":
+        """This solver's model, gait, criterion, method, Ipopt options and seeding on ``intervals``
+        with ``design``."""
+        return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
+                          design=design, autoseed=self.autoseed, finer_fallback=finer_fallback)
 
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's

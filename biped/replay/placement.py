@@ -162,7 +162,7 @@ class TrunkLean:
     def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0) -> None:
         self.gain, self.deadband, self.rate = gain, deadband, rate
         self.lean = 0.0  # the last lean applied [rad]
-        self.latch = LeanLatch()
+        self.latch = LeanLatch() if rate else None
 
     def __call__(self, ref: Reference, at: dict[str, np.ndarray], dX: np.ndarray, elapsed: float,
                  s: float, step: int = 0, dt: float = 0.0) -> Reference:
