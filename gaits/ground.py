@@ -85,6 +85,23 @@ class Ground:
     def is_level(self) -> bool:
         return not self.slope and not self.stair
 
+    @property
+    def kind(self) -> str:
+        """'level', 'slope' or 'stair'."""
+        return "slope" if self.slope else "stair" if self.stair else "level"
+
+    @property
+    def label(self) -> str:
+        """The ground as the options give it: 'level ground', 'slope 10°', 'stair -0.1 m'."""
+        return {"level": "level ground", "slope": f"slope {self.slope:g}°", "stair": f"stair {self.stair:g} m"}[self.kind]
+
+    def toward_level(self, fraction: float) -> "Ground":
+        """This ground scaled toward level: slope α·f, stair rise H·f, for f = ``fraction``
+        in [0, 1] (0: level; a rung of :mod:`gaits.fallback`'s homotopy in the terrain)."""
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"fraction: expected a value in [0, 1], got {fraction:g}")
+        return Ground(self.slope * fraction, self.stair * fraction)
+
     def check_reach(self, params) -> None:
         """Refuse a stair the swing leg cannot reach: |H| ≥ l1 + l2, the leg's length [m]."""
         leg = float(params.l1 + params.l2)

@@ -18,6 +18,7 @@ from gaits.cache import ensure_cache_configured
 from gaits.definitions import COSTS, GAITS, Gait, GaitError, with_ground
 from gaits.design import Design, DesignSolver, concretize
 from gaits.discovery import automatic_seed
+from gaits.fallback import TerrainFallbacks
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
 from gaits.solution import GaitSolution
 from models import BipedModel
@@ -32,6 +33,7 @@ from gaits.cache import CACHE_ENV, COMPILE_ENV, cache_directory, compile_enabled
 from gaits.postprocess import cost_shares, estimate_impulses, impacts  # noqa: F401
 from gaits.solution import trajectory  # noqa: F401
 from ocp.ipopt import ACCEPTABLE  # noqa: F401
+from gaits.fallback import FINER_MESH  # noqa: F401
 from ocp.mesh import result_mesh  # noqa: F401
 
 DEFAULT_METHOD = "hermite-simpson"
@@ -97,17 +99,6 @@ NEAR_START = {"ipopt.mu_init": 1e-6, "ipopt.warm_start_bound_push": 1e-8,
               "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
-#: The mesh of a seeded gait's second try on a slope or stairs, when it found no optimum on
-#: the requested one, as a multiple of its intervals (:meth:`GaitSolver._on_finer_mesh`).
-#: Measured (heel-toe, CK, +10°, 0.75 m/s): on 40 intervals 3000 iterations without an
-#: optimum (the ss seed at 4385.7, the iterate at 3335 with its local error at 1e-2); on 80,
-#: an optimum after 1167 iterations, 3951.8, with its double support at its 15 % bound: the
-#: rear toe's push-off up the slope, 4 intervals on 40, 8 on 80.  A homotopy in the slope
-#: from level (rungs of 0.1-2.5°) did not reach it: its optimum's branch, with the double
-#: support at 1-5 % of the step, ends near +6°.
-FINER_MESH = 2
-
-
 #: Ipopt options of the solve from an automatic seed (:func:`gaits.discovery.automatic_seed`):
 #: the monotone barrier strategy (Fiacco–McCormick, μ decreased only once a barrier problem is
 #: solved) instead of the adaptive one.  From a seed cut into new phases (its contacts and
@@ -134,7 +125,7 @@ def is_artefact(coarse: float, fine: float, rel: float = ARTEFACT_TOL) -> bool:
     return abs(fine - coarse) > rel * abs(fine)
 
 
-class GaitSolver:
+class GaitSolver(TerrainFallbacks):
     """Solves one gait of one model at any speed and step, reusing its NLP solvers.
 
     Strategy (continuation + multi-start): the periodic problem has several local optima
@@ -165,9 +156,9 @@ class GaitSolver:
                  method: str = DEFAULT_METHOD, intervals: int = DEFAULT_INTERVALS,
                  coarse: int | None = None, starts: tuple[GuessShape, ...] = STARTS,
                  ipopt: dict | None = None, design=None, autoseed: bool = True,
-                 finer_fallback: bool = True) -> None:
+                 terrain_fallbacks: bool = True) -> None:
         self.model, self.gait, self.cost, self.method = model, gait, cost, method
-        self._may_fall_back = finer_fallback
+        self._may_fall_back = terrain_fallbacks
         #: the built-in gait whose optimum seeds the solves, or None (the kinematic starts)
         self.seed = automatic_seed(gait) if autoseed else gait.seed
         self.autoseed = autoseed
@@ -188,22 +179,22 @@ class GaitSolver:
         (:meth:`gaits.design.DesignSolver.concrete` is a design's)."""
         return sol
 
-    def with_intervals(self, intervals: int, finer_fallback: bool = True) -> "GaitSolver":
+    def with_intervals(self, intervals: int, terrain_fallbacks: bool = True) -> "GaitSolver":
         """A solver like this one (model, gait, criterion, method, Ipopt options, design) on
-        another mesh; ``finer_fallback`` False: one that does not fall back to a finer mesh
-        (:meth:`_on_finer_mesh`'s own)."""
-        return self._like(intervals, self.builder.design, finer_fallback)
+        another mesh; ``terrain_fallbacks`` False: one without :mod:`gaits.fallback`'s."""
+        return self._like(intervals, self.builder.design, terrain_fallbacks)
 
     def on_fixed_step(self) -> "GaitSolver":
         """A solver like this one (model, gait, criterion, method, mesh, Ipopt options) with
         no design: the step length a constant of each solve."""
         return self._like(self.intervals, None)
 
-    def _like(self, intervals: int, design, finer_fallback: bool = True) -> "GaitSolver":
-        """This solver's model, gait, criterion, method, Ipopt options and seeding on ``intervals``
-        with ``design``."""
-        return GaitSolver(self.model, self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
-                          design=design, autoseed=self.autoseed, finer_fallback=finer_fallback)
+    def _like(self, intervals: int, design, terrain_fallbacks: bool = True,
+              gait: Gait | None = None) -> "GaitSolver":
+        """This solver's model, criterion, method, Ipopt options and seeding on ``intervals``
+        with ``design``, for its gait or ``gait`` (the same gait on another ground, say)."""
+        return GaitSolver(self.model, gait or self.gait, self.cost, self.method, intervals, ipopt=self.ipopt,
+                          design=design, autoseed=self.autoseed, terrain_fallbacks=terrain_fallbacks)
 
     def problem(self, mesh: Mesh, ipopt: dict | None = None) -> tuple[MultiPhaseProblem, ca.Function]:
         """The NLP and an Ipopt solver on ``mesh`` (with ``ipopt`` options over the solver's
@@ -260,29 +251,7 @@ class GaitSolver:
         others = sorted((r for r in refined if r.success and r is not best), key=lambda r: r.cost)
         sol = GaitSolution(self.model, self.gait, task, self.method, best, self.builder, attempts, events,
                            others, [c.cost for c in candidates[:len(refined) - (self.seed is not None)]])
-        return sol if sol.success or not self._finer_fallback else self._on_finer_mesh(sol)
-
-    @property
-    def _finer_fallback(self) -> bool:
-        """Whether a failed solve is tried again on twice the mesh (:meth:`_on_finer_mesh`):
-        a seeded gait on a slope or stairs, once (the finer solver does not fall back again)."""
-        return self.seed is not None and not self.gait.ground.is_level and self._may_fall_back
-
-    def _on_finer_mesh(self, failed: GaitSolution) -> GaitSolution:
-        """``failed``'s task solved again, its seed too, on twice the intervals
-        (:data:`FINER_MESH`): a terrain's phases that the requested mesh resolves too coarsely.
-        The ``finer_mesh`` event says so; ``failed`` (with the event) when that fails too."""
-        finer = self.with_intervals(FINER_MESH * self.intervals, finer_fallback=False)
-        t = failed.task
-        sol = finer.solve(t.speed, t.step, cost=t.cost, robot=t.robot)
-        event = dict(kind="finer_mesh", intervals=finer.intervals, failed=failed.result.status,
-                     status=sol.result.status, cost=sol.result.cost)
-        sol.attempts, sol.events = failed.attempts + sol.attempts, failed.events + [event] + sol.events
-        if sol.success:
-            return sol
-        failed.attempts = sol.attempts  # the finer mesh's attempts are kept in the failed record too
-        failed.events.append(event)
-        return failed
+        return sol if sol.success or not self._terrain_fallback else self._after_failure(sol)
 
     def solve_near(self, speed: float, step: float, guess: Guess, cost: str | None = None,
                    known: tuple[float, ...] = (), robot: tuple = ()) -> GaitSolution | None:

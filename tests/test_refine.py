@@ -9,6 +9,7 @@ import pytest
 from biped.cli import exitcodes
 from biped.cli import main
 from gaits.definitions import get_gait
+from gaits.solution import GaitSolution
 from gaits.refine import MAX_PIECES, pieces, refine_auto, split_mesh, verify_and_refine
 from gaits.solve import GaitSolver, result_mesh
 from gaits.verify import THRESHOLDS, Report, verify_solution
@@ -239,16 +240,23 @@ def test_a_costlier_verified_optimum_beats_a_cheaper_unverified_one(coarse, monk
     assert not R.verify_and_refine(solver, alone).verified  # nothing else to fall back on
 
 
-# ------------------------------------------------------------- the finer mesh of a terrain's failed solve
-def _failing_below(monkeypatch, works_from: int | None) -> list[int]:
+# ------------------------------------------------------------- the fallbacks of a terrain's failed solve
+def _failing_below(monkeypatch, works_from: int | None, works_on: tuple = ()) -> list:
     """GaitSolver._seeded scripted: it fails on fewer than ``works_from`` intervals (always
-    with None); the meshes it was asked for, in order."""
+    with None) unless its ground is one of ``works_on``; the meshes it was asked for, in order
+    (``asked.grounds``: the grounds, as :attr:`gaits.ground.Ground.label`)."""
     import gaits.solve as S
-    asked = []
+
+    class Asked(list):
+        grounds: list
+
+    asked = Asked()
+    asked.grounds = []
 
     def seeded(self, task, attempts, events):
         asked.append(task.intervals)
-        ok = works_from is not None and task.intervals >= works_from
+        asked.grounds.append(self.gait.ground.label)
+        ok = (works_from is not None and task.intervals >= works_from) or self.gait.ground.label in works_on
         res = _fake(3951.8 if ok else 3335.3, f"from ss on {task.intervals}")
         res.status, res.success = ("Solve_Succeeded", True) if ok else ("Maximum_Iterations_Exceeded", False)
         attempts.append(dict(start=res.label, intervals=task.intervals, success=ok))
@@ -261,10 +269,13 @@ def _failing_below(monkeypatch, works_from: int | None) -> list[int]:
 def test_a_seeded_gait_that_fails_on_a_slope_is_solved_again_on_twice_the_mesh(models, monkeypatch):
     """Heel-toe on +10°: no optimum on 40 intervals, one on 80 (measured, FINER_MESH); the
     solution is the 80-interval one, its task says so, the attempts of both are kept and the
-    ``finer_mesh`` event says what happened.  It falls back once (not to 160), and not on
-    level ground nor for a gait without a seed (ss), whose failures stand as they are."""
+    ``finer_mesh`` event says what happened.  It falls back once (not to 160), then (on a slope,
+    the finer mesh first) to the nearer ground; not on level ground nor for a gait without a
+    seed (ss), whose failures stand as they are."""
     from gaits.definitions import with_ground
+    from gaits.fallback import FINER_MESH, ORDER
     from gaits.ground import Ground
+    assert FINER_MESH == 2 and ORDER["slope"] == ("finer_mesh", "nearer_ground")
     slope = Ground(slope=10.0)
     asked = _failing_below(monkeypatch, 80)
     sol = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), slope), intervals=40).solve(0.75, 0.5)
@@ -272,16 +283,63 @@ def test_a_seeded_gait_that_fails_on_a_slope_is_solved_again_on_twice_the_mesh(m
     assert [a["intervals"] for a in sol.attempts] == [40, 80]
     (event,) = [e for e in sol.events if e["kind"] == "finer_mesh"]
     assert event["intervals"] == 80 and event["failed"] == "Maximum_Iterations_Exceeded" and event["cost"] == 3951.8
-    asked = _failing_below(monkeypatch, None)  # fails on both: the first failure, with the event
+    asked = _failing_below(monkeypatch, None)  # fails on every mesh and ground: the first failure, with the events
     sol = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), slope), intervals=40).solve(0.75, 0.5)
-    assert asked == [40, 80] and not sol.success and sol.task.intervals == 40
-    assert [e["kind"] for e in sol.events] == ["finer_mesh"] and sol.events[0]["status"] == "Maximum_Iterations_Exceeded"
-    assert [a["intervals"] for a in sol.attempts] == [40, 80]  # both meshes' attempts recorded
+    assert asked == [40, 80, 40] and asked.grounds == ["slope 10°", "slope 10°", "slope 6.66667°"]
+    assert not sol.success and sol.task.intervals == 40
+    assert [e["kind"] for e in sol.events] == ["finer_mesh", "nearer_ground"]
+    assert sol.events[0]["status"] == "Maximum_Iterations_Exceeded" and sol.events[1]["cost"] is None
+    assert [a["intervals"] for a in sol.attempts] == [40, 80, 40]  # every attempt recorded
     asked = _failing_below(monkeypatch, None)
     assert not GaitSolver(models["CK"], get_gait("heel-toe"), intervals=40).solve(0.75, 0.5).success
     assert asked == [40]  # level: no second try
     solver = GaitSolver(models["CK"], with_ground(get_gait("ss"), slope), intervals=40)
-    assert solver.seed is None and not solver._finer_fallback
+    assert solver.seed is None and not solver._terrain_fallback
+
+
+def test_a_seeded_gait_that_fails_down_stairs_is_solved_from_its_optimum_a_rung_nearer_level(models, monkeypatch):
+    """Heel-toe down 0.15 m stairs (measured, NEARER_GROUND): no optimum from the ss seed, one
+    from heel-toe's own optimum down 0.10 m.  On stairs the nearer ground comes first (no finer
+    mesh is tried once it works); the rung is solved seeded on the requested mesh, then this
+    ground from the rung's optimum, whose label names the rung; the ``nearer_ground`` event
+    and every attempt (the rung's marked with its ground) are kept."""
+    import gaits.solve as S
+    from gaits.definitions import with_ground
+    from gaits.fallback import NEARER_GROUND, ORDER
+    from gaits.ground import Ground
+    assert NEARER_GROUND == pytest.approx(2 / 3) and ORDER["stair"] == ("nearer_ground", "finer_mesh")
+    asked = _failing_below(monkeypatch, None, works_on=("stair -0.1 m",))
+    warm = []
+
+    def solve_on(self, mesh, speed, step, guess, cost=None, ipopt=None, robot=()):
+        warm.append((self.gait.ground.label, mesh, guess.label))
+        return GaitSolution(self.model, self.gait, None, self.method, _fake(292.88, guess.label), self.builder)
+
+    monkeypatch.setattr(S.GaitSolver, "solve_on", solve_on)
+    gait = with_ground(get_gait("heel-toe"), Ground(stair=-0.15))
+    sol = GaitSolver(models["RK"], gait, cost="joint-torque", intervals=40).solve(0.75, 0.5)
+    assert asked == [40, 40] and asked.grounds == ["stair -0.15 m", "stair -0.1 m"]
+    assert warm == [("stair -0.15 m", 40, "from heel-toe on stair -0.1 m")]
+    assert sol.success and sol.result.cost == 292.88 and sol.gait.ground == Ground(stair=-0.15)
+    (event,) = [e for e in sol.events if e["kind"] == "nearer_ground"]
+    assert event["ground"] == {"slope": 0.0, "stair": pytest.approx(-0.1)} and event["near_cost"] == 3951.8
+    assert event["failed"] == "Maximum_Iterations_Exceeded" and event["status"] == "Solve_Succeeded"
+    starts = [a["start"] for a in sol.attempts]
+    assert starts == ["from ss on 40", "on stair -0.1 m: from ss on 40", "from heel-toe on stair -0.1 m"]
+    asked = _failing_below(monkeypatch, None)  # the rung fails too: then the finer mesh
+    sol = GaitSolver(models["RK"], gait, cost="joint-torque", intervals=40).solve(0.75, 0.5)
+    assert asked == [40, 40, 80] and not sol.success
+    assert [e["kind"] for e in sol.events] == ["nearer_ground", "finer_mesh"]
+
+
+def test_a_ground_toward_level_scales_its_slope_or_rise():
+    from gaits.ground import Ground
+    assert Ground(stair=-0.15).toward_level(2 / 3) == Ground(stair=-0.15 * 2 / 3)
+    assert Ground(slope=9.0).toward_level(1 / 3) == Ground(slope=3.0)
+    assert Ground(slope=9.0).toward_level(0).is_level and Ground(stair=0.1).toward_level(1) == Ground(stair=0.1)
+    assert [Ground(slope=5).kind, Ground(stair=0.1).kind, Ground().kind] == ["slope", "stair", "level"]
+    with pytest.raises(ValueError, match="fraction"):
+        Ground(stair=0.1).toward_level(1.5)
 
 
 def test_a_closed_loop_failure_alone_splits_the_largest_local_errors():
