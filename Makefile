@@ -130,7 +130,8 @@ replay: $(STAMP)
 # with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband); the law lean is band with the
 # trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
 # (--trunk-lean, --lean-deadband; biped/replay/placement.py); the law latch is lean latched, at most
-# ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back).  ROBUST_GAITS and
+# ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back); the law orbit is
+# latch engaged only on a coming stall (--lean-orbit: the hip's orbital energy over the ankle < 0).  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -159,6 +160,7 @@ robustness: $(STAMP)
 	      band) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND)";; \
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
+	      orbit) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
@@ -168,11 +170,12 @@ robustness: $(STAMP)
 # the weakest push entries alone (benchmarks/push_entries.py: the envelope's own bisection) for the
 # law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
 # ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
-# ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch
+# ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch;
+# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
 ROBUST_ENTRY_LAW ?= lean
-ENTRY_RATE = $(if $(filter latch,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)
+ENTRY_RATE = $(if $(filter latch orbit,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit,$(ROBUST_ENTRY_LAW)), --lean-orbit,)
 robustness-entries: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \

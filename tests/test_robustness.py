@@ -447,3 +447,65 @@ def test_the_latched_lean_is_its_definition():
     assert step(0.8, 0.1, n=1000) == 0.0  # released for the rest of the step
     assert step(0.8, 0.1, n=10, touchdowns=2) == pytest.approx(10 * R * dt)  # armed again
     assert step(0.8, 0.3, n=1000, touchdowns=2) == pytest.approx(0.5 * MAX_LEAN)  # ramp 0.25 → 0.35
+
+
+def test_the_orbital_energy_tells_a_stall_from_a_vault_like_the_pendulum_it_comes_from():
+    """orbital_energy against the linear inverted pendulum integrated (RK4, ẍ = g/h·x at constant
+    height h, x the hip's position from the ankle): a hip behind the ankle with E < 0 turns back
+    before reaching it, with E > 0 it passes over; past the ankle the energy is +∞ (no stall)."""
+    from biped.replay.placement import orbital_energy
+    g, h, ankle = 9.81, 0.9, np.array([0.3, 0.07])
+
+    def reaches_the_ankle(x0: float, v0: float) -> bool:
+        x, v, dt = x0, v0, 1e-3
+        for _ in range(5000):
+            if x >= 0.0:
+                return True
+            if v <= 0.0:
+                return False
+            f = lambda xx, vv: (vv, g / h * xx)  # noqa: E731
+            k1 = f(x, v); k2 = f(x + dt / 2 * k1[0], v + dt / 2 * k1[1])
+            k3 = f(x + dt / 2 * k2[0], v + dt / 2 * k2[1]); k4 = f(x + dt * k3[0], v + dt * k3[1])
+            x += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            v += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        raise AssertionError("undecided")
+
+    rng = np.random.default_rng(3)
+    for behind, v in zip(rng.uniform(0.02, 0.3, 40), rng.uniform(0.05, 1.2, 40)):
+        E = orbital_energy(np.array([ankle[0] - behind, ankle[1] + h]), ankle, v, g)
+        if abs(E) > 1e-3:  # the boundary itself is the pendulum's saddle
+            assert (E > 0) == reaches_the_ankle(-behind, v), (behind, v, E)
+    assert orbital_energy(np.array([0.35, 0.97]), ankle, 0.0, g) == np.inf
+
+
+def test_the_orbit_gated_latch_engages_only_on_a_stall_and_then_holds():
+    """With ``orbit`` the latched lean does nothing while the energy is non-negative however late
+    and slow the robot; on a negative energy it engages as the latch does, and holds once engaged
+    when the energy turns positive (the lean it started raises that energy); the CLI refuses
+    --lean-orbit without the latched lean, naming the option."""
+    from biped.cli.args import lever_settings
+    from biped.cli.common import UsageError
+    from biped.replay.placement import TrunkLean
+    k, V, R, dt = 1.0, 0.1, 10.0, 2e-4
+    lean = TrunkLean(k, V, R, orbit=True)
+    at = {"dX": np.zeros(9), "t": np.array([0.0])}
+    at["dX"][COORDINATES.index("xH")] = 0.8
+    from dataclasses import dataclass
+
+    @dataclass
+    class Ref:  # the one field TrunkLean changes
+        X: np.ndarray
+
+    ref = Ref(np.zeros(9))
+    for _ in range(100):
+        lean(ref, at, np.zeros(9), 0.05, 0.1, 1, dt, energy=0.2)
+    assert lean.lean == 0.0
+    for _ in range(10):
+        lean(ref, at, np.zeros(9), 0.05, 0.1, 1, dt, energy=-0.1)
+    assert lean.lean == pytest.approx(10 * R * dt)
+    for _ in range(10):
+        lean(ref, at, np.zeros(9), 0.05, 0.1, 1, dt, energy=0.3)
+    assert lean.lean == pytest.approx(20 * R * dt)
+    args = build_parser().parse_args(["replay", "x.csv", "--lean-orbit", "--trunk-lean", "1"])
+    with pytest.raises(UsageError, match="--lean-orbit"):
+        lever_settings(args)

@@ -62,6 +62,18 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
                    help="> 0: the latched --trunk-lean (once per step from s >= 0, released once the speed or "
                         "the lateness is recovered, phases 0.25-0.35 its ramp-out), moved at most R rad/s "
                         "(default 0: the lean follows the deficit at once)")
+    s.add_argument("--lean-orbit", action="store_true",
+                   help="the latched lean (--lean-rate) engages only on a coming stall: while the hip's "
+                        "orbital energy over the stance ankle, 1/2 v^2 - g/(2h) (x_ankle - x_hip)^2, is negative")
+
+
+def lever_settings(args: argparse.Namespace) -> dict:
+    """The :class:`biped.replay.walk.Controller` fields of the levers within the step (swing-foot
+    placement, trunk lean); ``--lean-orbit`` without the latched lean exits 2."""
+    if args.lean_orbit and not (args.trunk_lean and args.lean_rate):
+        raise UsageError("--lean-orbit: gates the latched lean; give --trunk-lean K and --lean-rate R > 0 too")
+    return dict(placement=args.foot_placement, placement_deadband=args.placement_deadband, lean=args.trunk_lean,
+                lean_deadband=args.lean_deadband, lean_rate=args.lean_rate, lean_orbit=args.lean_orbit)
 
 
 def interval_count(text: str) -> int:

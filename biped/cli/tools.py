@@ -15,8 +15,8 @@ import argparse
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, positive_float,
-                            step_count)
+from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, lever_settings,
+                            positive_float, step_count)
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
@@ -110,8 +110,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = check_out_dir(Path(args.out))
     law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
     ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound,
-                      placement=args.foot_placement, placement_deadband=args.placement_deadband,
-                      lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate)
+                      **lever_settings(args))
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
@@ -229,8 +228,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     except InputFileError as exc:
         raise UsageError(str(exc)) from None
     law, _ = controller_parts(args.control, args.library, plan, rule=args.library_rule)  # exits 2 if unusable
-    ctrl = Controller(control=law, placement=args.foot_placement, placement_deadband=args.placement_deadband,
-                      lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate)
+    ctrl = Controller(control=law, **lever_settings(args))
     case = Case(str(csv_path), str(json_path), ctrl, args.library if args.control == "library" else None,
                 args.library_rule)
     with executor(args.workers, args.dask) as pmap, \

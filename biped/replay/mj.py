@@ -158,6 +158,14 @@ class MjBiped:
             out[name] = out.get(name, 0.0) + force
         return out
 
+    def hip(self) -> np.ndarray:
+        """(x, z) of the hip [m]: the trunk body's origin."""
+        return self.data.xpos[self._trunk][[0, 2]]
+
+    @cached_property
+    def _trunk(self) -> int:
+        return self.model.body("trunk").id
+
     def site(self, name: str) -> np.ndarray:
         """(x, z) of a site [m]."""
         return self.data.site_xpos[self.site_ids[name]][[0, 2]]

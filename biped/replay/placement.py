@@ -159,20 +159,22 @@ class TrunkLean:
     """The trunk's lean forward (the module's docstring) for gain ``gain`` [rad·s/m] and dead
     band ``deadband`` [m/s]; with ``rate`` > 0 [rad/s] the latched law (:class:`LeanLatch`)."""
 
-    def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0) -> None:
-        self.gain, self.deadband, self.rate = gain, deadband, rate
+    def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0, orbit: bool = False) -> None:
+        self.gain, self.deadband, self.rate, self.orbit = gain, deadband, rate, orbit
         self.lean = 0.0  # the last lean applied [rad]
         self.latch = LeanLatch() if rate else None
 
     def __call__(self, ref: Reference, at: dict[str, np.ndarray], dX: np.ndarray, elapsed: float,
-                 s: float, step: int = 0, dt: float = 0.0) -> Reference:
+                 s: float, step: int = 0, dt: float = 0.0, energy: float = -np.inf) -> Reference:
         """``ref`` with the trunk's angle leaned forward by :func:`lean_angle`; ``at`` the plan at
         s (its ``t``: the plan's time there), Ẋ the measured rates, ``elapsed`` [s] the time
-        since the step began; ``step`` the touchdowns so far and ``dt`` [s] the control period
-        (the latched law's)."""
+        since the step began; ``step`` the touchdowns so far, ``dt`` [s] the control period and
+        ``energy`` the hip's :func:`orbital_energy` over the stance ankle [J/kg] (the latched
+        law's; with ``orbit`` it engages only while that energy is negative)."""
         deficit, late = float(at["dX"][XH] - dX[XH]), elapsed - float(at["t"][0])
         if self.rate:
-            self.lean = self.latch.update(self, deficit, late, s, step, dt)
+            stalling = energy < 0.0 if self.orbit else True
+            self.lean = self.latch.update(self, deficit, late, s, step, dt, stalling)
         else:
             self.lean = lean_angle(self.gain, self.deadband, deficit, late, s)
         if self.lean == 0.0:
@@ -180,6 +182,21 @@ class TrunkLean:
         X = ref.X.copy()
         X[TRUNK] -= self.lean
         return replace(ref, X=X)
+
+
+def orbital_energy(hip: np.ndarray, ankle: np.ndarray, hip_speed: float, g: float) -> float:
+    """The linear inverted pendulum's orbital energy of the hip over the stance ankle [J/kg],
+
+        E = ½·ẋ² − g/(2h)·(x_A − x)²   for a hip behind the ankle (x < x_A), +∞ past it,
+
+    x, h = z − z_A the hip's position and height above the ankle [m], ẋ its horizontal speed
+    [m/s].  E is conserved by the pendulum of constant height: E < 0 behind the ankle means the
+    hip stops short of it and falls back (a stall); E ≥ 0, it vaults over."""
+    behind = float(ankle[0] - hip[0])
+    if behind <= 0.0:
+        return np.inf
+    h = max(float(hip[1] - ankle[1]), 1e-3)
+    return 0.5 * hip_speed ** 2 - 0.5 * g / h * behind ** 2
 
 
 class LeanLatch:
@@ -211,12 +228,14 @@ class LeanLatch:
     def __init__(self) -> None:
         self.step, self.engaged, self.released, self.value = -1, False, False, 0.0
 
-    def update(self, lean: TrunkLean, deficit: float, late: float, s: float, step: int, dt: float) -> float:
-        """The lean [rad] after one control period ``dt`` [s] in step ``step`` (0-based)."""
+    def update(self, lean: TrunkLean, deficit: float, late: float, s: float, step: int, dt: float,
+               stalling: bool = True) -> float:
+        """The lean [rad] after one control period ``dt`` [s] in step ``step`` (0-based); not
+        engaged unless ``stalling`` (once engaged it holds until released)."""
         if step != self.step:  # a touchdown: armed again
             self.step, self.engaged, self.released = step, False, False
         target = 0.0
-        if not self.released and s >= 0.0:
+        if not self.released and s >= 0.0 and (self.engaged or stalling):
             target = lean_angle(lean.gain, lean.deadband, deficit, late, s, LATCH_WINDOW)
             if target > 0.0:
                 self.engaged = True

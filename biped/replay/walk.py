@@ -37,7 +37,7 @@ from biped.replay.computed_torque import ComputedTorque
 from biped.replay.control import IMPACT_WINDOW, Gains, Terms, damping_weight, pd_law, phase_rate, reference
 from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
-from biped.replay.placement import FootPlacement, TrunkLean
+from biped.replay.placement import FootPlacement, TrunkLean, orbital_energy
 from gaits.ground import LEVEL, Ground
 from gaits.trajectory import BLOCKS, InputFileError, Trajectory
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
@@ -88,6 +88,7 @@ class Controller:
     lean: float = 0.0
     lean_deadband: float = 0.0
     lean_rate: float = 0.0
+    lean_orbit: bool = False
 
 
 # ------------------------------------------------------------------- the plan
@@ -247,8 +248,10 @@ def _control_step(sim: MjBiped, plan: Plan, terms: Terms, walk: Walk, ctrl: Cont
     if placement is not None:
         ref = placement(plan, ref, at, dX, s, plan.contacts_at(s))
     if lean is not None:
+        energy = orbital_energy(sim.hip(), sim.site(f"ankle_{walk.stance}"), float(dX[XH]), float(plan.params.g)) \
+            if lean.orbit else -np.inf
         ref = lean(ref, at, dX, sim.data.time - walk.t_step, s, len(walk.touchdowns),
-                   float(sim.model.opt.timestep))
+                   float(sim.model.opt.timestep), energy)
     since = sim.data.time - walk.t_step if walk.touchdowns else None
     damp = damping_weight(since, ctrl.impact_window)
     demand = law(terms, ref, X, dX, plan.contacts_at(s), ctrl.gains, damp)
@@ -332,7 +335,7 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
                                                       plan.ground.terrain(plan.params, plan.step)),
                probe, weight, low, 0, sim.floor_contacts(), placement,
-               TrunkLean(ctrl.lean, ctrl.lean_deadband, ctrl.lean_rate) if ctrl.lean else None)
+               TrunkLean(ctrl.lean, ctrl.lean_deadband, ctrl.lean_rate, ctrl.lean_orbit) if ctrl.lean else None)
 
 
 def _failure(run: Run) -> str | None:

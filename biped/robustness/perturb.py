@@ -287,6 +287,8 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
             argv += ["--lean-deadband", repr(ctrl.lean_deadband)]
         if ctrl.lean_rate:
             argv += ["--lean-rate", repr(ctrl.lean_rate)]
+        if ctrl.lean_orbit:
+            argv += ["--lean-orbit"]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())
