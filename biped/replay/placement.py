@@ -222,7 +222,12 @@ class LeanLatch:
       the early backward push (0 %) is leaned on at s = 0.17–0.23, before its stall at 0.27–0.38;
     - moves the lean at most at ``rate`` [rad/s] towards its target, up and down;
     - releases once the speed is recovered (deficit ≤ the dead band) or the lateness is
-      (τ ≤ τ_late): the target is then 0 until the next touchdown, however slow the robot gets.
+      (τ ≤ τ_late): the target is then 0 until the next touchdown, however slow the robot gets;
+    - with ``orbit`` (``--lean-orbit``) engages only while the hip's :func:`orbital_energy` over
+      the stance ankle is negative (the pendulum would stop short of the ankle: a stall), and
+      not in the ramp-out (s > 0.25); once engaged it holds until released.  Measured (robust7,
+      docs/robustness.md): the plain latch leaned on CK pushes of −20 and −24 N·s at 0 % that PD
+      carries over, and lost them; under the gate they are not leaned on.
     """
 
     def __init__(self) -> None:
@@ -235,7 +240,8 @@ class LeanLatch:
         if step != self.step:  # a touchdown: armed again
             self.step, self.engaged, self.released = step, False, False
         target = 0.0
-        if not self.released and s >= 0.0 and (self.engaged or stalling):
+        may_engage = stalling and s <= LATCH_WINDOW[0]  # not in the ramp-out: a late lean throws the hip back
+        if not self.released and s >= 0.0 and (self.engaged or may_engage):
             target = lean_angle(lean.gain, lean.deadband, deficit, late, s, LATCH_WINDOW)
             if target > 0.0:
                 self.engaged = True
