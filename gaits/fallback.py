@@ -41,6 +41,14 @@ FINER_MESH = 2
 #: from 4.4e2 to 7.7e6 by iteration 39); from the −0.10 m optimum it is optimal in 26.
 NEARER_GROUND = 2 / 3
 
+#: [s] The CPU time of one seeded attempt (Ipopt's ``max_cpu_time``) on a slope or stairs,
+#: where a fallback takes over when it fails.  Measured: every seeded 40-interval attempt that
+#: reached an optimum in ``make terrain`` and ``make walk-run`` took at most 146 s of wall time
+#: under load (heel-toe RK motor torque at 1.5 m/s; 1548 iterations in 129 s, RK joint torque
+#: on +5°), while the one that ground on (RK joint torque down the 0.15 m stairs) spent over
+#: 50 CPU-min in 3000 iterations before its fallbacks could start.
+SEEDED_CPU_LIMIT = 600.0
+
 #: The fallbacks in the order tried, per kind of ground (:attr:`gaits.ground.Ground.kind`).
 #: Stairs: the nearer stair first; ss's optimum down 0.15 m is another gait (the stance hip
 #: holds the trunk while the body drops), so heel-toe's own optimum one rung up is the closer
@@ -61,6 +69,12 @@ class TerrainFallbacks:
         """Whether a failed solve goes through the fallbacks: a seeded gait on a slope or
         stairs, from a solver that is not itself a fallback's."""
         return self.seed is not None and not self.gait.ground.is_level and self._may_fall_back
+
+    @property
+    def _seeded_limit(self) -> dict:
+        """Ipopt options of a seeded attempt: :data:`SEEDED_CPU_LIMIT` where a fallback takes
+        over (:attr:`_terrain_fallback`), none elsewhere."""
+        return {"ipopt.max_cpu_time": SEEDED_CPU_LIMIT} if self._terrain_fallback else {}
 
     def _after_failure(self, failed: GaitSolution) -> GaitSolution:
         """``failed`` (a solution without an optimum) through the fallbacks of :data:`ORDER`:

@@ -304,8 +304,9 @@ class GaitSolver(TerrainFallbacks):
 
     def _solve_as(self, task: StepTask, cost: str) -> Callable[[Guess], Result]:
         """guess → the task solved under criterion ``cost`` on the requested mesh, with
-        :data:`AUTO_SEEDED`'s Ipopt options when the seed is automatic."""
-        options = AUTO_SEEDED if self._automatic else None
+        :data:`AUTO_SEEDED`'s Ipopt options when the seed is automatic, and the CPU limit of an
+        attempt that a terrain fallback would take over (:attr:`_seeded_limit`)."""
+        options = dict(AUTO_SEEDED if self._automatic else {}, **self._seeded_limit) or None
         return lambda g: self.solve_on(self.intervals, task.speed, task.step, g, cost, ipopt=options,
                                        robot=task.robot).result
 

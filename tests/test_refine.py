@@ -357,3 +357,24 @@ def test_a_closed_loop_failure_alone_splits_the_largest_local_errors():
     assert [c.tolist() for c in split_counts(rep, "hermite-simpson")] == [[2, 1, 1], [2]]
     rep.check("contact_drift", 1e-3, THRESHOLDS["contact_drift"])  # not of the mesh
     assert [c.tolist() for c in split_counts(rep, "hermite-simpson")] == [[1, 1, 1], [1]]
+
+
+def test_a_seeded_attempt_that_a_terrain_fallback_would_take_over_is_cpu_limited(models, monkeypatch):
+    """On a slope or stairs the seeded attempts stop after SEEDED_CPU_LIMIT s of CPU (Ipopt's
+    max_cpu_time), so that the fallbacks start; level, or in a fallback's own solver (no fallback
+    behind it), they run to Ipopt's iteration limit as before."""
+    import gaits.solve as S
+    from gaits.builder import StepTask
+    from gaits.definitions import with_ground
+    from gaits.fallback import SEEDED_CPU_LIMIT
+    from gaits.ground import Ground
+    seen = []
+    monkeypatch.setattr(S.GaitSolver, "solve_on", lambda self, *a, ipopt=None, **k: seen.append(ipopt) or
+                        GaitSolution(self.model, self.gait, None, self.method, _fake(1.0, "x"), self.builder))
+    task = StepTask(0.75, 0.5, "torque", 40, ())
+    stairs = GaitSolver(models["CK"], with_ground(get_gait("heel-toe"), Ground(stair=-0.15)), intervals=40)
+    level = GaitSolver(models["CK"], get_gait("heel-toe"), intervals=40)
+    rung = stairs.with_intervals(40, terrain_fallbacks=False)
+    for solver in (stairs, level, rung):
+        solver._solve_as(task, "torque")(None)
+    assert seen == [{"ipopt.max_cpu_time": SEEDED_CPU_LIMIT}, None, None] and SEEDED_CPU_LIMIT == 600.0
