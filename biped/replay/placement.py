@@ -142,6 +142,12 @@ MAX_LEAN = 0.3  # Δmax [rad]: (m3/m)·s3·sin(0.3) = 6.3 cm of the centre of ma
 WINDOW = (0.4, 0.5)  # (s_off, s_end): full lean up to s_off, none from mid-stance on [1]
 LATE = 0.02  # no lean unless the robot is this late on its plan [s] (the undisturbed walk: < 3.6 ms)
 LATCH_WINDOW = (0.25, 0.35)  # the latched law's (s_off, s_end) [1] (LeanLatch)
+#: the orbit-gated latch engages only up to this phase [1] (LeanLatch).  Measured (CK ss 0.75 m/s,
+#: backward at 0 %): the orbital energy turns negative at s = 0.166 at −30 N·s, whose lean is
+#: survived, and at s = 0.22 at −26 N·s, with the hip down to 0.5 m/s, whose lean's kick stalls
+#: it (PD alone carries it over); engaging up to 0.25 lost −26 and −27 N·s (CK) and −24 (RK), up
+#: to 0.2 lost −27 (CK), up to 0.18 none of 10–60 N·s for either knee.
+ENGAGE_BY = 0.18
 
 
 def lean_angle(gain: float, deadband: float, deficit: float, late: float, s: float,
@@ -225,7 +231,7 @@ class LeanLatch:
       (τ ≤ τ_late): the target is then 0 until the next touchdown, however slow the robot gets;
     - with ``orbit`` (``--lean-orbit``) engages only while the hip's :func:`orbital_energy` over
       the stance ankle is negative (the pendulum would stop short of the ankle: a stall), and
-      not in the ramp-out (s > 0.25); once engaged it holds until released.  Measured (robust7,
+      only up to s = :data:`ENGAGE_BY`; once engaged it holds until released.  Measured (robust7,
       docs/robustness.md): the plain latch leaned on CK pushes of −20 and −24 N·s at 0 % that PD
       carries over, and lost them; under the gate they are not leaned on.
     """
@@ -240,7 +246,7 @@ class LeanLatch:
         if step != self.step:  # a touchdown: armed again
             self.step, self.engaged, self.released = step, False, False
         target = 0.0
-        may_engage = stalling and s <= LATCH_WINDOW[0]  # not in the ramp-out: a late lean throws the hip back
+        may_engage = stalling and s <= ENGAGE_BY  # a late lean throws a slow hip back
         if not self.released and s >= 0.0 and (self.engaged or may_engage):
             target = lean_angle(lean.gain, lean.deadband, deficit, late, s, LATCH_WINDOW)
             if target > 0.0:
