@@ -289,6 +289,11 @@ class DesignSolver:
         """This solver at other NLP-parameter values."""
         return DesignSolver(self.inner, self.design, robot)
 
+    def after_unverified(self, sol: GaitSolution) -> GaitSolution | None:
+        """None: a design has no other route for an optimum that failed its verification
+        (:meth:`gaits.fallback.TerrainFallbacks.after_unverified` is a fixed robot's)."""
+        return None
+
     def with_intervals(self, intervals: int) -> "DesignSolver":
         """The design solved on another mesh (for uniform refinement)."""
         return DesignSolver(self.inner.with_intervals(intervals), self.design, self.robot)

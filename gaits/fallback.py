@@ -85,6 +85,19 @@ class TerrainFallbacks:
                 return sol
         return failed
 
+    def after_unverified(self, sol: GaitSolution) -> GaitSolution | None:
+        """Another optimum for an optimum ``sol`` that failed its verification (called by
+        :func:`gaits.refine.verify_and_refine`): the ``nearer_ground`` route's, when ``sol`` did
+        not come that way and a fallback applies; None otherwise, or when the route finds no
+        optimum.  Measured: heel-toe RK joint torque down the 0.15 m stairs, whose seeded solve
+        stopped at its CPU limit, reached through its sibling criterion an optimum of 1745.6 on
+        40 intervals whose local error stays at 0.25 (threshold 1e-4); from the −0.10 m optimum
+        the same task verifies at 292.88."""
+        if not self._terrain_fallback or any(e["kind"] == "nearer_ground" for e in sol.events):
+            return None
+        rescued = self._on_nearer_ground(_copy(sol))
+        return rescued if rescued.success and rescued.result is not sol.result else None
+
     def _on_finer_mesh(self, failed: GaitSolution) -> GaitSolution:
         """``failed``'s task solved again, its seed too, on :data:`FINER_MESH` times the
         intervals; the ``finer_mesh`` event says so."""
@@ -117,6 +130,10 @@ class TerrainFallbacks:
         sol = GaitSolution(self.model, self.gait, t, self.method, res, self.builder, attempts, events)
         return _merged(failed, dataclasses.replace(sol, attempts=rung_attempts + attempts),
                        dict(event, status=res.status, cost=res.cost))
+
+
+def _copy(sol: GaitSolution) -> GaitSolution:
+    return dataclasses.replace(sol, attempts=list(sol.attempts), events=list(sol.events))
 
 
 def _merged(failed: GaitSolution, sol: GaitSolution, event: dict) -> GaitSolution:

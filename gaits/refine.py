@@ -228,7 +228,25 @@ def _alternative(solver: GaitSolver, sol: GaitSolution, done: Verified) -> Verif
                 reason=f"the cheapest optimum failed its verification ({done.stopped})")]
             found.history = done.history + found.history
             return found
-    return done
+    return _after_unverified(solver, sol, done)
+
+
+def _after_unverified(solver: GaitSolver, sol: GaitSolution, done: Verified) -> Verified:
+    """The solver's other route for an optimum that failed its verification
+    (:meth:`gaits.fallback.TerrainFallbacks.after_unverified`: a terrain's nearer ground),
+    verified and refined; ``done`` when there is none or it does not verify either."""
+    other = solver.after_unverified(sol)
+    if other is None:
+        return done
+    t0 = time.perf_counter()
+    found = refine_auto(solver, other, verify_solution(other), time.perf_counter() - t0)
+    if not found.verified:
+        return done
+    found.solution.events = found.solution.events + [dict(
+        kind="verified_other_route", rejected_cost=sol.result.cost, kept_cost=other.result.cost,
+        reason=f"the optimum failed its verification ({done.stopped})")]
+    found.history = done.history + found.history
+    return found
 
 
 def solve_verified(solver: GaitSolver, speed: float, step: float, warm_start: Guess | None = None,

@@ -1,6 +1,7 @@
 """Error-driven mesh refinement and the multi-start's rules (gaits/refine.py, gaits/solve.py)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -378,3 +379,43 @@ def test_a_seeded_attempt_that_a_terrain_fallback_would_take_over_is_cpu_limited
     for solver in (stairs, level, rung):
         solver._solve_as(task, "torque")(None)
     assert seen == [{"ipopt.max_cpu_time": SEEDED_CPU_LIMIT}, None, None] and SEEDED_CPU_LIMIT == 600.0
+
+
+def test_an_unverified_terrain_optimum_is_replaced_by_the_nearer_ground_route_when_that_verifies(models, monkeypatch):
+    """Heel-toe RK joint torque down 0.15 m stairs (measured): the sibling criterion's optimum,
+    1745.6, fails its verification (local error 0.25); the nearer-ground route's, 292.88,
+    verifies and is kept with a ``verified_other_route`` event; a solution that came through the
+    nearer ground, level ground, or a route that does not verify leave the failed verdict."""
+    import gaits.refine as R
+    import gaits.solve as S
+    from gaits.definitions import with_ground
+    from gaits.ground import Ground
+    gait = with_ground(get_gait("heel-toe"), Ground(stair=-0.15))
+    solver = GaitSolver(models["RK"], gait, cost="joint-torque", intervals=40)
+    task = S.StepTask(0.75, 0.5, "joint-torque", 40, ())
+    bad = GaitSolution(solver.model, gait, task, solver.method, _fake(1745.6, "from heel-toe as torque"), solver.builder,
+                       [], [dict(kind="criterion_homotopy")])
+    routes = []
+
+    def nearer(self, failed):
+        routes.append(failed.result.cost)
+        return GaitSolution(self.model, self.gait, task, self.method, _fake(292.88, "from heel-toe on stair -0.1 m"),
+                            self.builder, failed.attempts, failed.events + [dict(kind="nearer_ground")])
+
+    monkeypatch.setattr(S.GaitSolver, "_on_nearer_ground", nearer)
+    verdict = {1745.6: False, 292.88: True}
+    monkeypatch.setattr(R, "verify_solution", lambda s: Report(passed=verdict[s.result.cost], local_errors=[],
+                                                               between_margins=[]))
+    monkeypatch.setattr(R, "refine_auto", lambda solver, s, rep, seconds: R.Verified(
+        s, rep, [R._entry(0, s, rep, seconds)], "" if rep.passed else "nothing to split"))
+    done = R.verify_and_refine(solver, bad)
+    assert done.verified and done.solution.result.cost == 292.88 and routes == [1745.6]
+    assert done.solution.events[-1]["kind"] == "verified_other_route" and done.solution.events[-1]["rejected_cost"] == 1745.6
+    assert bad.events == [dict(kind="criterion_homotopy")]  # the rejected solution is left as it was
+    verdict[292.88] = False
+    assert not R.verify_and_refine(solver, bad).verified  # the other route fails too: the first verdict
+    came = dataclasses.replace(bad, events=[dict(kind="nearer_ground")])
+    routes.clear()
+    assert not R.verify_and_refine(solver, came).verified and routes == []  # already that route
+    flat = GaitSolver(models["RK"], get_gait("heel-toe"), cost="joint-torque", intervals=40)
+    assert flat.after_unverified(dataclasses.replace(bad, gait=get_gait("heel-toe"))) is None
