@@ -97,10 +97,14 @@ class Ground:
 
     def toward_level(self, fraction: float) -> "Ground":
         """This ground scaled toward level: slope α·f, stair rise H·f, for f = ``fraction``
-        in [0, 1] (0: level; a rung of :mod:`gaits.fallback`'s homotopy in the terrain)."""
+        in [0, 1] (0: level; a rung of :mod:`gaits.fallback`'s homotopy in the terrain), rounded
+        to 1e-9 [deg, m] so that a rung is the ground a user would ask for: −0.15 m × 2/3 is
+        −0.1, not −0.09999999999999999.  (Measured: heel-toe CK on the unrounded rung reached
+        another optimum, 425.0 on 40 intervals, than ``--stair -0.1``'s 47.3: the nonconvex NLP
+        follows a different path from a seed that differs in the last bit.)"""
         if not 0.0 <= fraction <= 1.0:
             raise ValueError(f"fraction: expected a value in [0, 1], got {fraction:g}")
-        return Ground(self.slope * fraction, self.stair * fraction)
+        return Ground(round(self.slope * fraction, 9) + 0.0, round(self.stair * fraction, 9) + 0.0)
 
     def check_reach(self, params) -> None:
         """Refuse a stair the swing leg cannot reach: |H| ≥ l1 + l2, the leg's length [m]."""

@@ -323,7 +323,7 @@ def test_a_seeded_gait_that_fails_down_stairs_is_solved_from_its_optimum_a_rung_
     assert warm == [("stair -0.15 m", 40, "from heel-toe on stair -0.1 m")]
     assert sol.success and sol.result.cost == 292.88 and sol.gait.ground == Ground(stair=-0.15)
     (event,) = [e for e in sol.events if e["kind"] == "nearer_ground"]
-    assert event["ground"] == {"slope": 0.0, "stair": pytest.approx(-0.1)} and event["near_cost"] == 3951.8
+    assert event["ground"] == {"slope": 0.0, "stair": -0.1} and event["near_cost"] == 3951.8
     assert event["failed"] == "Maximum_Iterations_Exceeded" and event["status"] == "Solve_Succeeded"
     starts = [a["start"] for a in sol.attempts]
     assert starts == ["from ss on 40", "on stair -0.1 m: from ss on 40", "from heel-toe on stair -0.1 m"]
@@ -335,7 +335,8 @@ def test_a_seeded_gait_that_fails_down_stairs_is_solved_from_its_optimum_a_rung_
 
 def test_a_ground_toward_level_scales_its_slope_or_rise():
     from gaits.ground import Ground
-    assert Ground(stair=-0.15).toward_level(2 / 3) == Ground(stair=-0.15 * 2 / 3)
+    assert Ground(stair=-0.15).toward_level(2 / 3) == Ground(stair=-0.1)  # rounded: -0.15 * 2 / 3 is not -0.1
+    assert Ground(slope=10).toward_level(2 / 3) == Ground(slope=6.666666667)
     assert Ground(slope=9.0).toward_level(1 / 3) == Ground(slope=3.0)
     assert Ground(slope=9.0).toward_level(0).is_level and Ground(stair=0.1).toward_level(1) == Ground(stair=0.1)
     assert [Ground(slope=5).kind, Ground(stair=0.1).kind, Ground().kind] == ["slope", "stair", "level"]
