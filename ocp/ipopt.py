@@ -35,8 +35,12 @@ def interruptible() -> Iterator[None]:
     CasADi turns a KeyboardInterrupt raised while it evaluates the NLP into an Ipopt
     failure (``NonIpopt_Exception_Thrown``), which would pass for an ordinary failed
     solve; the SIGINT is recorded here and raised again once Ipopt has returned.
+
+    A process that inherited SIGINT as ignored (a background job of a non-interactive
+    shell) keeps ignoring it: the handler is not installed there.
     """
-    if threading.current_thread() is not threading.main_thread():
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
         yield
         return
     hit = []

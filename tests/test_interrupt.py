@@ -22,7 +22,7 @@ def test_killed_solve_keeps_previous_files(tmp_path, capsys, sig):
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     proc = subprocess.Popen([sys.executable, "-m", "biped", "solve", "--intervals", "150", "--refine",
                              "--out", str(tmp_path), "--name", "g"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_as_typed_at_a_terminal)
     time.sleep(3.0)  # well inside the solve: 150 then 300 intervals take far longer
     assert proc.poll() is None, "the solve finished before it could be interrupted"
     proc.send_signal(sig)
@@ -84,6 +84,13 @@ sys.exit(main(sys.argv[1:]))
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _as_typed_at_a_terminal() -> None:
+    """A child's SIGINT as a user's Ctrl-C finds it: the default disposition, whatever the
+    test runner inherited (a background job of a non-interactive shell ignores SIGINT, and
+    Python then keeps ignoring it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _kill_mid_write(folder: Path, sig: int) -> tuple[dict, dict, list]:
     """Write g.csv/g.json, then re-solve another speed into the same name and kill that
     process with ``sig`` while it writes g.csv; (files before, files after, names seen
@@ -94,7 +101,8 @@ def _kill_mid_write(folder: Path, sig: int) -> tuple[dict, dict, list]:
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     proc = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, "solve", "--intervals", "8", "--speed", "0.8",
                              "--refine", "none", "--out", str(folder), "--name", "g"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_as_typed_at_a_terminal)
     try:
         for line in proc.stdout:  # blocks until the writer is midway, or the process ends
             if line.strip() == b"@@mid-write@@":
@@ -133,3 +141,33 @@ def test_write_killed_midway_leaves_no_temporary(killed_write):
     if sig == signal.SIGKILL and set(after) != set(before):
         pytest.xfail(f"known limitation: a SIGKILL mid-write leaves {sorted(set(after) - set(before))}")
     assert set(after) == set(before)
+
+
+# ------------------------------------------------------ Ctrl-C around Ipopt
+def _sigint_inside_interruptible() -> None:
+    from ocp.ipopt import interruptible
+    import os
+    with interruptible():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs between bytecodes; inside Ipopt it would be recorded
+
+
+def test_sigint_inside_ipopt_reaches_the_caller():
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            _sigint_inside_interruptible()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_an_ignored_sigint_stays_ignored():
+    """A background job of a non-interactive shell inherits SIGINT ignored; a solve must not
+    turn it back on (it would stop on a Ctrl-C meant for the foreground job)."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        _sigint_inside_interruptible()  # no KeyboardInterrupt
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
