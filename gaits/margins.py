@@ -60,8 +60,19 @@ def points(model: BipedModel, X: np.ndarray) -> dict[str, np.ndarray]:
     return {k: np.array(v).ravel() for k, v in model.points.call({"X": X}).items()}
 
 
+def points_along(model: BipedModel, Xs: np.ndarray) -> list[dict[str, np.ndarray]]:
+    """:func:`points` at each row of ``Xs`` (n, 9), in one call of the model's points
+    mapped over the rows (a verification asks for thousands)."""
+    Xs = np.atleast_2d(np.asarray(Xs, float))
+    if not len(Xs):
+        return []
+    mapped = {k: np.array(v) for k, v in model.points.map(len(Xs)).call({"X": Xs.T}).items()}
+    return [{k: v[:, i] for k, v in mapped.items()} for i in range(len(Xs))]
+
+
 def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: np.ndarray,
-                   F: np.ndarray, terrain: Terrain = Terrain()) -> dict[str, float]:
+                   F: np.ndarray, terrain: Terrain = Terrain(),
+                   pts: dict[str, np.ndarray] | None = None) -> dict[str, float]:
     """Normal, friction and (flat foot) CoP margins of a contact force or impulse F, in the
     frame of ``terrain`` under the foot's contact point: n its normal, t = (n_z, −n_x).
 
@@ -70,9 +81,9 @@ def wrench_margins(model: BipedModel, c: Constraints, side: str, mode: str, X: n
     under the ankle, r = g + s·t with g = (a_x, z(a_x)), M_r = M_g − s·F_n, so the CoP is at
     s_c = M_g/F_n and the margins are (s_c − s_heel − m)·F_n and (s_toe − m − s_c)·F_n,
     s_p = t·(p − g), m = ``c.cop_margin`` (on level ground with m = 0, (x_c − x_heel)·Fz and
-    (x_toe − x_c)·Fz).
+    (x_toe − x_c)·Fz).  ``pts``: :func:`points` at X when known already.
     """
-    pts = points(model, X)
+    pts = points(model, X) if pts is None else pts
     where = pts[f"ankle_{side}"] if mode == "flat" else pts[f"{mode}_{side}"]
     n = np.array(terrain.normal(float(where[0])))
     Ft, Fn = float(np.dot((n[1], -n[0]), F[:2])), float(np.dot(n, F[:2]))
@@ -111,11 +122,14 @@ def nosing_heights(terrain: Terrain, heel: np.ndarray, toe: np.ndarray) -> list[
 
 
 def geometric_margins(model: BipedModel, c: Constraints, X: np.ndarray, contact: dict[str, str],
-                      swing_fraction: dict[str, float], terrain: Terrain = Terrain()) -> dict[str, float]:
+                      swing_fraction: dict[str, float], terrain: Terrain = Terrain(),
+                      pts: dict[str, np.ndarray] | None = None) -> dict[str, float]:
     """Margins of the constraints on one configuration X with contacts {side: mode}; a foot
-    in the air is at ``swing_fraction[side]`` of its swing; heights are above ``terrain``."""
+    in the air is at ``swing_fraction[side]`` of its swing; heights are above ``terrain``;
+    ``pts``: :func:`points` at X when known already."""
     out: dict[str, float] = {}
-    pts, cs = points(model, X), ContactSet(contact["L"], contact["R"])
+    pts = points(model, X) if pts is None else pts
+    cs = ContactSet(contact["L"], contact["R"])
     for side in SIDES:
         mode = contact[side]
         heights = [terrain_height(terrain, pts[f"{n}_{side}"]) for n in cs.off_ground(side)]
@@ -198,8 +212,9 @@ def point_margins(model: BipedModel, gait: Gait, tr: Trajectory,
     the terrain of a step of length ``step`` [m] (default the rows')."""
     terrain = step_terrain(model, gait, tr.step if step is None else step)
     windows = step_swing_windows(gait, tr)
-    return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t), terrain)
-            for X, contact, t in between]
+    at = points_along(model, np.array([X for X, _, _ in between]))
+    return [geometric_margins(model, gait.constraints, X, contact, swing_fraction(windows, t), terrain, pts)
+            for (X, contact, t), pts in zip(between, at)]
 
 
 def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
@@ -208,13 +223,13 @@ def row_margins(model: BipedModel, gait: Gait, tr: Trajectory,
     geometric ones over the points between them (:func:`point_margins`), as ``between_*``."""
     c, out, terrain = gait.constraints, {}, step_terrain(model, gait, tr.step if step is None else step)
     windows = step_swing_windows(gait, tr)
-    for k in range(len(tr.t)):
+    for k, pts in enumerate(points_along(model, tr.X)):
         contact = {"L": str(tr.contact_L[k]), "R": str(tr.contact_R[k])}
         sigma = swing_fraction(windows, tr.t[k])
-        _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma, terrain))
+        _merge(out, geometric_margins(model, c, tr.X[k], contact, sigma, terrain, pts))
         for side, F in (("L", tr.FL[k]), ("R", tr.FR[k])):
             if contact[side] != "none":
-                _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F, terrain))
+                _merge(out, wrench_margins(model, c, side, contact[side], tr.X[k], F, terrain, pts))
         if c.torque_bound is not None:
             _merge(out, {"torque": c.torque_bound - np.abs(tr.G[k]).max()})
     for margins in between:

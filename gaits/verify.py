@@ -38,6 +38,7 @@ from gaits.margins import impact_checks, point_margins, row_margins
 from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
 from models.kinematics import joint_angles
+from ocp.assembly import compiled_function
 from ocp.transcription import lagrange_basis, lagrange_weights, make_transcription
 
 #: Documented default thresholds of ``biped verify``: re-simulation errors [rad or m],
@@ -106,11 +107,20 @@ class Verifier:
     def __init__(self, model: BipedModel) -> None:
         self.model = model
         self._odes: dict = {}
+        self._forward: dict = {}
 
     def accelerations(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
         """(X, dX, Γ) → (Ẍ, F): the model's constrained forward dynamics with the given
-        contacts (:meth:`models.BipedModel.forward_dynamics`)."""
-        return self.model.forward_dynamics(contacts)
+        contacts (:meth:`models.BipedModel.forward_dynamics`), its KKT system compiled to C
+        once per machine (:func:`ocp.assembly.compiled_function`): the CVODES runs of a
+        verification spend most of their time in it."""
+        contacts = tuple(contacts)
+        if contacts not in self._forward:
+            kkt = self.model.kkt_system(contacts)
+            fast = compiled_function(kkt) if kkt.n_in() == 3 else kkt  # a numeric robot
+            self._forward[contacts] = (self.model.forward_dynamics(contacts) if fast is kkt else
+                                       self.model.solved_kkt(fast, f"forward_{fast.name()}"))
+        return self._forward[contacts]
 
     def interval_simulator(self, contacts: tuple[tuple[str, str], ...],
                            taus: tuple[float, ...]) -> ca.Function:

@@ -265,7 +265,14 @@ class BipedModel:
         key = ("forward",) + tuple(f"{side}_{mode}" for side, mode in contacts)
         return self._memoised(key, lambda: self._forward(contacts))
 
-    def _forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+    def kkt_system(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        """The SX Function (X, dX, G[, p]) → (K, r) of the linear system that
+        :meth:`forward_dynamics` solves, K·[Ẍ; F] = r (one per contact set and model)."""
+        contacts = tuple((side, mode) for side, mode in contacts)
+        key = ("kkt",) + tuple(f"{side}_{mode}" for side, mode in contacts)
+        return self._memoised(key, lambda: self._kkt(contacts))
+
+    def _kkt(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
         nq = self.nq
         X, dX, G = ca.SX.sym("X", nq), ca.SX.sym("dX", nq), ca.SX.sym("G", self.nu)
         args = [X] + ([self._p] if self._p.numel() else [])
@@ -273,12 +280,21 @@ class BipedModel:
         K = kkt_matrix(self.D(*args), Ac)
         rhs = ca.vertcat(self.B(*args) @ G - self.H(X, dX, *args[1:]) - self.Q(*args),
                          -ca.jtimes(Ac @ dX, X, dX))
-        kkt = ca.Function("kkt", [X, dX, G, *args[1:]], [K, rhs])
+        return ca.Function("kkt_" + "_".join(f"{side}_{mode}" for side, mode in contacts),
+                           [X, dX, G, *args[1:]], [K, rhs])
+
+    def _forward(self, contacts: tuple[tuple[str, str], ...]) -> ca.Function:
+        name = "forward_" + "_".join(f"{side}_{mode}" for side, mode in contacts)
+        return self.solved_kkt(self.kkt_system(contacts), name)
+
+    def solved_kkt(self, kkt: ca.Function, name: str) -> ca.Function:
+        """(X, dX, G[, p]) → (ddX, F) of a :meth:`kkt_system` (or of a Function that
+        evaluates the same, e.g. its compiled C), its system solved by LU."""
+        nq = self.nq
         Xm, dXm, Gm = ca.MX.sym("X", nq), ca.MX.sym("dX", nq), ca.MX.sym("G", self.nu)
         pm = self._parameter_inputs(ca.MX)
         Km, rm = kkt(Xm, dXm, Gm, *pm)
         sol = ca.solve(Km, rm, "lapacklu", {})
-        name = "forward_" + "_".join(f"{side}_{mode}" for side, mode in contacts)
         return ca.Function(name, [Xm, dXm, Gm, *pm], [sol[:nq], sol[nq:]],
                            ["X", "dX", "G"] + ["p"] * len(pm), ["ddX", "F"])
 

@@ -27,10 +27,11 @@ import casadi as ca
 import numpy as np
 
 from ocp import compiled, diskcache, entries
-from ocp.entries import CACHE_FORMAT, BlockDerivatives, read_entry, write_entry
+from ocp.entries import (CACHE_FORMAT, FUNCTION_PART, BlockDerivatives, read_entry, write_entry,
+                         write_function_entry)
 
-__all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "disk_cache_configured",
-           "read_entry", "use_disk_cache"]
+__all__ = ["Block", "BlockDerivatives", "BlockNLP", "CACHE_FORMAT", "block_derivatives", "compiled_function",
+           "disk_cache_configured", "read_entry", "use_disk_cache"]
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,40 @@ def _compiled(key: str, d: BlockDerivatives) -> BlockDerivatives:
         return d
     del _UNCOMPILED[key]
     return dataclasses.replace(d, **loaded)
+
+
+#: per serialized Function of :func:`compiled_function`: its compiled version, once loaded
+_FUNCTIONS: dict[str, ca.Function] = {}
+
+
+def compiled_function(fn: ca.Function) -> ca.Function:
+    """``fn``, an SX Function evaluated many times outside Ipopt (the right-hand side that
+    an integrator calls), compiled to C: the library of its disk-cache entry when it
+    exists and agrees with ``fn`` (:func:`ocp.compiled.load`); else ``fn`` itself, with
+    its entry written and its background compile started once (:mod:`ocp.compiled`), so
+    that the next process uses the library.
+
+    The compiled Function's derivatives are finite differences (``enable_fd``): enough
+    for an integrator whose iteration needs none (CVODES' Adams method with functional
+    iteration) but that builds their Functions.  Without a disk cache, with compiling off
+    or without a C compiler: ``fn``.
+    """
+    folder = _DISK["dir"]
+    if not _DISK["compile"] or folder is None or compiled.compiler() is None:
+        return fn
+    key = fn.serialize()
+    if key not in _FUNCTIONS:
+        digest = _digest("function\n" + key)
+        loaded = compiled.load(folder, digest, {FUNCTION_PART: fn}, {"enable_fd": True})
+        if loaded is None:
+            if not entries.entry_path(folder, digest).exists():
+                write_function_entry(folder, digest, fn)
+                diskcache.evict(folder, _DISK["cap"])
+            compiled.schedule(folder, digest, _DISK["cap"])
+            return fn
+        diskcache.touch(folder, digest)
+        _FUNCTIONS[key] = loaded[FUNCTION_PART]
+    return _FUNCTIONS[key]
 
 
 def _build(fn: ca.Function) -> BlockDerivatives:

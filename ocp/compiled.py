@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ocp import diskcache
-from ocp.entries import read_entry
+from ocp.entries import COMPILED_PARTS, compilable
 
 #: Compiler flags: -O0 keeps the compile near 2 s for the biped's largest Hessian (18 k
 #: instructions; -O1 took 12 s) and already gives most of the gain.
@@ -51,9 +51,8 @@ STALE_LOCK = 600.0
 MAX_COMPILES = 2
 #: relative agreement of a compiled Function with the virtual machine at the check point
 CHECK_RTOL = 1e-9
-#: the derivative Functions of a block that are compiled (``fn`` stays in the VM: Ipopt's
-#: multiplier computation differentiates through it)
-COMPILED = ("grad", "jac", "hess")
+#: the derivative Functions of a block that are compiled (:data:`ocp.entries.COMPILED_PARTS`)
+COMPILED = COMPILED_PARTS
 
 
 #: A main process (a `biped` command) leaves its compiles for its exit: measured, a compile
@@ -80,14 +79,16 @@ def symbol(digest: str, part: str) -> str:
     return f"b{digest[:24]}_{part}"
 
 
-def load(folder: Path, digest: str, functions: dict[str, ca.Function]) -> dict[str, ca.Function] | None:
+def load(folder: Path, digest: str, functions: dict[str, ca.Function],
+         options: dict | None = None) -> dict[str, ca.Function] | None:
     """The compiled versions of ``functions`` (by part) from the entry's library, checked
-    against them; None if there is no library, or if it cannot be trusted (then deleted)."""
+    against them; None if there is no library, or if it cannot be trusted (then deleted).
+    ``options``: of ``ca.external`` (e.g. ``enable_fd``)."""
     path = library(folder, digest)
     if not path.exists():
         return None
     try:
-        out = {part: ca.external(symbol(digest, part), str(path)) for part in functions}
+        out = {part: ca.external(symbol(digest, part), str(path), options or {}) for part in functions}
         if all(_agrees(out[part], f) for part, f in functions.items()):
             return out
     except Exception:  # noqa: BLE001 -- a damaged library is rebuilt, whatever CasADi raises
@@ -217,11 +218,12 @@ def _renamed(f: ca.Function, name: str) -> ca.Function:
 
 def compile_now(folder: Path, digest: str, cc: str) -> Path | None:
     """Compile the entry ``digest`` of the disk cache in ``folder`` (read back from its
-    file) in this process; None if the entry cannot be read."""
-    d = read_entry(Path(folder), digest)
-    if d is None:
+    file: a block's derivatives or one Function, :func:`ocp.entries.compilable`) in this
+    process; None if the entry cannot be read."""
+    functions = compilable(Path(folder), digest)
+    if functions is None:
         return None
-    return compile_entry(Path(folder), digest, {part: getattr(d, part) for part in COMPILED}, cc)
+    return compile_entry(Path(folder), digest, functions, cc)
 
 
 def _main(folder: str, digest: str, cc: str, cap: str = "None") -> None:

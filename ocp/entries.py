@@ -6,6 +6,10 @@ Function and derivatives (:class:`BlockDerivatives`)::
     ocp-block-derivatives FORMAT DIGEST SHA256(payload)
     payload
 
+or, for one SX Function compiled on its own (:func:`ocp.assembly.compiled_function`: a
+right-hand side an integrator evaluates), ``ocp-function FORMAT DIGEST SHA256(payload)``
+and that Function's serialization.
+
 Both the cache (:mod:`ocp.assembly`, which builds and writes entries) and the background
 compiler (:mod:`ocp.compiled`, which reads them) use this module; it imports neither.
 """
@@ -22,6 +26,8 @@ from biped_fileio import atomic_write_text
 #: Format of the disk cache's entries (bump it to retire them all).
 CACHE_FORMAT = 1
 MAGIC = "ocp-block-derivatives"
+#: the header's first word of an entry that holds one Function
+MAGIC_FUNCTION = "ocp-function"
 
 
 @dataclass(frozen=True)
@@ -45,21 +51,35 @@ def entry_path(folder: Path, digest: str) -> Path:
     return Path(folder) / f"{digest}.casadi"
 
 
-def read_entry(folder: Path, digest: str) -> BlockDerivatives | None:
-    """The entry ``digest`` of the disk cache in ``folder``, or None when it is absent,
-    unreadable, corrupted or another's."""
+def _payload(folder: Path, digest: str, magic: str) -> str | None:
+    """The serialization of the entry ``digest`` when its header is ``magic``'s, of this
+    format and digest, and its checksum holds; else None."""
     try:
         text = entry_path(folder, digest).read_text()
     except (OSError, UnicodeDecodeError):
         return None
     header, _, payload = text.partition("\n")
-    if header.split() != [MAGIC, str(CACHE_FORMAT), digest, hashlib.sha256(payload.encode()).hexdigest()]:
+    if header.split() != [magic, str(CACHE_FORMAT), digest, hashlib.sha256(payload.encode()).hexdigest()]:
         return None
+    return payload
+
+
+def _unpacked(payload: str, count: int) -> list | None:
     try:
         ds = ca.StringDeserializer(payload)
-        fn, grad, jac, jsp, hess, hsp = (ds.unpack() for _ in range(6))
+        return [ds.unpack() for _ in range(count)]
     except Exception:  # noqa: BLE001 -- a damaged entry is rebuilt, whatever CasADi raises
         return None
+
+
+def read_entry(folder: Path, digest: str) -> BlockDerivatives | None:
+    """The entry ``digest`` of the disk cache in ``folder``, or None when it is absent,
+    unreadable, corrupted or another's."""
+    payload = _payload(folder, digest, MAGIC)
+    objects = None if payload is None else _unpacked(payload, 6)
+    if objects is None:
+        return None
+    fn, grad, jac, jsp, hess, hsp = objects
     kinds = (ca.Function, ca.Function, ca.Function, ca.Sparsity, ca.Function, ca.Sparsity)
     if not all(isinstance(o, k) for o, k in zip((fn, grad, jac, jsp, hess, hsp), kinds)):
         return None
@@ -77,8 +97,47 @@ def entry_text(digest: str, d: BlockDerivatives) -> str:
 
 def write_entry(folder: Path, digest: str, d: BlockDerivatives) -> None:
     """Write the entry atomically (temporary file, then rename); a failure is not an error."""
+    _write(folder, digest, entry_text(digest, d))
+
+
+def _write(folder: Path, digest: str, text: str) -> None:
     try:
         Path(folder).mkdir(parents=True, exist_ok=True)
-        atomic_write_text(entry_path(folder, digest), entry_text(digest, d))
+        atomic_write_text(entry_path(folder, digest), text)
     except OSError:
         pass  # a read-only or full cache only costs the rebuild next time
+
+
+def read_function_entry(folder: Path, digest: str) -> ca.Function | None:
+    """The Function of the one-Function entry ``digest`` (:data:`MAGIC_FUNCTION`), or None
+    when it is absent, unreadable, corrupted or another's."""
+    payload = _payload(folder, digest, MAGIC_FUNCTION)
+    objects = None if payload is None else _unpacked(payload, 1)
+    return objects[0] if objects and isinstance(objects[0], ca.Function) else None
+
+
+def write_function_entry(folder: Path, digest: str, fn: ca.Function) -> None:
+    """Write the one-Function entry atomically; a failure is not an error."""
+    ss = ca.StringSerializer()
+    ss.pack(fn)
+    payload = ss.encode()
+    _write(folder, digest, f"{MAGIC_FUNCTION} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}\n"
+                           f"{payload}")
+
+
+#: the Functions of a block entry that are compiled (``fn`` stays in the VM: Ipopt's
+#: multiplier computation differentiates through it)
+COMPILED_PARTS = ("grad", "jac", "hess")
+#: the part name of a one-Function entry's compiled Function
+FUNCTION_PART = "fn"
+
+
+def compilable(folder: Path, digest: str) -> dict[str, ca.Function] | None:
+    """What the entry ``digest`` compiles, by part: a block entry's derivatives
+    (:data:`COMPILED_PARTS`), or a one-Function entry's Function (:data:`FUNCTION_PART`);
+    None when it is neither."""
+    d = read_entry(folder, digest)
+    if d is not None:
+        return {part: getattr(d, part) for part in COMPILED_PARTS}
+    fn = read_function_entry(folder, digest)
+    return None if fn is None else {FUNCTION_PART: fn}

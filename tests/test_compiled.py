@@ -194,3 +194,75 @@ def test_compiled_gait_nlp_derivatives_match_casadi(tmp_path, monkeypatch):
     assert all(_is_compiled(A.block_derivatives(b.fn)) for b in problem._nlp.blocks)
     p = np.r_[0.8, 0.5, np.linspace(0.5, 1.5, 6)]
     _compare(problem._nlp, np.random.default_rng(2), scale=0.3, p_fixed=p)
+
+
+# ------------------------------------------------------ one Function compiled on its own
+def _rhs(scale: float = 2.0) -> ca.Function:
+    """A small right-hand side (x, u) → ẋ, with a constant that shapes its values."""
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+    return ca.Function("rhs", [x, u], [ca.vertcat(x[1], -scale * ca.sin(x[0]) + u)])
+
+
+@pytest.fixture
+def functions(disk, monkeypatch):
+    monkeypatch.setattr(A, "_FUNCTIONS", {})
+    return disk
+
+
+def test_a_compiled_function_serves_the_next_process_and_an_integrator(functions):
+    first = A.compiled_function(_rhs())
+    assert first.class_name() != "External"  # this process keeps the VM
+    (entry,) = functions.glob("*.casadi")
+    assert entry.read_text().startswith("ocp-function ")
+    _wait(C.library(functions, entry.stem))
+    _new_process()
+    A._FUNCTIONS.clear()
+    fast = A.compiled_function(_rhs())
+    assert fast.class_name() == "External"
+    for x, u in (([0.3, -0.2], 0.7), ([-1.4, 2.0], -0.1)):  # against the formula, not the VM
+        np.testing.assert_allclose(np.array(fast(x, u)).ravel(), [x[1], -2.0 * np.sin(x[0]) + u], rtol=1e-14)
+    # an integrator is built on it (its derivative Functions exist) and integrates as the VM's
+    xs, us = ca.MX.sym("x", 2), ca.MX.sym("u")
+    opts = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
+            "abstol": 1e-10, "reltol": 1e-10}
+    ends = [np.array(ca.integrator("i", "cvodes", {"x": xs, "p": us, "ode": f(xs, us)}, 0.0, 2.0, opts)(
+        x0=[0.5, 0.0], p=0.1)["xf"]).ravel() for f in (fast, _rhs())]
+    np.testing.assert_allclose(ends[0], ends[1], rtol=1e-12, atol=1e-14)
+
+
+def test_a_compiled_function_of_another_value_is_not_trusted(functions):
+    A.compiled_function(_rhs())
+    (entry,) = functions.glob("*.casadi")
+    _wait(C.library(functions, entry.stem))
+    # a whole library of another right-hand side under this entry's name
+    C.compile_entry(functions, entry.stem, {"fn": _rhs(scale=3.0)}, C.compiler())
+    _new_process()
+    A._FUNCTIONS.clear()
+    C._SCHEDULED.add(entry.stem)  # no recompile in this test: the VM must be used
+    f = A.compiled_function(_rhs())
+    assert f.class_name() != "External" and not C.library(functions, entry.stem).exists()
+
+
+@pytest.mark.slow  # compiles the CK single-support KKT system: about 1 s
+def test_the_verifications_compiled_dynamics_equal_the_models(functions):
+    """The verification's forward dynamics, its KKT system compiled, against the model's
+    (LU on the virtual machine's system) and against D·Ẍ + H + Q = B·Γ + Acᵀ·F."""
+    from gaits.verify import Verifier
+    from models import BipedModel
+    model, contacts = BipedModel("CK"), (("L", "flat"),)
+    Verifier(model).accelerations(contacts)
+    (entry,) = functions.glob("*.casadi")
+    _wait(C.library(functions, entry.stem))
+    _new_process()
+    A._FUNCTIONS.clear()
+    assert A.compiled_function(model.kkt_system(contacts)).class_name() == "External"
+    fwd = Verifier(model).accelerations(contacts)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        X, dX, G = rng.uniform(-0.4, 0.4, 9), rng.uniform(-1, 1, 9), rng.uniform(-50, 50, 6)
+        ddX, F = (np.array(v).ravel() for v in fwd(X, dX, G))
+        ref_ddX, ref_F = (np.array(v).ravel() for v in model.forward_dynamics(contacts)(X, dX, G))
+        np.testing.assert_allclose(ddX, ref_ddX, rtol=1e-10, atol=1e-9)
+        Ac = np.array(model.contact_jacobian("L", "flat")(X))
+        lhs = np.array(model.D(X)) @ ddX + np.array(model.H(X, dX)).ravel() + np.array(model.Q(X)).ravel()
+        np.testing.assert_allclose(lhs, np.array(model.B(X)) @ G + Ac.T @ F, rtol=1e-9, atol=1e-7)

@@ -198,3 +198,16 @@ def test_every_built_in_gait_verifies_at_its_defaults(tmp_path, gait, knee):
 # the heel/toe double support, then the stance foot on its heel, flat and on its toe, the other
 # foot in the air (was tests/test_contacts.py's own solve of the same task)
 CONTACT_ORDER = {"heel-toe": [("heel", "toe"), ("heel", "none"), ("flat", "none"), ("toe", "none")]}
+
+
+def test_points_along_rows_are_each_rows_points(models):
+    """The mapped points of a verification (gaits.margins.points_along) are the model's
+    points of each row, one call per row."""
+    from gaits.margins import points, points_along
+    rows = np.random.default_rng(3).uniform(-0.5, 0.5, (5, 9))
+    for got, X in zip(points_along(models["CK"], rows), rows):
+        want = points(models["CK"], X)
+        assert got.keys() == want.keys()
+        for name in want:
+            np.testing.assert_allclose(got[name], want[name], rtol=1e-14, atol=1e-15)
+    assert points_along(models["CK"], np.zeros((0, 9))) == []
