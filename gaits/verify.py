@@ -204,15 +204,21 @@ def _worst_by_interval(margins: list[dict[str, float]]) -> np.ndarray:
 def _contact_drift(model: BipedModel, tr: Trajectory, rows: np.ndarray, step: float, gait: Gait) -> float:
     """Largest |p_c − anchor| [m] (and a flat foot's angle against the ground's [rad]) and
     |Ac·Ẋ| [m/s, rad/s] of the contacts that hold, over rows (anchors on the gait's ground:
-    :meth:`gaits.ground.Ground.anchor`)."""
+    :meth:`gaits.ground.Ground.anchor`); the rows of a phase share their contacts, so each
+    contact's point and Jacobian are evaluated over them in one mapped call."""
     p, drift, ground = model.params, 0.0, gait.ground
+    by_contacts: dict[tuple, list[int]] = {}
     for k in rows:
-        for side, mode in _contacts(tr, k):
-            pos = np.array(model.contact_point(side, mode)(tr.X[k])).ravel() \
+        by_contacts.setdefault(_contacts(tr, k), []).append(k)
+    for contacts, ks in by_contacts.items():
+        X, dX = tr.X[ks].T, tr.dX[ks]
+        for side, mode in contacts:
+            pos = np.array(model.contact_point(side, mode).map(len(ks))(X)).T \
                 - ground.anchor(p, side, mode, FOOTPRINT[side], step)
-            tilt = [tr.X[k][FOOT[side]] - ground.angle] if mode == "flat" else []
-            vel = np.array(model.contact_jacobian(side, mode)(tr.X[k])) @ tr.dX[k]
-            drift = max(drift, np.abs(np.r_[pos, tilt]).max(), np.abs(vel).max())
+            tilt = tr.X[ks][:, [FOOT[side]]] - ground.angle if mode == "flat" else np.zeros((len(ks), 0))
+            Ac = np.array(model.contact_jacobian(side, mode).map(len(ks))(X))  # (rows of Ac, 9·len(ks))
+            vel = np.einsum("rkq,kq->kr", Ac.reshape(Ac.shape[0], len(ks), -1), dX)
+            drift = max(drift, np.abs(np.c_[pos, tilt]).max(), np.abs(vel).max())
     return drift
 
 

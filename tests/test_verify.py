@@ -211,3 +211,26 @@ def test_points_along_rows_are_each_rows_points(models):
         for name in want:
             np.testing.assert_allclose(got[name], want[name], rtol=1e-14, atol=1e-15)
     assert points_along(models["CK"], np.zeros((0, 9))) == []
+
+
+def test_contact_drift_is_the_largest_miss_of_any_row(solved):
+    """The drift of rows that miss their contact: the largest |p_c − anchor|, flat-foot
+    tilt or |Ac·Ẋ| over the rows, each row's taken from the model's point and Jacobian
+    one by one (a wrong row, axis or contact in the mapped evaluation changes it)."""
+    from gaits.contacts import FOOT, FOOTPRINT
+    from gaits.verify import _contact_drift, _contacts
+    sol, tr = solved[24]
+    model, gait, step = sol.model, sol.gait, sol.task.step
+    rng = np.random.default_rng(5)
+    bad = dataclasses.replace(tr, X=tr.X + rng.normal(0, 1e-3, tr.X.shape), dX=tr.dX + rng.normal(0, 1e-2, tr.dX.shape))
+    for rows in bad.phase_rows():
+        want = 0.0
+        for k in rows:
+            for side, mode in _contacts(bad, k):
+                pos = np.array(model.contact_point(side, mode)(bad.X[k])).ravel() \
+                    - gait.ground.anchor(model.params, side, mode, FOOTPRINT[side], step)
+                tilt = [bad.X[k][FOOT[side]] - gait.ground.angle] if mode == "flat" else []
+                vel = np.array(model.contact_jacobian(side, mode)(bad.X[k])) @ bad.dX[k]
+                want = max(want, np.abs(np.r_[pos, tilt]).max(), np.abs(vel).max())
+        assert want > 1e-3
+        assert _contact_drift(model, bad, rows, step, gait) == pytest.approx(want, rel=1e-12)
