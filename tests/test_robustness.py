@@ -509,3 +509,16 @@ def test_the_orbit_gated_latch_engages_only_on_a_stall_and_then_holds():
     args = build_parser().parse_args(["replay", "x.csv", "--lean-orbit", "--trunk-lean", "1"])
     with pytest.raises(UsageError, match="--lean-orbit"):
         lever_settings(args)
+
+
+def test_the_knee_figure_draws_full_reports_only(tmp_path):
+    """knees.png (make robustness) compares full reports: a --pushes-only row (no multipliers
+    or terrain figures) is left out, and with none but those nothing is written."""
+    from biped.figures.robustness import full_rows, knee_figure
+    base = {"gait": "ss", "control": "pd", "push_smallest": "27", "step_up": "0.015", "cost": "628"}
+    rows = [dict(base, knee=k, speed=v, max_modulus="0.44", step_down="0.05") for k in ("CK", "RK") for v in ("0.5", "0.75")]
+    pushes_only = dict(base, knee="CK", speed="1.0", max_modulus="", step_down="")
+    assert full_rows(rows + [pushes_only]) == rows
+    path = knee_figure(rows + [pushes_only], tmp_path / "knees.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert knee_figure([pushes_only], tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()

@@ -198,9 +198,12 @@ def summary_row(rep: dict) -> dict:
 
 def write_summary(folder: Path | str) -> Path:
     """DIR/summary.csv: one row per ``*_robustness.json``-style report in ``folder`` (every
-    JSON with a ``floquet`` key), sorted; written atomically."""
+    JSON with a ``floquet`` key), sorted; written atomically.  With full reports among them,
+    also DIR/knees.png, CK against RK (:func:`biped.figures.robustness.knee_figure`)."""
     import csv
     import io
+
+    from biped.figures.robustness import knee_figure
     folder = Path(folder)
     reps = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
     rows = sorted((summary_row(r) for r in reps if "floquet" in r),
@@ -211,6 +214,7 @@ def write_summary(folder: Path | str) -> Path:
     for r in rows:
         w.writerow({k: "" if v is None else f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()})
     atomic_write_text(folder / "summary.csv", buf.getvalue())
+    knee_figure(list(csv.DictReader(io.StringIO(buf.getvalue()))), folder / "knees.png")
     return folder / "summary.csv"
 
 
