@@ -131,15 +131,18 @@ replay: $(STAMP)
 # trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
 # (--trunk-lean, --lean-deadband; biped/replay/placement.py); the law latch is lean latched, at most
 # ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back); the law orbit is
-# latch engaged only on a coming stall (--lean-orbit: the hip's orbital energy over the ankle < 0).  ROBUST_GAITS and
+# latch engaged only on a coming stall (--lean-orbit: the hip's orbital energy over the ankle < 0), its
+# placement gain ROBUST_ORBIT_PLACEMENT [s] (0.2: heel-toe's forward push at mid-step fails at 28 N·s
+# with 0.3 and survives 38 with 0.15 or 0.2, docs/robustness.md).  The defaults: PD and the best law, orbit.  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
 ROBUST_SPEEDS ?= 0.5 0.75 1.0
 ROBUST_GAITS ?= ss heel-toe
 ROBUST_KNEES ?= CK RK
-ROBUST_LAWS ?= pd placement
+ROBUST_LAWS ?= pd orbit
 ROBUST_PLACEMENT ?= 0.3
+ROBUST_ORBIT_PLACEMENT ?= 0.2
 ROBUST_DEADBAND ?= 0.1
 ROBUST_LEAN ?= 1.0
 ROBUST_LEAN_DEADBAND ?= 0.1
@@ -160,7 +163,7 @@ robustness: $(STAMP)
 	      band) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND)";; \
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
-	      orbit) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
+	      orbit) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
@@ -171,7 +174,7 @@ robustness: $(STAMP)
 # law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
 # ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
 # ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch;
-# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit
+# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit (at ROBUST_PLACEMENT, as committed)
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
 ROBUST_ENTRY_LAW ?= lean
