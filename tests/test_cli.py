@@ -340,3 +340,14 @@ def test_ds_ss_from_the_command_line(tmp_path):
     assert ds.any() and set(rows["contact_R"][ds]) == {"flat"} and set(rows["contact_R"][~ds]) == {"none"}
     assert np.all(rows["FRz"][ds] >= -1e-6) and np.all(rows["FRz"][~ds] == 0)
     assert len(data["impacts"]) == 1 and data["impacts"][0]["other"] == "flat"
+
+
+@pytest.mark.parametrize("argv, option", [(["solve", "--speed=--"], "--speed"),
+                                          (["replay", "g.csv", "--push=--"], "--push"),
+                                          (["replay", "g.csv", "--mu=--"], "--mu")])
+def test_an_option_given_a_bare_double_dash_is_bad_input(argv, option, capsys):
+    """``--option=--``: argparse drops the value before its type sees it; the command line
+    refuses it in one line naming the option, instead of failing later with a traceback."""
+    assert main(argv) == exitcodes.BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"biped: error: {option}:") and "\n" not in err

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from models import RobotParams
@@ -20,6 +21,18 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:
         raise UsageError(message)
+
+    def parse_known_args(self, args=None, namespace=None):
+        """As argparse's, but ``--option=--`` is refused naming the option: argparse drops a
+        value ``--`` before its type sees it and stores an empty list, which would fail far
+        from the command line (Python 3.11)."""
+        for arg in sys.argv[1:] if args is None else args:
+            if arg == "--":
+                break  # what follows is positional
+            option, eq, value = str(arg).partition("=")
+            if eq and option.startswith("--") and value == "--":
+                self.error(f"{option}: expected a value, got '--'")
+        return super().parse_known_args(args, namespace)
 
 
 def load_params(path: str | None) -> RobotParams:
