@@ -117,9 +117,9 @@ class Verifier:
         contacts = tuple(contacts)
         if contacts not in self._forward:
             kkt = self.model.kkt_system(contacts)
-            fast = compiled_function(kkt) if kkt.n_in() == 3 else kkt  # a numeric robot
+            fast = compiled_function(kkt)  # kkt itself until its library exists
             self._forward[contacts] = (self.model.forward_dynamics(contacts) if fast is kkt else
-                                       self.model.solved_kkt(fast, f"forward_{fast.name()}"))
+                                       self.model.solved_kkt(fast, f"forward_{kkt.name()}"))
         return self._forward[contacts]
 
     def interval_simulator(self, contacts: tuple[tuple[str, str], ...],
