@@ -522,3 +522,21 @@ def test_the_knee_figure_draws_full_reports_only(tmp_path):
     path = knee_figure(rows + [pushes_only], tmp_path / "knees.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert knee_figure([pushes_only], tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()
+
+
+def test_a_walk_that_is_not_period_one_is_not_called_stable():
+    """The summary of a report whose section returns miss their start by 19 ε (heel-toe's
+    limp: steps alternating 0.467 / 0.529 m) says it is not period one, and its text says
+    the multipliers judge nothing, whatever their modulus; a converged walk (0.08 ε) is."""
+    from biped.robustness.floquet import PERIOD_ONE_TOL, period_one
+    from biped.robustness.report import summary_lines, summary_row
+    assert period_one(0.08) and not period_one(19.0) and not period_one(None) and period_one(PERIOD_ONE_TOL)
+    rep = {"result": "missing.csv", "knee": "CK", "gait": "heel-toe", "speed": 0.75, "controller": {"control": "pd"},
+           "definitions": {"survival_steps": 12}, "baseline": {"survived": True}, "push": None,
+           "step_down": None, "step_up": None, "mass_scale": None, "mu_min": None,
+           "floquet": {"max_modulus": 0.5, "fixed_point_residual": 19.0, "step_check": 0.1, "stable": True}}
+    row = summary_row(rep)
+    assert row["period_one"] is False and row["fixed_point_residual"] == 19.0
+    assert "NOT period one" in "\n".join(summary_lines(rep))
+    rep["floquet"]["fixed_point_residual"] = 0.08
+    assert summary_row(rep)["period_one"] is True and "(stable" in "\n".join(summary_lines(rep))

@@ -53,13 +53,17 @@ def knee_figure(rows: list[dict], path: Path) -> Path | None:
             ax = axes[i][j]
             for k, law in enumerate(laws):
                 for knee, color in KNEE_COLORS.items():
-                    pts = sorted((_value(r, "speed"), _value(r, field) * scale) for r in rows
-                                 if (r["gait"], r["control"], r["knee"]) == (gait, law, knee))
-                    if pts:
-                        ax.plot(*zip(*pts), marker="o", color=color, ls=LAW_LINES[k % len(LAW_LINES)],
-                                label=f"{knee}, {law_name(law)}")
+                    mine = sorted((r for r in rows if (r["gait"], r["control"], r["knee"]) == (gait, law, knee)),
+                                  key=lambda r: _value(r, "speed"))
+                    if mine:
+                        ax.plot([_value(r, "speed") for r in mine], [_value(r, field) * scale for r in mine],
+                                color=color, ls=LAW_LINES[k % len(LAW_LINES)], label=f"{knee}, {law_name(law)}")
+                        for r in mine:  # hollow: not a period-one walk (its multipliers judge nothing)
+                            ax.plot(_value(r, "speed"), _value(r, field) * scale, "o", color=color,
+                                    mfc=color if r.get("period_one") != "False" else "none")
             if field == "max_modulus":
                 ax.axhline(1.0, color="k", lw=0.8)
+                label += "; hollow: not period one"
             ax.set_title(f"{gait}: {label}", fontsize=9)
             ax.set_xlabel("speed [m/s]")
             ax.grid(alpha=0.3)

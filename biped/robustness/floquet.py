@@ -61,6 +61,10 @@ RATE_STEP = 1e-1  # ε on angular rates [rad/s]
 CONVERGE_STEPS = 12  # steps walked from the plan's start to reach the orbit [1]
 OFFSET_STEP = 2e-3  # ε on the footprint offset [m]
 AMPLITUDES = (1.0, 2.0, 3.0)  # the ± a·ε pairs each column of DP is fitted through [1]
+#: [ε units] the largest |y⁺(y*) − y*| of a period-one walk: the converged walks' crossings
+#: differ by 0.02–0.4 ε (the touchdown jitter); heel-toe under PD limps, its steps alternating
+#: 0.467 / 0.529 m, at 19–28 ε, and ss at 1.0 m/s wanders at 1–2.6 ε
+PERIOD_ONE_TOL = 1.0
 KEPT = [COORDINATES.index(f"q{i}") for i in range(1, 7)]  # y's angles in Xe
 #: the layout of y: the kept angles [rad], their rates [rad/s], the footprint offset [m]
 Y_ANGLES = np.arange(len(KEPT))
@@ -257,6 +261,13 @@ def jackknife(scaled: dict[tuple[int, float], np.ndarray], E: np.ndarray,
     return worst
 
 
+def period_one(residual: float | None) -> bool:
+    """Whether a walk whose section returns miss their start by ``residual`` [ε units]
+    (``fixed_point_residual``) is on a period-one orbit (:data:`PERIOD_ONE_TOL`): only there
+    do the multipliers of the one-step return map say whether the loop is stable."""
+    return residual is not None and residual <= PERIOD_ONE_TOL
+
+
 def multipliers(DP: np.ndarray) -> np.ndarray:
     """eig(DP), largest modulus first."""
     lam = np.linalg.eigvals(DP)
@@ -267,7 +278,8 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
     """The multipliers of the closed loop's return map and how far to trust them (JSON-ready).
 
     Keys: ``section_phase`` σ*, ``multipliers`` ([re, im], largest modulus first),
-    ``max_modulus``, ``stable`` (every kept multiplier inside the unit circle), ``amplitudes``
+    ``max_modulus``, ``period_one`` (:func:`period_one` of the fixed-point residual),
+    ``stable`` (period one and every kept multiplier inside the unit circle), ``amplitudes``
     (the ±a·ε pairs fitted; without ``check`` only ±ε), ``step_check`` (the largest change of a
     multiplier's modulus when one pair is left out of the fit; None without ``check``),
     ``fixed_point_residual`` and
@@ -289,13 +301,14 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
     spread = jackknife(scaled, E, amplitudes, lam) if check else None
     nxt = returns(case, template, template.y, 1)
     steps = [float(np.linalg.norm((b.y - a.y) / D)) for a, b in zip(history, history[1:])]
+    residual = float(np.linalg.norm((nxt[0] - template.y) / D)) if nxt else None
     return {"section_phase": template_phase(case), "coordinates": [f"q{i}" for i in range(1, 7)]
             + [f"dq{i}" for i in range(1, 7)] + ["footprint_offset"], "angle_step": ANGLE_STEP,
             "rate_step": RATE_STEP, "offset_step": OFFSET_STEP,
             "multipliers": [[float(z.real), float(z.imag)] for z in lam],
-            "max_modulus": float(np.abs(lam).max()), "stable": bool(np.abs(lam).max() < 1.0),
-            "amplitudes": list(amplitudes), "step_check": spread,
-            "fixed_point_residual": float(np.linalg.norm((nxt[0] - template.y) / D)) if nxt else None,
+            "max_modulus": float(np.abs(lam).max()), "period_one": period_one(residual),
+            "stable": bool(np.abs(lam).max() < 1.0 and period_one(residual)),
+            "amplitudes": list(amplitudes), "step_check": spread, "fixed_point_residual": residual,
             "convergence": steps, "matrix": DP.tolist(), "basis": E.tolist(),
             "template": {"y": template.y.tolist(), "X": template.X.tolist(), "dX": template.dX.tolist(),
                          "t": template.t, "since": template.since}}
