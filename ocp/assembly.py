@@ -172,7 +172,7 @@ def compiled_function(fn: ca.Function) -> ca.Function:
         digest = _digest("function\n" + key)
         loaded = compiled.load(folder, digest, {FUNCTION_PART: fn}, {"enable_fd": True})
         if loaded is None:
-            if not entries.entry_path(folder, digest).exists():
+            if entries.read_function_entry(folder, digest) is None:  # absent or damaged: (re)written
                 write_function_entry(folder, digest, fn)
                 diskcache.evict(folder, _DISK["cap"])
             compiled.schedule(folder, digest, _DISK["cap"])

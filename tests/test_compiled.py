@@ -266,3 +266,18 @@ def test_the_verifications_compiled_dynamics_equal_the_models(functions):
         Ac = np.array(model.contact_jacobian("L", "flat")(X))
         lhs = np.array(model.D(X)) @ ddX + np.array(model.H(X, dX)).ravel() + np.array(model.Q(X)).ravel()
         np.testing.assert_allclose(lhs, np.array(model.B(X)) @ G + Ac.T @ F, rtol=1e-9, atol=1e-7)
+
+
+def test_a_damaged_function_entry_is_rewritten_and_compiled(functions):
+    A.compiled_function(_rhs())
+    (entry,) = functions.glob("*.casadi")
+    _wait(C.library(functions, entry.stem))
+    C.library(functions, entry.stem).unlink()
+    entry.write_text(entry.read_text()[:200])  # truncated
+    _new_process()
+    A._FUNCTIONS.clear()
+    assert A.compiled_function(_rhs()).class_name() != "External"
+    _wait(C.library(functions, entry.stem))
+    _new_process()
+    A._FUNCTIONS.clear()
+    assert A.compiled_function(_rhs()).class_name() == "External"
