@@ -86,13 +86,19 @@ def read_entry(folder: Path, digest: str) -> BlockDerivatives | None:
     return BlockDerivatives(fn, grad, jac, jsp, hess, hsp)
 
 
-def entry_text(digest: str, d: BlockDerivatives) -> str:
-    """The entry ``digest`` of ``d`` as text: its header line, then the serialization."""
+def _text(magic: str, digest: str, objects: tuple) -> str:
+    """An entry as text: its header line (``magic``, the format, the digest, the payload's
+    checksum), then the serialization of ``objects`` (read back by :func:`_payload`)."""
     ss = ca.StringSerializer()
-    for obj in (d.fn, d.grad, d.jac, d.jac_sparsity, d.hess, d.hess_sparsity):
+    for obj in objects:
         ss.pack(obj)
     payload = ss.encode()
-    return f"{MAGIC} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}\n{payload}"
+    return f"{magic} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}\n{payload}"
+
+
+def entry_text(digest: str, d: BlockDerivatives) -> str:
+    """The entry ``digest`` of ``d`` as text: its header line, then the serialization."""
+    return _text(MAGIC, digest, (d.fn, d.grad, d.jac, d.jac_sparsity, d.hess, d.hess_sparsity))
 
 
 def write_entry(folder: Path, digest: str, d: BlockDerivatives) -> None:
@@ -118,11 +124,7 @@ def read_function_entry(folder: Path, digest: str) -> ca.Function | None:
 
 def write_function_entry(folder: Path, digest: str, fn: ca.Function) -> None:
     """Write the one-Function entry atomically; a failure is not an error."""
-    ss = ca.StringSerializer()
-    ss.pack(fn)
-    payload = ss.encode()
-    _write(folder, digest, f"{MAGIC_FUNCTION} {CACHE_FORMAT} {digest} {hashlib.sha256(payload.encode()).hexdigest()}\n"
-                           f"{payload}")
+    _write(folder, digest, _text(MAGIC_FUNCTION, digest, (fn,)))
 
 
 #: the Functions of a block entry that are compiled (``fn`` stays in the VM: Ipopt's
