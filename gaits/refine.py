@@ -218,15 +218,11 @@ def _alternative(solver: GaitSolver, sol: GaitSolution, done: Verified) -> Verif
     """The cheapest of the solution's alternatives (other refined optima, see the artefact
     rule of :class:`GaitSolver`) that verifies, with refinement, if any; else ``done``."""
     for alt in sol.alternatives:
-        t0 = time.perf_counter()
         other = dataclasses.replace(sol, result=alt, alternatives=[], events=list(sol.events))
-        rep = verify_solution(other)
-        found = refine_auto(solver, other, rep, time.perf_counter() - t0)
-        if found.verified:
-            found.solution.events = sol.events + [dict(
-                kind="verified_alternative", rejected_cost=sol.result.cost, kept_cost=alt.cost,
-                reason=f"the cheapest optimum failed its verification ({done.stopped})")]
-            found.history = done.history + found.history
+        found = _verified_instead(solver, other, done, sol.events, dict(
+            kind="verified_alternative", rejected_cost=sol.result.cost, kept_cost=alt.cost,
+            reason=f"the cheapest optimum failed its verification ({done.stopped})"))
+        if found is not None:
             return found
     return _after_unverified(solver, sol, done)
 
@@ -238,13 +234,22 @@ def _after_unverified(solver: GaitSolver, sol: GaitSolution, done: Verified) -> 
     other = solver.after_unverified(sol)
     if other is None:
         return done
+    found = _verified_instead(solver, other, done, None, dict(
+        kind="verified_other_route", rejected_cost=sol.result.cost, kept_cost=other.result.cost,
+        reason=f"the optimum failed its verification ({done.stopped})"))
+    return done if found is None else found
+
+
+def _verified_instead(solver: GaitSolver, other: GaitSolution, done: Verified, events: list | None,
+                      event: dict) -> Verified | None:
+    """``other`` verified and refined in place of ``done``'s rejected optimum: when it
+    verifies, its events are ``events`` (None: its own) and ``event``, its history follows
+    ``done``'s; else None."""
     t0 = time.perf_counter()
     found = refine_auto(solver, other, verify_solution(other), time.perf_counter() - t0)
     if not found.verified:
-        return done
-    found.solution.events = found.solution.events + [dict(
-        kind="verified_other_route", rejected_cost=sol.result.cost, kept_cost=other.result.cost,
-        reason=f"the optimum failed its verification ({done.stopped})")]
+        return None
+    found.solution.events = (found.solution.events if events is None else events) + [event]
     found.history = done.history + found.history
     return found
 
