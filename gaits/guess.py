@@ -9,6 +9,7 @@ import numpy as np
 
 from gaits.builder import GaitBuilder, StepTask
 from gaits.seedfit import fitted_forces, fitted_rows
+from gaits.trajectory import distinct_instants
 from models import BipedModel
 from ocp.problem import Guess, PhaseGuess
 
@@ -135,7 +136,7 @@ def guess_from_rows(builder: GaitBuilder, rows: dict, durations: list[float], la
     hold holds only approximately, which the solve then corrects.
     """
     t = rows["t"] - rows["t"][0]
-    keep = np.r_[True, np.diff(t) > 0]
+    keep = distinct_instants(t)
     t = t[keep]
     starts = np.r_[0.0, np.cumsum(durations)[:-1]] * t[-1] / sum(durations)
     scale = t[-1] / sum(durations)

@@ -32,6 +32,25 @@ TEXT_COLUMNS = ("phase", "contact_L", "contact_R")
 COLUMNS = ["t", *TEXT_COLUMNS, *COORDINATES, *DX, *DDX, *TORQUES, *FORCES]
 #: The array fields of a :class:`Trajectory` and their CSV columns.
 BLOCKS = {"X": list(COORDINATES), "dX": DX, "ddX": DDX, "G": TORQUES, "FL": FORCES[:3], "FR": FORCES[3:]}
+#: Rows less than this apart are one instant [s]: a phase boundary written twice, its two
+#: times summed from the durations in different orders (they differ by a few ulp).
+TIME_RESOLUTION = 1e-9
+
+
+def distinct_instants(t: np.ndarray) -> np.ndarray:
+    """Mask of the rows that start a new instant: the first row, and every row later than the
+    one before it by more than ``TIME_RESOLUTION``, i.e. keep row k when t_k − t_(k−1) > 1e-9 s.
+
+    Parameters
+    ----------
+    t : (n,) the rows' times, non-decreasing [s]
+
+    Returns
+    -------
+    (n,) bool; ``t[mask]`` is strictly increasing
+    """
+    t = np.asarray(t, dtype=float)
+    return np.r_[True, np.diff(t) > TIME_RESOLUTION]
 
 
 class InputFileError(ValueError):

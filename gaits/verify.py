@@ -35,7 +35,7 @@ from gaits.definitions import Gait
 from gaits.flight import FLIGHT_THRESHOLDS, flight_figures
 from gaits.landing import landing_checks
 from gaits.margins import impact_checks, point_margins, row_margins
-from gaits.trajectory import Trajectory  # the rows type, here since before gaits/trajectory.py
+from gaits.trajectory import Trajectory, distinct_instants  # the rows type, here since before gaits/trajectory.py
 from models import BipedModel
 from models.kinematics import joint_angles
 from ocp.assembly import compiled_function
@@ -303,7 +303,7 @@ def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarr
     """Largest |X − X_ref| over a phase simulated with feedforward + joint PD feedback, from
     ``x_start`` (default: the reference's first state), and the simulated final state."""
     t = tr.t[rows] - tr.t[rows[0]]
-    keep = np.r_[True, np.diff(t) > 0]
+    keep = distinct_instants(t)
     t, idx = t[keep], rows[keep]
     x, tau = ca.MX.sym("x", 2 * NQ), ca.MX.sym("t")
     ref = ca.interpolant("ref", "linear", [t], np.c_[tr.X[idx], tr.dX[idx], tr.G[idx]].T.ravel(order="F"))

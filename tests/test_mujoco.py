@@ -258,6 +258,33 @@ def test_plan_phase_runs_from_0_to_1(small_gait):
     assert plan.at(0.0)["t"][0] == 0.0 and plan.at(1.0)["t"][0] == pytest.approx(plan.duration, rel=1e-9)
 
 
+def _row_repeated(tr, k: int, dt: float):
+    """``tr`` with row k written twice, the copy ``dt`` [s] later (a phase boundary's two rows)."""
+    import dataclasses
+    rows = np.r_[np.arange(k + 1), k, np.arange(k + 1, len(tr.t))]
+    arrays = {f: getattr(tr, f)[rows] for f in ("t", "phase", "contact_L", "contact_R", "X", "dX", "ddX",
+                                               "G", "FL", "FR")}
+    arrays["t"] = arrays["t"].copy()
+    arrays["t"][k + 1:k + 2] += dt
+    return dataclasses.replace(tr, **arrays)
+
+
+def test_plan_takes_a_boundary_written_twice_as_one_row(small_gait):
+    """A phase boundary's two rows can differ in time by a few ulp (its times are sums of the
+    durations in different orders: 0.989999999001383 and 0.9899999990013834 in CK heel-toe at
+    0.5 m/s); the plan keeps one of them.  A hip that really stalls between two rows is refused."""
+    require_mujoco()
+    from biped.replay.walk import Plan
+    from gaits.trajectory import InputFileError, Trajectory
+    tr = Trajectory.from_csv(small_gait, small_gait.with_suffix(".json"))
+    k = len(tr.t) // 2
+    ulp = 4 * np.spacing(tr.t[k])
+    plan, twice = Plan.from_trajectory(tr), Plan.from_trajectory(_row_repeated(tr, k, ulp))
+    assert np.array_equal(twice.s, plan.s) and np.all(np.diff(twice.s) > 0)
+    with pytest.raises(InputFileError, match="hip does not move forward"):
+        Plan.from_trajectory(_row_repeated(tr, k, 1e-3))  # 1 ms at the same hip position: a stall
+
+
 def test_computed_torque_reproduces_the_plan_on_its_own_states(small_gait, models):
     """On the plan's state, with the stance foot in contact, the law returns the plan's torques:
     the plan's accelerations already satisfy the contact and the equations of motion."""

@@ -39,7 +39,7 @@ from biped.replay.impacts import ImpactProbe
 from biped.replay.mj import SOLES, MjBiped
 from biped.replay.placement import FootPlacement, TrunkLean, orbital_energy
 from gaits.ground import LEVEL, Ground
-from gaits.trajectory import BLOCKS, InputFileError, Trajectory
+from gaits.trajectory import BLOCKS, InputFileError, Trajectory, distinct_instants
 from models import COORDINATES, JOINTS, BipedModel, RobotParams
 from models.kinematics import other_side
 from models.mjcf import MU
@@ -122,7 +122,7 @@ class Plan:
         known); raises :class:`InputFileError` naming ``source``."""
         if tr.knee is None or tr.gait is None or tr.step is None or tr.speed is None:
             raise InputFileError(f"{source}: the solve summary (knee, gait, step, speed) is needed")
-        keep = np.concatenate([[True], np.diff(tr.t) > 0])  # phase boundaries appear twice
+        keep = distinct_instants(tr.t)  # phase boundaries appear twice
         cols = {k: getattr(tr, k)[keep] for k in BLOCKS}
         cols["t"] = (tr.t[keep] - tr.t[0])[:, None]  # the plan's time at each row [s]
         xH = cols["X"][:, COORDINATES.index("xH")]
