@@ -157,17 +157,21 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     require("mujoco")
     from biped.replay.walk import Controller
     from biped.robustness.perturb import Case, Disturbance, Push, disturbance
-    case = Case(str(small_gait), str(small_gait.with_suffix(".json")),
-                Controller(control="computed-torque", placement=0.25, placement_deadband=0.05,
-                           lean=0.75, lean_deadband=0.125))
-    for dist in (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
-                 Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2)):
-        argv = shlex.split(case.command(dist))
-        assert argv[:2] == ["biped", "replay"]
-        args = build_parser().parse_args(argv[1:])
-        assert disturbance(args) == dist and args.control == "computed-torque" and args.foot_placement == 0.25
-        assert args.placement_deadband == 0.05 and args.trunk_lean == 0.75 and args.lean_deadband == 0.125
-        assert args.steps == dist.steps()
+    from biped.cli.args import lever_settings
+    laws = (Controller(control="computed-torque", placement=0.25, placement_deadband=0.05, lean=0.75,
+                       lean_deadband=0.125),
+            Controller(control="pd", index="time", velocity="measured", lean=1.0, lean_rate=10.0, lean_orbit=True))
+    dists = (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
+             Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2))
+    for ctrl in laws:
+        case = Case(str(small_gait), str(small_gait.with_suffix(".json")), ctrl)
+        for dist in dists:
+            argv = shlex.split(case.command(dist))
+            assert argv[:2] == ["biped", "replay"]
+            args = build_parser().parse_args(argv[1:])
+            assert disturbance(args) == dist and args.steps == dist.steps()
+            # the replay's law, built as `biped replay` builds it, is the trial's
+            assert Controller(control=args.control, torque_bound=args.torque_bound, **lever_settings(args)) == ctrl
 
 
 def test_a_resumed_push_trial_is_a_fresh_replay(plan, monkeypatch):

@@ -67,12 +67,24 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
                         "orbital energy over the stance ankle, 1/2 v^2 - g/(2h) (x_ankle - x_hip)^2, is negative")
 
 
+def add_reference_options(s: argparse.ArgumentParser) -> None:
+    """``--velocity`` and ``--index``: how the law's reference follows the plan."""
+    s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
+                   help="reference velocity: the plan's at the current phase (default, a velocity "
+                        "field), or scaled by the measured phase rate")
+    s.add_argument("--index", choices=("phase", "time"), default="phase",
+                   help="what indexes the reference: the hip's progress (default) or the time since the "
+                        "touchdown (time: the plain PD of a time-indexed replay)")
+
+
 def lever_settings(args: argparse.Namespace) -> dict:
-    """The :class:`biped.replay.walk.Controller` fields of the levers within the step (swing-foot
-    placement, trunk lean); ``--lean-orbit`` without the latched lean exits 2."""
+    """The :class:`biped.replay.walk.Controller` fields that ``biped replay`` and ``biped
+    robustness`` share: the reference (``--velocity``, ``--index``) and the levers within the
+    step (swing-foot placement, trunk lean); ``--lean-orbit`` without the latched lean exits 2."""
     if args.lean_orbit and not (args.trunk_lean and args.lean_rate):
         raise UsageError("--lean-orbit: gates the latched lean; give --trunk-lean K and --lean-rate R > 0 too")
-    return dict(placement=args.foot_placement, placement_deadband=args.placement_deadband, lean=args.trunk_lean,
+    return dict(velocity=args.velocity, index=args.index, placement=args.foot_placement,
+                placement_deadband=args.placement_deadband, lean=args.trunk_lean,
                 lean_deadband=args.lean_deadband, lean_rate=args.lean_rate, lean_orbit=args.lean_orbit)
 
 

@@ -15,8 +15,8 @@ import argparse
 from pathlib import Path
 
 from biped.cli import exitcodes
-from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, lever_settings,
-                            positive_float, step_count)
+from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, add_reference_options,
+                             lever_settings, positive_float, step_count)
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references
@@ -109,8 +109,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     out = check_out_dir(Path(args.out))
     law, chooser = controller_parts(args.control, args.library, plan, rule=args.library_rule)
-    ctrl = Controller(control=law, velocity=args.velocity, index=args.index, torque_bound=args.torque_bound,
-                      **lever_settings(args))
+    ctrl = Controller(control=law, torque_bound=args.torque_bound, **lever_settings(args))
     dist = disturbance(args)
     frames = [] if args.gif else None
     walk, sim, probe = simulate(plan, args.steps, ctrl,
@@ -149,11 +148,7 @@ def add_replay(sub) -> None:
     add_result_arguments(s)
     s.add_argument("--steps", type=step_count, default=10, help="steps to walk (default 10)")
     add_control_options(s)
-    s.add_argument("--velocity", choices=("plan", "measured"), default="plan",
-                   help="reference velocity: the plan's at the current phase (default, a velocity "
-                        "field), or scaled by the measured phase rate")
-    s.add_argument("--index", choices=("phase", "time"), default="phase",
-                   help="what indexes the reference: the hip's progress (default) or the time")
+    add_reference_options(s)
     s.add_argument("--torque-bound", type=positive_float("--torque-bound"), default=200.0,
                    help="|torque| clip of every motor [N·m] (default 200)")
     add_placement_option(s)
@@ -249,6 +244,7 @@ def add_robustness(sub) -> None:
                        description=ROBUSTNESS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_result_arguments(s)
     add_control_options(s)
+    add_reference_options(s)
     add_placement_option(s)
     s.add_argument("--quick", action="store_true", help="fewer instants, coarser bisections (tests)")
     s.add_argument("--pushes-only", action="store_true",

@@ -275,6 +275,10 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
     rule) of ``--control library`` (``ctrl.control`` is then its law within a step)."""
     law = ["library", "--library", library[0], "--library-rule", library[1]] if library else [ctrl.control]
     argv = ["biped", "replay", str(result), "--control", *law, "--steps", str(dist.steps())]
+    if ctrl.velocity != Controller.velocity:
+        argv += ["--velocity", ctrl.velocity]
+    if ctrl.index != Controller.index:
+        argv += ["--index", ctrl.index]
     if ctrl.torque_bound != Controller.torque_bound:
         argv += ["--torque-bound", repr(ctrl.torque_bound)]
     if ctrl.placement:

@@ -39,6 +39,7 @@ def controller_fields(case: Case) -> dict:
 
 def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
+    the reference indexed by time ``pd-time`` (by the measured phase rate ``-measured``), with
     swing-foot placement ``pd+placement0.3`` (its gain [s]), with the trunk's lean ``+lean1`` (its gain [rad·s/m]),
     latched ``-latch10`` (its rate [rad/s]), gated on the orbital energy ``-orbit``."""
     fp = controller.get("foot_placement")
@@ -47,7 +48,9 @@ def law_label(controller: dict) -> str:
     lean_band = f"-band{tl['deadband']:g}" if tl and tl.get("deadband") else ""
     lean_band += f"-latch{tl['rate']:g}" if tl and tl.get("rate") else ""
     lean_band += "-orbit" if tl and tl.get("orbit") else ""
-    return (controller["control"] + (f"+placement{fp['gain']:g}{band}" if fp else "")
+    reference = ("-time" if controller.get("index") == "time" else "") \
+        + ("-measured" if controller.get("velocity") == "measured" else "")
+    return (controller["control"] + reference + (f"+placement{fp['gain']:g}{band}" if fp else "")
             + (f"+lean{tl['gain']:g}{lean_band}" if tl else ""))
 
 
