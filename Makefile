@@ -125,7 +125,7 @@ replay: $(STAMP)
 # docs/robustness.md): ss and heel-toe at ROBUST_SPEEDS, CK and RK, each solved at its
 # defaults, under every law of ROBUST_LAWS; then summary.csv.  A subset, e.g.
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_LAWS=pd
-# A law is a --control name, or `placement`: PD with swing-foot placement of gain
+# A law is a --control name, `pd-time` (the plain PD of a time-indexed replay, --index time), or `placement`: PD with swing-foot placement of gain
 # ROBUST_PLACEMENT [s] (--foot-placement; biped/replay/placement.py); the law band is placement
 # with the dead band ROBUST_DEADBAND [m/s] (--placement-deadband); the law lean is band with the
 # trunk's lean before mid-stance, gain ROBUST_LEAN [rad·s/m] and dead band ROBUST_LEAN_DEADBAND [m/s]
@@ -164,6 +164,7 @@ robustness: $(STAMP)
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
 	      orbit) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
+	      pd-time) opts="--control pd --index time";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
 	      --out $(ROBUST_OUT) --name $${stem}_$$law > $(ROBUST_OUT)/$${stem}_$$law.txt || exit $$?; \
