@@ -11,7 +11,7 @@ import pytest
 
 from biped.cli import main
 from biped.batch.executor import executor
-from biped.batch.library import LibraryTask, check_grid, outwards, staged_library
+from biped.batch.library import LibraryTask, chains, check_grid, outwards, staged_library
 from gaits.library import GaitLibrary
 from models import ParameterError, RobotParams
 
@@ -84,6 +84,13 @@ def test_outwards_visits_every_index_once_from_a_visited_neighbour():
                 assert near in seen and abs(k - near) == 1
                 seen.add(k)
             assert seen == set(range(n))
+            up, down = chains(c, n)  # two chains, each from the centre, neither needing the other
+            assert sorted(up + down) == sorted(outwards(c, n))
+            for chain, other in ((up, down), (down, up)):
+                reached = {c}
+                for k, near in chain:
+                    assert near in reached and k not in {m for m, _ in other}
+                    reached.add(k)
 
 
 @pytest.mark.parametrize("argv,needle", [

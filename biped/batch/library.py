@@ -11,10 +11,15 @@ multipliers (:func:`biped.batch.sweep.solve_from`: with the multipliers, without
 kinematic starts), in three stages of independent, deterministic jobs, so that the figures
 do not depend on how many workers run them (:func:`biped.batch.executor.executor`):
 
-1. the *spine*, one job: the centre point (the middle speed and step of the grid) from the
-   kinematic starts, then the centre speed's column along the steps, outwards both ways;
-2. the *rows*, one job per step: from the spine's point, outwards along the speeds;
-3. every point verified (and its mesh refined where it fails, ``--refine``), one job each.
+1. the *centre*, one job: the middle speed and step of the grid, from the kinematic starts;
+2. the *spine*, two jobs: the centre speed's column along the steps, one chain up and one
+   down from the centre (:func:`chains`);
+3. the *rows*, two jobs per step: from the spine's point, one chain up and one down along the
+   speeds, each point verified (and its mesh refined where it fails, ``--refine``) in the job
+   that solved it, so that no stage waits for the slowest row before verifying.
+
+Every point starts from the same neighbour whatever the jobs' order: the chains only cut
+:func:`outwards`'s order where it turns back to the centre.
 
 Only the points that reach an optimum and pass the verification enter the library; the
 others are kept with their reason (:class:`gaits.library.LibraryEntry`).
@@ -91,36 +96,48 @@ def outwards(centre: int, n: int) -> list[tuple[int, int]]:
     return [(k, k - 1) for k in range(centre + 1, n)] + [(k, k + 1) for k in range(centre - 1, -1, -1)]
 
 
-def spine_job(task: LibraryTask) -> list[tuple[str, Frozen]]:
-    """Stage 1: per step (in grid order), the solve at the centre speed."""
+def chains(centre: int, n: int) -> list[list[tuple[int, int]]]:
+    """:func:`outwards` cut into its two independent chains, up and down (either may be
+    empty): each starts from ``centre`` and needs nothing from the other."""
+    way = outwards(centre, n)
+    return [[(k, near) for k, near in way if k > centre], [(k, near) for k, near in way if k < centre]]
+
+
+def centre_job(task: LibraryTask) -> tuple[str, Frozen]:
+    """Stage 1: the grid's centre point, from the kinematic starts."""
     solver, (i, j) = task_solver(task), task.centre
-    v = task.speeds[i]
-    out: dict[int, tuple[str, GaitSolution]] = {j: solve_from(solver, v, task.steps[j], None)}
-    for k, near in outwards(j, len(task.steps)):
-        out[k] = solve_from(solver, v, task.steps[k], _optimum(out[near][1]), label="neighbour")
-    return [(start, Frozen.of(sol)) for start, sol in (out[k] for k in range(len(task.steps)))]
+    start, sol = solve_from(solver, task.speeds[i], task.steps[j], None)
+    return start, Frozen.of(sol)
 
 
-def row_job(job: tuple[LibraryTask, int, Frozen]) -> list[tuple[str, Frozen]]:
-    """Stage 2: the row of step index j, along the speeds from the spine's solve."""
-    task, j, spine = job
+def spine_job(job: tuple[LibraryTask, list[tuple[int, int]], Frozen]) -> dict[int, tuple[str, Frozen]]:
+    """Stage 2: one chain of the centre speed's column, {step index: (start, solve)}, each
+    point from the one before it (the first from the centre)."""
+    task, chain, centre = job
+    solver, (i, j) = task_solver(task), task.centre
+    out: dict[int, tuple[str, GaitSolution]] = {j: ("", centre.thaw(solver))}
+    for k, near in chain:
+        out[k] = solve_from(solver, task.speeds[i], task.steps[k], _optimum(out[near][1]), label="neighbour")
+    return {k: (start, Frozen.of(sol)) for k, (start, sol) in out.items() if k != j}
+
+
+def row_job(job: tuple[LibraryTask, int, list[tuple[int, int]], tuple[str, Frozen], bool]) \
+        -> dict[int, LibraryEntry]:
+    """Stage 3: one chain of the row of step index j along the speeds, from the spine's solve,
+    each point verified as soon as it is solved, {speed index: entry}; the spine's point
+    itself too when ``own`` (it belongs to exactly one of its row's chains)."""
+    task, j, chain, (spine_start, spine), own = job
     solver, (i, _) = task_solver(task), task.centre
-    out: dict[int, tuple[str, GaitSolution]] = {i: ("", spine.thaw(solver))}
-    for k, near in outwards(i, len(task.speeds)):
-        out[k] = solve_from(solver, task.speeds[k], task.steps[j], _optimum(out[near][1]), label="neighbour")
-    return [(start, Frozen.of(sol)) for start, sol in (out[k] for k in range(len(task.speeds)))]
+    solved: dict[int, tuple[str, GaitSolution]] = {i: (spine_start, spine.thaw(solver))}
+    for k, near in chain:
+        solved[k] = solve_from(solver, task.speeds[k], task.steps[j], _optimum(solved[near][1]), label="neighbour")
+    return {k: entry_of(start, verify_and_refine(solver, sol, task.refine))
+            for k, (start, sol) in solved.items() if k != i or own}
 
 
 def _optimum(sol: GaitSolution) -> GaitSolution | None:
     """A neighbour's solve as a start: only an optimum (a failed neighbour: cold start)."""
     return sol if sol.success else None
-
-
-def entry_job(job: tuple[LibraryTask, str, Frozen]) -> LibraryEntry:
-    """Stage 3: one point verified (its mesh refined per ``task.refine``), as an entry."""
-    task, start, frozen = job
-    solver = task_solver(task)
-    return entry_of(start, verify_and_refine(solver, frozen.thaw(solver), task.refine))
 
 
 def entry_of(start: str, checked: Verified) -> LibraryEntry:
@@ -143,16 +160,27 @@ def entry_of(start: str, checked: Verified) -> LibraryEntry:
 def staged_library(task: LibraryTask, pmap: PMap, solved: Callable[[], None] | None = None,
                    checked: Callable[[], None] | None = None) -> list[LibraryEntry]:
     """Every grid point's entry, in grid order (speeds outer, steps inner), by the three
-    stages of the module docstring; ``solved()`` once per row of solves (len(speeds) points),
-    ``checked()`` once per verified point."""
-    spine = pmap(spine_job, [task])[0]
-    if solved is not None:
-        solved()
-    rows = pmap(row_job, [(task, j, frozen) for j, (_, frozen) in enumerate(spine)], solved)
-    starts = {j: spine[j][0] for j in range(len(task.steps))}
-    jobs = [(task, rows[j][i][0] or starts[j], rows[j][i][1])
-            for i in range(len(task.speeds)) for j in range(len(task.steps))]
-    return pmap(entry_job, jobs, checked)
+    stages of the module docstring; ``solved()`` once per solved part of the spine (the
+    centre, then each chain of its column), ``checked()`` once per verified chain of a row."""
+    (ci, cj), tick = task.centre, solved or (lambda: None)
+    centre = pmap(centre_job, [task])[0]
+    tick()
+    spine = {cj: centre}
+    for part in pmap(spine_job, [(task, chain, centre[1]) for chain in chains(cj, len(task.steps)) if chain], solved):
+        spine.update(part)
+    jobs = [(task, j, chain, spine[j], own) for j in range(len(task.steps))
+            for chain, own in zip(chains(ci, len(task.speeds)), (True, False)) if chain or own]
+    entries: dict[tuple[int, int], LibraryEntry] = {}
+    for (_, j, *_), part in zip(jobs, pmap(row_job, jobs, checked)):
+        entries.update({(i, j): e for i, e in part.items()})
+    return [entries[i, j] for i in range(len(task.speeds)) for j in range(len(task.steps))]
+
+
+def chain_count(task: LibraryTask) -> tuple[int, int]:
+    """(solved parts of the spine, verified chains of the rows) that :func:`staged_library` ticks."""
+    spine = 1 + sum(1 for c in chains(task.centre[1], len(task.steps)) if c)
+    _, down = chains(task.centre[0], len(task.speeds))
+    return spine, len(task.steps) * (1 + (1 if down else 0))
 
 
 def run_library(task: LibraryTask, workers: int | None = None, dask: str | None = None,
@@ -163,12 +191,13 @@ def run_library(task: LibraryTask, workers: int | None = None, dask: str | None 
     from tqdm import tqdm
 
     from gaits.results import process_command, provenance
-    n = len(task.speeds) * len(task.steps)
+    spine, rows = chain_count(task)
     with executor(workers, dask) as pmap, \
-            tqdm(total=len(task.steps) + 1, desc="solves (rows)", unit="row", disable=not progress,
-                 position=0) as rows, \
-            tqdm(total=n, desc="verified", unit="gait", disable=not progress, position=1) as bar:
-        entries = staged_library(task, pmap, rows.update, bar.update)
+            tqdm(total=spine, desc="solves (centre column)", unit="chain", disable=not progress,
+                 position=0) as first, \
+            tqdm(total=rows, desc="solved and verified (rows)", unit="chain", disable=not progress,
+                 position=1) as bar:
+        entries = staged_library(task, pmap, first.update, bar.update)
     gait = resolve_gait(task.gait, **dict(task.constraints))
     return GaitLibrary(task.knee, RobotParams.from_dict(dict(task.params)), gait, task.cost, DEFAULT_METHOD,
                        task.mesh, task.speeds, task.steps, entries, dict(provenance(command or process_command()), refine=task.refine))
