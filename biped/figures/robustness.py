@@ -24,6 +24,8 @@ def law_name(control: str) -> str:
     """A short legend name of a law label (:func:`biped.robustness.report.law_label`)."""
     if control == "pd":
         return "PD"
+    if control == "pd-time":
+        return "PD, time-indexed"
     return "orbit-gated lean" if control.endswith("-orbit") else control
 
 
