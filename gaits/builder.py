@@ -468,7 +468,7 @@ class GaitBuilder:
         if c.landing_down:
             rates = self._vertical_rates(tuple(f"{n}_{imp.side}" for n in imp.landing))
             cons.append(Constraint("landing_down", ca.Function("landing", args, [rates(Xm, self.prm, *self.theta) @ dXm]),
-                                   -np.inf, 0.0))
+                                   -np.inf, c.landing_rate_bound))
         speed = c.landing_bound(from_flight)
         if speed is not None:
             cons.append(self._landing_speed(imp, Xm, dXm, args, speed))

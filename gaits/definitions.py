@@ -114,6 +114,11 @@ class Constraints:
     landing_down : every point that touches down at an impact (heel and toe of a flat
         landing) has a vertical velocity ≤ 0 just before it: no foot arrives skimming or
         rising (zero, a soft landing, is allowed)
+    landing_descent : v_min [m/s], or ``None`` (default): with ``landing_down``, every point
+        that touches down at an impact comes down at least this fast just before it, ż ≤ −v_min.
+        A torque-optimal landing may arrive slowing to a graze (CK ss at 1.0 m/s: the heel at
+        0.12 m/s over its last 3 mm), which makes a tracking controller's touchdown late by a
+        step's percent per millimetre of error (docs/robustness.md); v_min keeps it definite
     landing_speed : s_max [m/s], or ``None``: every point that touches down at an impact
         arrives at a speed |ṗ| ≤ s_max just before it (both components: a foot that comes
         down slowly while still swinging forward at 9 m/s scuffs and slams all the same)
@@ -145,6 +150,7 @@ class Constraints:
     clearance: float | None = 0.01
     clearance_ramp: float = 0.1
     landing_down: bool = True
+    landing_descent: float | None = None
     landing_speed: float | None = None
     flight_landing_speed: float | None = 1.0
     knee_limit: bool = True
@@ -160,10 +166,12 @@ class Constraints:
         if not 0 < self.clearance_ramp <= 0.5:
             raise GaitError(f"clearance_ramp: must be in (0, 0.5], got {self.clearance_ramp}")
         for name in ("clearance", "ankle_range", "torque_bound", "joint_range", "landing_speed",
-                     "flight_landing_speed", "hip_range"):
+                     "flight_landing_speed", "hip_range", "landing_descent"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise GaitError(f"{name}: must be > 0 or None, got {v}")
+        if self.landing_descent is not None and not self.landing_down:
+            raise GaitError("landing_descent: needs landing_down (the landing's points coming down)")
         if not (math.isfinite(self.cop_margin) and self.cop_margin >= 0):
             raise GaitError(f"cop_margin: must be a finite length >= 0 [m], got {self.cop_margin}")
 
@@ -186,6 +194,12 @@ class Constraints:
             if key not in known:
                 raise GaitError(f"constraints: unknown key {key!r} (known: {', '.join(sorted(known))})")
         return cls(**values)
+
+    @property
+    def landing_rate_bound(self) -> float:
+        """The upper bound of a landing point's vertical rate just before its impact [m/s]:
+        ż ≤ −v_min with ``landing_descent`` v_min, else ż ≤ 0."""
+        return -(self.landing_descent or 0.0)
 
     def landing_bound(self, from_flight: bool) -> float | None:
         """s_max [m/s] of a landing's points, |ṗ| ≤ s_max just before the impact:

@@ -275,6 +275,6 @@ def impact_checks(model: BipedModel, gait: Gait, step: float, tr: Trajectory,
             rates = [vertical_rate(model, other(imp.side), n, Xm, dXp, normal) for n in imp.leaving]
             _merge(margins, {"liftoff": min(rates)})
         if c.landing_down:
-            _merge(margins, {"touchdown": min(-vertical_rate(model, imp.side, n, Xm, dXm, normal)
+            _merge(margins, {"touchdown": min(c.landing_rate_bound - vertical_rate(model, imp.side, n, Xm, dXm, normal)
                                                for n in imp.landing)})
     return margins, errors

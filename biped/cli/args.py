@@ -161,27 +161,32 @@ def add_executor_options(s: argparse.ArgumentParser) -> None:
 
 
 def add_plan_options(s: argparse.ArgumentParser) -> None:
-    """``--clearance`` and ``--cop-margin``: the plan's margins (:class:`Constraints` fields),
-    read back by :func:`plan_constraints`."""
+    """``--clearance``, ``--cop-margin`` and ``--landing-descent``: the plan's margins
+    (:class:`Constraints` fields), read back by :func:`plan_constraints`."""
     s.add_argument("--clearance", type=optional_positive("--clearance"), default=Constraints.clearance,
                    metavar="M|none", help="least height of the swing heel and toe over the middle of the "
                    f"swing [m] (default {Constraints.clearance:g}; 'none' to switch off)")
     s.add_argument("--cop-margin", type=nonnegative_float("--cop-margin"), default=Constraints.cop_margin,
                    metavar="M", help="keep every flat foot's centre of pressure M [m] inside its heel and toe, "
                    "a reserve of ankle moment for the controller (default 0: anywhere on the sole)")
+    s.add_argument("--landing-descent", type=positive_float("--landing-descent"), default=None, metavar="V",
+                   help="every point that touches down comes down at least V [m/s] just before its impact, "
+                   "so that a late foot still lands (default: none, a landing may graze)")
 
 
 def plan_constraints(args: argparse.Namespace, params) -> tuple[tuple[str, float | None], ...]:
-    """The :class:`Constraints` fields of ``--clearance`` and ``--cop-margin`` as a batch's or
-    ``resolve_gait``'s (field, value) pairs; the margin only when it is not 0 (the default
-    gait stays the default), and checked against the robot's foot, 2M < Lp (exit 2 naming
+    """The :class:`Constraints` fields of ``--clearance``, ``--cop-margin`` and
+    ``--landing-descent`` as a batch's or ``resolve_gait``'s (field, value) pairs; the margin
+    and the descent only when set (the default gait stays the default), and checked against the robot's foot, 2M < Lp (exit 2 naming
     ``--cop-margin``)."""
     margin = getattr(args, "cop_margin", 0.0)
     try:
         Constraints(cop_margin=margin).check_cop_margin(float(params.Lp), "--cop-margin")
     except GaitError as exc:
         raise UsageError(str(exc)) from None
-    return (("clearance", args.clearance),) + ((("cop_margin", margin),) if margin else ())
+    descent = getattr(args, "landing_descent", None)
+    return (("clearance", args.clearance),) + ((("cop_margin", margin),) if margin else ()) \
+        + ((("landing_descent", descent),) if descent is not None else ())
 
 
 def add_gait_option(s: argparse.ArgumentParser) -> None:
