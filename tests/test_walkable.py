@@ -180,3 +180,76 @@ def test_clearance_on_the_command_line(tmp_path, capsys):
     data = json.loads((tmp_path / "g.json").read_text())
     assert data["constraints"]["clearance"] is None
     assert "margin_clearance" not in data["verification"]
+
+
+def _landing_rates(sol) -> dict[str, float]:
+    """ż [m/s] of the landing foot's heel and toe at the last row: central differences of
+    the model's points along the row's Ẋ."""
+    rows = rows_of(sol)
+    names = [f"q{i}" for i in range(7)] + ["xH", "zH"]
+    X = np.array([rows[n][-1] for n in names])
+    dX = np.array([rows[f"d{n}"][-1] for n in names])
+    eps = 1e-6
+    out = {}
+    for point in ("heel_R", "toe_R"):
+        z = [float(sol.model.points.call({"X": X + s * eps * dX})[point][1]) for s in (1, -1)]
+        out[point] = (z[0] - z[1]) / (2 * eps)
+    return out
+
+
+def test_a_least_landing_descent_holds_and_the_verification_checks_it(models):
+    """``landing_descent`` v_min: the landing foot's heel and toe come down at least v_min just
+    before the impact.  CK ss at 1.0 m/s lands grazing by default (its heel and toe slower than
+    0.3 m/s, docs/robustness.md); with v_min = 0.3 m/s both come down at least that fast, and
+    the verification of the default optimum under the bound reports its touchdown margin
+    as the missing speed (negative) and fails."""
+    import dataclasses
+    speed, bound = 1.0, 0.3
+    solved = {}
+    for descent in (None, bound):
+        gait = with_constraints(get_gait("ss"), landing_descent=descent)
+        sol = GaitSolver(models["CK"], gait, intervals=default_intervals(speed, STEP)).solve(speed, STEP)
+        assert sol.success
+        solved[descent] = sol
+    grazing, held = _landing_rates(solved[None]), _landing_rates(solved[bound])
+    assert max(grazing.values()) > -bound  # the default lands slower than the bound
+    assert max(held.values()) <= -bound + 1e-6, held
+    strict = dataclasses.replace(solved[None], gait=with_constraints(solved[None].gait, landing_descent=bound))
+    rep = verify_solution(strict)
+    slowest = max(grazing.values())  # the margin is −v_min − ż of the slowest landing point
+    assert rep.figures["margin_touchdown"] == pytest.approx(-bound - slowest, abs=1e-5)
+    assert not rep.passed and any("touchdown" in f for f in rep.failures)
+    assert verify_solution(solved[bound]).figures["margin_touchdown"] >= -1e-6
+
+
+@pytest.mark.parametrize("settings, needle", [({"landing_descent": 0.0}, "landing_descent"),
+                                              ({"landing_descent": -0.2}, "landing_descent"),
+                                              ({"landing_descent": 0.3, "landing_down": False}, "landing_down")])
+def test_a_landing_descent_must_be_positive_and_needs_landing_down(settings, needle):
+    from gaits.definitions import GaitError
+    with pytest.raises(GaitError, match=needle):
+        Constraints(**settings)
+
+
+@pytest.mark.parametrize("value", ["0", "-0.3", "fast"])
+def test_bad_landing_descent_exits_2_naming_the_option(capsys, tmp_path, value):
+    assert main(["solve", "--landing-descent", value, "--out", str(tmp_path)]) == exitcodes.BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert "--landing-descent" in err and len(err.splitlines()) == 1
+
+
+def test_the_landing_descent_is_recorded_and_rebuilt_by_verify(capsys, tmp_path):
+    """``biped solve --landing-descent`` records the bound in the JSON's constraints, and ``biped
+    verify`` rebuilds it: the same rows judged with a faster bound fail, naming the touchdown."""
+    assert main(["solve", "--speed", "1.0", "--landing-descent", "0.3", "--out", str(tmp_path), "--name", "d"]) == 0
+    capsys.readouterr()
+    path = tmp_path / "d.json"
+    record = json.loads(path.read_text())
+    assert record["constraints"]["landing_descent"] == 0.3
+    assert main(["verify", str(tmp_path / "d.csv")]) == 0
+    capsys.readouterr()
+    for table in (record["constraints"], record["gait_definition"]["constraints"]):
+        table["landing_descent"] = 0.6  # as if solved with 0.6 m/s: its rows land slower
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(tmp_path / "d.csv")]) == 3
+    assert "touchdown" in capsys.readouterr().err
