@@ -149,7 +149,8 @@ ROBUST_LEAN_DEADBAND ?= 0.1
 ROBUST_LEAN_RATE ?= 10
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
-# options of the plans' `biped solve` (e.g. --cop-margin 0.05)
+# options of the plans' `biped solve` (e.g. --cop-margin 0.05; results/robustness/descent0.3 is
+#   make robustness ROBUST_SPEEDS=1.0 ROBUST_GAITS=ss ROBUST_SOLVE_OPTS="--landing-descent 0.3" ROBUST_OUT=results/robustness/descent0.3)
 ROBUST_SOLVE_OPTS ?=
 ROBUST_OUT ?= results/robustness
 robustness: $(STAMP)
