@@ -125,6 +125,28 @@ def solve_cli(out, name: str, *argv: str) -> tuple[int, dict, dict]:
     return code, data, read_trajectory(out / data["csv"])
 
 
+def check_recorded_and_rebuilt(out, argv: list[str], key: str, value: float, stricter: float,
+                               needle: str, capsys) -> None:
+    """``biped solve ARGV`` records the constraint ``key`` = ``value`` in its JSON, ``biped
+    verify`` passes its rows, and judges the same rows against ``stricter`` (written into the
+    JSON's constraints and gait definition, as if solved with it) as failed, naming ``needle``."""
+    import json
+
+    from biped.cli import main
+    assert main(["solve", *argv, "--out", str(out), "--name", "held"]) == 0
+    capsys.readouterr()
+    path = out / "held.json"
+    record = json.loads(path.read_text())
+    assert record["constraints"][key] == value
+    assert main(["verify", str(out / "held.csv")]) == 0
+    capsys.readouterr()
+    for table in (record["constraints"], record["gait_definition"]["constraints"]):
+        table[key] = stricter
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(out / "held.csv")]) == 3
+    assert needle in capsys.readouterr().err
+
+
 @pytest.fixture(scope="session")
 def default_solve(tmp_path_factory) -> tuple[int, dict, dict, object]:
     """`biped solve` at its defaults (CK, ss, 0.75 m/s, 0.5 m, 40 intervals), once per session:

@@ -3,12 +3,11 @@ solved rows, the verification's margin and the command line, each against the Co
 definition written here."""
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
 from biped.cli import main
+from conftest import check_recorded_and_rebuilt
 from gaits.builder import StepTask
 from gaits.definitions import Constraints, GaitError, get_gait, with_constraints
 from gaits.guess import STARTS
@@ -96,17 +95,5 @@ def test_bad_cop_margin_exits_2_naming_the_option(capsys, argv, tmp_path):
 def test_the_margin_is_recorded_and_rebuilt_by_verify(capsys, tmp_path):
     """``biped solve --cop-margin`` records the margin in the JSON's constraints, and ``biped
     verify`` rebuilds it: the same rows judged with a wider margin fail, naming the CoP margin."""
-    argv = ["solve", "--cop-margin", "0.05", "--out", str(tmp_path), "--name", "held"]
-    assert main(argv) == 0
-    capsys.readouterr()
-    path = tmp_path / "held.json"
-    record = json.loads(path.read_text())
-    assert record["constraints"]["cop_margin"] == 0.05
-    assert main(["verify", str(tmp_path / "held.csv")]) == 0
-    capsys.readouterr()
-    for key in ("constraints", "gait_definition"):  # as if solved with 8 cm: its rows do not hold it
-        table = record[key] if key == "constraints" else record[key]["constraints"]
-        table["cop_margin"] = 0.08
-    path.write_text(json.dumps(record))
-    assert main(["verify", str(tmp_path / "held.csv")]) == 3
-    assert "margin_cop" in capsys.readouterr().err
+    # as if solved with 8 cm: its rows do not hold it
+    check_recorded_and_rebuilt(tmp_path, ["--cop-margin", "0.05"], "cop_margin", 0.05, 0.08, "margin_cop", capsys)

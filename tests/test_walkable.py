@@ -16,6 +16,7 @@ import pytest
 
 from biped.cli import exitcodes
 from biped.cli import main
+from conftest import check_recorded_and_rebuilt
 from gaits.results import csv_text, read_trajectory
 from gaits.definitions import Constraints, get_gait, with_constraints
 from gaits.solve import GaitSolver, default_intervals
@@ -241,15 +242,6 @@ def test_bad_landing_descent_exits_2_naming_the_option(capsys, tmp_path, value):
 def test_the_landing_descent_is_recorded_and_rebuilt_by_verify(capsys, tmp_path):
     """``biped solve --landing-descent`` records the bound in the JSON's constraints, and ``biped
     verify`` rebuilds it: the same rows judged with a faster bound fail, naming the touchdown."""
-    assert main(["solve", "--speed", "1.0", "--landing-descent", "0.3", "--out", str(tmp_path), "--name", "d"]) == 0
-    capsys.readouterr()
-    path = tmp_path / "d.json"
-    record = json.loads(path.read_text())
-    assert record["constraints"]["landing_descent"] == 0.3
-    assert main(["verify", str(tmp_path / "d.csv")]) == 0
-    capsys.readouterr()
-    for table in (record["constraints"], record["gait_definition"]["constraints"]):
-        table["landing_descent"] = 0.6  # as if solved with 0.6 m/s: its rows land slower
-    path.write_text(json.dumps(record))
-    assert main(["verify", str(tmp_path / "d.csv")]) == 3
-    assert "touchdown" in capsys.readouterr().err
+    # as if solved with 0.6 m/s: its rows land slower
+    check_recorded_and_rebuilt(tmp_path, ["--speed", "1.0", "--landing-descent", "0.3"], "landing_descent", 0.3,
+                               0.6, "touchdown", capsys)
