@@ -236,7 +236,7 @@ def run_pairs(case: Case, template: Crossing, E: np.ndarray, pmap, scale: float,
     keys = [(j, sgn * a) for j in range(E.shape[1]) for a in amplitudes for sgn in (1.0, -1.0)]
     out = pmap(return_job, [(case, template, template.y + a * D * E[:, j], 1) for j, a in keys])
     if any(len(o) < 1 for o in out):
-        raise RuntimeError("floquet: a perturbed replay fell before the next crossing")
+        raise RuntimeError("a perturbed replay fell before the next crossing")
     return {key: o[0] / D for key, o in zip(keys, out)}
 
 
@@ -290,7 +290,7 @@ def floquet(case: Case, pmap, check: bool = True, steps: int = CONVERGE_STEPS) -
         raise RuntimeError("not computed for --control library (its section state would hold the gait chosen)")
     history = converge(case, steps)
     if len(history) < 3:
-        raise RuntimeError(f"floquet: the replay crossed the section {len(history)} times in "
+        raise RuntimeError(f"the replay crossed the section {len(history)} times in "
                            f"{steps} steps (it fell)")
     template, D = history[-1], scales()
     E = section_basis(case, template)
