@@ -528,6 +528,25 @@ def test_the_knee_figure_draws_full_reports_only(tmp_path):
     assert knee_figure([pushes_only], tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()
 
 
+def test_the_knee_figure_marks_a_walk_that_fails_unpushed(tmp_path, monkeypatch):
+    """A report whose undisturbed replay fails has no figure; knees.png marks it with a × at 0
+    on its gait's push panel, in its knee's colour, and on no other panel."""
+    import biped.figures.robustness as fr
+    drawn = {}
+    monkeypatch.setattr(fr, "save_figure", lambda fig, path: drawn.setdefault("fig", fig) and path)
+    base = {"gait": "ss", "control": "pd", "push_smallest": "27", "step_up": "0.015", "cost": "628",
+            "max_modulus": "0.44", "step_down": "0.05", "baseline_survived": "True"}
+    rows = [dict(base, knee=k, speed="0.75") for k in ("CK", "RK")]
+    failed = dict(base, knee="RK", speed="0.5", push_smallest="", max_modulus="", step_down="", step_up="",
+                  baseline_survived="False")
+    fr.knee_figure(rows + [failed], tmp_path / "knees.png")
+    crosses = [(j, line) for j, ax in enumerate(drawn["fig"].axes) for line in ax.get_lines() if line.get_marker() == "x"]
+    assert len(crosses) == 1
+    j, line = crosses[0]
+    assert j == 0 and list(line.get_xdata()) == [0.5] and list(line.get_ydata()) == [0.0]
+    assert line.get_color() == fr.KNEE_COLORS["RK"]
+
+
 def test_a_walk_that_is_not_period_one_is_not_called_stable():
     """The summary of a report whose section returns miss their start by 19 ε (heel-toe's
     limp: steps alternating 0.467 / 0.529 m) says it is not period one, and its text says

@@ -43,7 +43,9 @@ def full_rows(rows: list[dict]) -> list[dict]:
 
 def knee_figure(rows: list[dict], path: Path) -> Path | None:
     """One row of panels per gait (:data:`PANELS` against the speed [m/s]), a line per knee
-    and law; None (nothing written) when no row is a full report."""
+    and law, and a × at 0 on the push panel for a report whose undisturbed replay fails (it
+    has no other figure); None (nothing written) when no row is a full report."""
+    stalled = [r for r in rows if r.get("baseline_survived") == "False"]  # no figure but this
     rows = full_rows(rows)
     if not rows:
         return None
@@ -63,6 +65,10 @@ def knee_figure(rows: list[dict], path: Path) -> Path | None:
                         for r in mine:  # hollow: not a period-one walk (its multipliers judge nothing)
                             ax.plot(_value(r, "speed"), _value(r, field) * scale, "o", color=color,
                                     mfc=color if r.get("period_one") != "False" else "none")
+            if field == "push_smallest":
+                for r in (r for r in stalled if r["gait"] == gait):  # the undisturbed replay fails
+                    ax.plot(_value(r, "speed"), 0.0, "x", color=KNEE_COLORS.get(r["knee"], "k"), ms=8)
+                label += "; ×: fails unpushed" if any(r["gait"] == gait for r in stalled) else ""
             if field == "max_modulus":
                 ax.axhline(1.0, color="k", lw=0.8)
                 label += "; hollow: not period one"
