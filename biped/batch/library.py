@@ -162,25 +162,33 @@ def staged_library(task: LibraryTask, pmap: PMap, solved: Callable[[], None] | N
     """Every grid point's entry, in grid order (speeds outer, steps inner), by the three
     stages of the module docstring; ``solved()`` once per solved part of the spine (the
     centre, then each chain of its column), ``checked()`` once per verified chain of a row."""
-    (ci, cj), tick = task.centre, solved or (lambda: None)
+    tick = solved or (lambda: None)
     centre = pmap(centre_job, [task])[0]
     tick()
-    spine = {cj: centre}
-    for part in pmap(spine_job, [(task, chain, centre[1]) for chain in chains(cj, len(task.steps)) if chain], solved):
+    spine = {task.centre[1]: centre}
+    for part in pmap(spine_job, [(task, chain, centre[1]) for chain in spine_chains(task)], solved):
         spine.update(part)
-    jobs = [(task, j, chain, spine[j], own) for j in range(len(task.steps))
-            for chain, own in zip(chains(ci, len(task.speeds)), (True, False)) if chain or own]
+    jobs = [(task, j, chain, spine[j], own) for j in range(len(task.steps)) for chain, own in row_chains(task)]
     entries: dict[tuple[int, int], LibraryEntry] = {}
     for (_, j, *_), part in zip(jobs, pmap(row_job, jobs, checked)):
         entries.update({(i, j): e for i, e in part.items()})
     return [entries[i, j] for i in range(len(task.speeds)) for j in range(len(task.steps))]
 
 
+def spine_chains(task: LibraryTask) -> list[list[tuple[int, int]]]:
+    """The non-empty chains of the centre speed's column (stage 2's jobs)."""
+    return [c for c in chains(task.centre[1], len(task.steps)) if c]
+
+
+def row_chains(task: LibraryTask) -> list[tuple[list[tuple[int, int]], bool]]:
+    """Each row's chains as (chain, owns the spine's point), stage 3's jobs per step: the
+    chain up always (it verifies the spine's point, even when empty), the chain down if any."""
+    return [(c, own) for c, own in zip(chains(task.centre[0], len(task.speeds)), (True, False)) if c or own]
+
+
 def chain_count(task: LibraryTask) -> tuple[int, int]:
     """(solved parts of the spine, verified chains of the rows) that :func:`staged_library` ticks."""
-    spine = 1 + sum(1 for c in chains(task.centre[1], len(task.steps)) if c)
-    _, down = chains(task.centre[0], len(task.speeds))
-    return spine, len(task.steps) * (1 + (1 if down else 0))
+    return 1 + len(spine_chains(task)), len(task.steps) * len(row_chains(task))
 
 
 def run_library(task: LibraryTask, workers: int | None = None, dask: str | None = None,

@@ -177,8 +177,8 @@ def add_plan_options(s: argparse.ArgumentParser) -> None:
 def plan_constraints(args: argparse.Namespace, params) -> tuple[tuple[str, float | None], ...]:
     """The :class:`Constraints` fields of ``--clearance``, ``--cop-margin`` and
     ``--landing-descent`` as a batch's or ``resolve_gait``'s (field, value) pairs; the margin
-    and the descent only when set (the default gait stays the default), and checked against the robot's foot, 2M < Lp (exit 2 naming
-    ``--cop-margin``)."""
+    and the descent only when set (the default gait stays the default), the margin checked
+    against the robot's foot, 2M < Lp (exit 2 naming ``--cop-margin``)."""
     margin = getattr(args, "cop_margin", 0.0)
     try:
         Constraints(cop_margin=margin).check_cop_margin(float(params.Lp), "--cop-margin")

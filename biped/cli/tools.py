@@ -16,7 +16,7 @@ from pathlib import Path
 
 from biped.cli import exitcodes
 from biped.cli.args import (add_disturbance_options, add_executor_options, add_placement_option, add_reference_options,
-                             lever_settings, positive_float, step_count)
+                            lever_settings, positive_float, step_count)
 from biped.cli.common import UsageError, add_result_arguments, check_out_dir, file_stem, json_beside, result_paths
 from gaits.cache import CACHE_ENV, CAP_ENV, CacheSettingError, cache_cap, cache_directory
 from gaits.resample import resample, write_references

@@ -65,10 +65,11 @@ def knee_figure(rows: list[dict], path: Path) -> Path | None:
                         for r in mine:  # hollow: not a period-one walk (its multipliers judge nothing)
                             ax.plot(_value(r, "speed"), _value(r, field) * scale, "o", color=color,
                                     mfc=color if r.get("period_one") != "False" else "none")
-            if field == "push_smallest":
-                for r in (r for r in stalled if r["gait"] == gait):  # the undisturbed replay fails
+            failed = [r for r in stalled if r["gait"] == gait]  # the undisturbed replay fails
+            if field == "push_smallest" and failed:
+                for r in failed:
                     ax.plot(_value(r, "speed"), 0.0, "x", color=KNEE_COLORS.get(r["knee"], "k"), ms=8)
-                label += "; ×: fails unpushed" if any(r["gait"] == gait for r in stalled) else ""
+                label += "; ×: fails unpushed"
             if field == "max_modulus":
                 ax.axhline(1.0, color="k", lw=0.8)
                 label += "; hollow: not period one"
