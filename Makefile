@@ -133,7 +133,8 @@ replay: $(STAMP)
 # ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back); the law orbit is
 # latch engaged only on a coming stall (--lean-orbit: the hip's orbital energy over the ankle < 0), its
 # placement gain ROBUST_ORBIT_PLACEMENT [s] (0.2: heel-toe's forward push at mid-step fails at 28 N·s
-# with 0.3 and survives 38 with 0.15 or 0.2, docs/robustness.md).  The defaults: PD and the best law, orbit.  ROBUST_GAITS and
+# with 0.3 and survives 38 with 0.15 or 0.2, docs/robustness.md); the law stall is orbit with the stall tip
+# (--stall-lean ROBUST_STALL_RATE [rad/s]: a slow forward lean of a hip stopped behind the stance ankle).  The defaults: PD and the best law, orbit.  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -147,6 +148,7 @@ ROBUST_DEADBAND ?= 0.1
 ROBUST_LEAN ?= 1.0
 ROBUST_LEAN_DEADBAND ?= 0.1
 ROBUST_LEAN_RATE ?= 10
+ROBUST_STALL_RATE ?= 2
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
 # options of the plans' `biped solve` (e.g. --cop-margin 0.05; results/robustness/descent0.3 is
@@ -165,6 +167,7 @@ robustness: $(STAMP)
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
 	      orbit) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
+	      stall) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit --stall-lean $(ROBUST_STALL_RATE)";; \
 	      pd-time) opts="--control pd --index time";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
