@@ -179,11 +179,12 @@ robustness: $(STAMP)
 # law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
 # ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
 # ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch;
-# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit (at ROBUST_PLACEMENT, as committed)
+# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit (at ROBUST_PLACEMENT, as committed);
+# ROBUST_ENTRY_LAW=stall: orbit with the stall tip (--stall-lean ROBUST_STALL_RATE), in results/robustness/stall
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
 ROBUST_ENTRY_LAW ?= lean
-ENTRY_RATE = $(if $(filter latch orbit,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit,$(ROBUST_ENTRY_LAW)), --lean-orbit,)
+ENTRY_RATE = $(if $(filter latch orbit stall,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit stall,$(ROBUST_ENTRY_LAW)), --lean-orbit,)$(if $(filter stall,$(ROBUST_ENTRY_LAW)), --stall-lean $(ROBUST_STALL_RATE),)
 robustness-entries: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
