@@ -133,8 +133,7 @@ replay: $(STAMP)
 # ROBUST_LEAN_RATE [rad/s] (--lean-rate: once per step, released once the speed is back); the law orbit is
 # latch engaged only on a coming stall (--lean-orbit: the hip's orbital energy over the ankle < 0), its
 # placement gain ROBUST_ORBIT_PLACEMENT [s] (0.2: heel-toe's forward push at mid-step fails at 28 N·s
-# with 0.3 and survives 38 with 0.15 or 0.2, docs/robustness.md); the law stall is orbit with the stall tip
-# (--stall-lean ROBUST_STALL_RATE [rad/s]: a slow forward lean of a hip stopped behind the stance ankle).  The defaults: PD and the best law, orbit.  ROBUST_GAITS and
+# with 0.3 and survives 38 with 0.15 or 0.2, docs/robustness.md).  The defaults: PD and the best law, orbit.  ROBUST_GAITS and
 # ROBUST_KNEES select the gaits and knees, ROBUST_WORKERS the processes, ROBUST_OPTS adds
 # options (e.g. --pushes-only: the push envelope alone).  What results/robustness holds:
 #   make robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS=placement ROBUST_OPTS=--pushes-only
@@ -148,7 +147,6 @@ ROBUST_DEADBAND ?= 0.1
 ROBUST_LEAN ?= 1.0
 ROBUST_LEAN_DEADBAND ?= 0.1
 ROBUST_LEAN_RATE ?= 10
-ROBUST_STALL_RATE ?= 2
 ROBUST_WORKERS ?= 2
 ROBUST_OPTS ?=
 # options of the plans' `biped solve` (e.g. --cop-margin 0.05; results/robustness/descent0.3 is
@@ -167,7 +165,6 @@ robustness: $(STAMP)
 	      lean) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND)";; \
 	      latch) opts="--control pd --foot-placement $(ROBUST_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE)";; \
 	      orbit) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit";; \
-	      stall) opts="--control pd --foot-placement $(ROBUST_ORBIT_PLACEMENT) --placement-deadband $(ROBUST_DEADBAND) --trunk-lean $(ROBUST_LEAN) --lean-deadband $(ROBUST_LEAN_DEADBAND) --lean-rate $(ROBUST_LEAN_RATE) --lean-orbit --stall-lean $(ROBUST_STALL_RATE)";; \
 	      pd-time) opts="--control pd --index time";; \
 	      *) opts="--control $$law";; esac; \
 	    $(VENV)/bin/biped robustness $(ROBUST_OUT)/gaits/$$stem.csv $$opts --workers $(ROBUST_WORKERS) $(ROBUST_OPTS) \
@@ -179,12 +176,11 @@ robustness: $(STAMP)
 # law lean, on the gaits make robustness solved: results/robustness/lean/KNEE_ss_v0.75_entries.json;
 # ROBUST_SCAN (e.g. 4,8,12) also tries each entry at those impulses [N·s] (is survival monotone?)
 # ROBUST_ENTRY_LAW=latch: the latched lean (--lean-rate ROBUST_LEAN_RATE), in results/robustness/latch;
-# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit (at ROBUST_PLACEMENT, as committed);
-# ROBUST_ENTRY_LAW=stall: orbit with the stall tip (--stall-lean ROBUST_STALL_RATE), in results/robustness/stall
+# ROBUST_ENTRY_LAW=orbit: latch with --lean-orbit, in results/robustness/orbit (at ROBUST_PLACEMENT, as committed)
 ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
 ROBUST_ENTRY_LAW ?= lean
-ENTRY_RATE = $(if $(filter latch orbit stall,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit stall,$(ROBUST_ENTRY_LAW)), --lean-orbit,)$(if $(filter stall,$(ROBUST_ENTRY_LAW)), --stall-lean $(ROBUST_STALL_RATE),)
+ENTRY_RATE = $(if $(filter latch orbit,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit,$(ROBUST_ENTRY_LAW)), --lean-orbit,)
 robustness-entries: $(STAMP)
 	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \

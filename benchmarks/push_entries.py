@@ -45,8 +45,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("result")
     ap.add_argument("--entries", default="backward@0,backward@0.25")
-    for option in ("--foot-placement", "--placement-deadband", "--trunk-lean", "--lean-deadband", "--lean-rate",
-                   "--stall-lean"):
+    for option in ("--foot-placement", "--placement-deadband", "--trunk-lean", "--lean-deadband", "--lean-rate"):
         ap.add_argument(option, type=float, default=0.0)
     ap.add_argument("--lean-orbit", action="store_true", help="the latched lean engages only on a stall (orbital energy < 0)")
     ap.add_argument("--workers", type=int, default=1)
@@ -56,7 +55,7 @@ def main() -> None:
     args = ap.parse_args()
     ctrl = Controller(placement=args.foot_placement, placement_deadband=args.placement_deadband,
                       lean=args.trunk_lean, lean_deadband=args.lean_deadband, lean_rate=args.lean_rate,
-                      lean_orbit=args.lean_orbit, stall_lean=args.stall_lean)
+                      lean_orbit=args.lean_orbit)
     case = Case(args.result, str(Path(args.result).with_suffix(".json")), ctrl)
     specs = [entry(e) for e in args.entries.split(",")]
     t0, c0 = time.perf_counter(), time.process_time()

@@ -160,8 +160,7 @@ def test_recorded_command_reads_back_as_the_same_disturbance(small_gait):
     from biped.cli.args import lever_settings
     laws = (Controller(control="computed-torque", placement=0.25, placement_deadband=0.05, lean=0.75,
                        lean_deadband=0.125),
-            Controller(control="pd", index="time", velocity="measured", lean=1.0, lean_rate=10.0, lean_orbit=True,
-                       stall_lean=2.5))
+            Controller(control="pd", index="time", velocity="measured", lean=1.0, lean_rate=10.0, lean_orbit=True))
     dists = (Disturbance(pushes=(Push(-23.25, 0.75),)), Disturbance(step_height=-0.0425),
              Disturbance(mass_scale=1.375, mu=0.31, pushes=(Push(4.0, 0.0, 0.2),), push_step=2))
     for ctrl in laws:
@@ -564,72 +563,3 @@ def test_a_walk_that_is_not_period_one_is_not_called_stable():
     assert "NOT period one" in "\n".join(summary_lines(rep))
     rep["floquet"]["fixed_point_residual"] = 0.08
     assert summary_row(rep)["period_one"] is True and "(stable" in "\n".join(summary_lines(rep))
-
-
-def test_the_stall_tip_is_its_definition():
-    """StallTip against its definition, step by step (docs/robustness.md): nothing while the
-    hip's orbital energy is non-negative, before phase ENGAGE_BY, or with the hip moving at
-    STALL_SPEED or faster; engaged, the lean moves towards MAX_LEAN by at most R·dt per control
-    step and holds when the hip speeds up again; the hip over the ankle (energy +∞) or a
-    touchdown disengages it and it ramps back at the same rate; it may engage again in the same
-    step.  TrunkLean adds it to the latched lean's."""
-    from biped.replay.placement import ENGAGE_BY, MAX_LEAN, STALL_SPEED, StallTip, TrunkLean
-    R, dt = 2.0, 2e-4
-    tip = StallTip(R)
-
-    def run(energy, speed, s, n=1, step=1):
-        for _ in range(n):
-            out = tip.update(energy, speed, s, step, dt)
-        return out
-
-    assert run(0.01, 0.0, 0.4, n=100) == 0.0  # it would vault
-    assert run(-0.01, 0.0, ENGAGE_BY, n=100) == 0.0  # the latched lean's phases
-    assert run(-0.01, STALL_SPEED, 0.4, n=100) == 0.0  # still moving
-    assert run(-0.01, -0.5 * STALL_SPEED, 0.4, n=10) == pytest.approx(10 * R * dt)  # |ẋ| small: engaged
-    assert run(-0.01, 0.5, 0.4, n=10) == pytest.approx(20 * R * dt)  # holds while the hip speeds up
-    assert run(-0.01, 0.5, 0.4, n=2000) == pytest.approx(MAX_LEAN)  # clipped at the lean's bound
-    assert run(np.inf, 0.5, 0.52, n=10) == pytest.approx(MAX_LEAN - 10 * R * dt)  # over the ankle: ramps out
-    assert run(-0.01, 0.5, 0.45, n=10) == pytest.approx(MAX_LEAN - 20 * R * dt)  # not engaged again while fast
-    assert run(-0.01, 0.0, 0.45, n=10) == pytest.approx(MAX_LEAN - 10 * R * dt)  # stopped again: engaged again
-    assert run(-0.01, 0.5, 0.6, n=10, step=2) == pytest.approx(MAX_LEAN - 20 * R * dt)  # a touchdown releases it
-    lean = TrunkLean(1.0, 0.1, 10.0, orbit=True, stall_rate=R)
-    at = {"dX": np.zeros(9), "t": np.array([0.0])}
-    from dataclasses import dataclass
-
-    @dataclass
-    class Ref:  # the one field TrunkLean changes
-        X: np.ndarray
-
-    ref = lean(Ref(np.zeros(9)), at, np.zeros(9), 0.0, 0.4, 1, dt, energy=-0.01)
-    assert lean.lean == pytest.approx(R * dt) and ref.X[COORDINATES.index("q6")] == pytest.approx(-R * dt)
-
-
-def test_the_stall_tip_needs_the_orbit_gate(small_gait, tmp_path, capsys):
-    """--stall-lean below 0, or without --lean-orbit (whose energy it reads), exits 2 naming it."""
-    for argv in (["--stall-lean", "-1"], ["--trunk-lean", "1", "--lean-rate", "10", "--stall-lean", "2"]):
-        for cmd in ("replay", "robustness"):
-            assert main([cmd, str(small_gait), *argv, "--out", str(tmp_path)]) == 2
-            err = capsys.readouterr().err.strip()
-            assert "--stall-lean" in err and len(err.splitlines()) == 1
-
-
-@pytest.mark.slow  # four short replays of the small gait, about 10 s
-def test_the_stall_tip_carries_a_stalled_hip_over_its_ankle(plan):
-    """Pushed back −44 and −48 N·s at 25 % of step 2, the small gait under the orbit law stands
-    on its stance leg behind the ankle until the step's stall limit; with the stall tip it
-    walks two more steps.  (Not monotone: at −40 N·s, which the orbit law walks, the tip's
-    lean throws the hip back and the step stalls; docs/robustness.md.)"""
-    from biped.replay.walk import Controller, advance, start
-    from biped.robustness.perturb import Disturbance, Push, PushHook, make_sim
-    orbit = Controller(placement=0.2, placement_deadband=0.1, lean=1.0, lean_deadband=0.1, lean_rate=10.0,
-                       lean_orbit=True)
-    tip = Controller(**{**orbit.__dict__, "stall_lean": 2.0})
-    for J in (-44.0, -48.0):
-        dist = Disturbance(pushes=(Push(J, 0.25),), push_step=2, steps_after=2)
-        outcome = {}
-        for name, ctrl in (("orbit", orbit), ("tip", tip)):
-            run = start(plan, ctrl, make_sim(plan, ctrl, dist))
-            advance(run, dist.steps(), hooks=(PushHook(dist, plan.duration),))
-            outcome[name] = (len(run.walk.touchdowns), run.walk.fall_reason)
-        assert outcome["orbit"][0] == 1 and "not finished" in outcome["orbit"][1], outcome
-        assert outcome["tip"] == (dist.steps(), None), outcome

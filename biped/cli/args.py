@@ -65,10 +65,6 @@ def add_placement_option(s: argparse.ArgumentParser) -> None:
     s.add_argument("--lean-orbit", action="store_true",
                    help="the latched lean (--lean-rate) engages only on a coming stall: while the hip's "
                         "orbital energy over the stance ankle, 1/2 v^2 - g/(2h) (x_ankle - x_hip)^2, is negative")
-    s.add_argument("--stall-lean", type=nonnegative_float("--stall-lean"), default=0.0, metavar="R",
-                   help="> 0: the stall tip of --lean-orbit: once the hip has all but stopped behind the stance "
-                        "ankle (orbital energy < 0, speed < 0.15 m/s, past phase 0.18), the trunk leans forward "
-                        "to 0.3 rad at most R rad/s, until the hip is over the ankle (default 0: off)")
 
 
 def add_reference_options(s: argparse.ArgumentParser) -> None:
@@ -84,17 +80,12 @@ def add_reference_options(s: argparse.ArgumentParser) -> None:
 def lever_settings(args: argparse.Namespace) -> dict:
     """The :class:`biped.replay.walk.Controller` fields that ``biped replay`` and ``biped
     robustness`` share: the reference (``--velocity``, ``--index``) and the levers within the
-    step (swing-foot placement, trunk lean); ``--lean-orbit`` without the latched lean, or
-    ``--stall-lean`` without ``--lean-orbit``, exits 2."""
+    step (swing-foot placement, trunk lean); ``--lean-orbit`` without the latched lean exits 2."""
     if args.lean_orbit and not (args.trunk_lean and args.lean_rate):
         raise UsageError("--lean-orbit: gates the latched lean; give --trunk-lean K and --lean-rate R > 0 too")
-    if args.stall_lean and not args.lean_orbit:
-        raise UsageError("--stall-lean: tips the orbit-gated lean; give --lean-orbit (with --trunk-lean K "
-                         "and --lean-rate R) too")
     return dict(velocity=args.velocity, index=args.index, placement=args.foot_placement,
                 placement_deadband=args.placement_deadband, lean=args.trunk_lean,
-                lean_deadband=args.lean_deadband, lean_rate=args.lean_rate, lean_orbit=args.lean_orbit,
-                stall_lean=args.stall_lean)
+                lean_deadband=args.lean_deadband, lean_rate=args.lean_rate, lean_orbit=args.lean_orbit)
 
 
 def interval_count(text: str) -> int:

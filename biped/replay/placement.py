@@ -165,12 +165,10 @@ class TrunkLean:
     """The trunk's lean forward (the module's docstring) for gain ``gain`` [rad·s/m] and dead
     band ``deadband`` [m/s]; with ``rate`` > 0 [rad/s] the latched law (:class:`LeanLatch`)."""
 
-    def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0, orbit: bool = False,
-                 stall_rate: float = 0.0) -> None:
+    def __init__(self, gain: float, deadband: float = 0.0, rate: float = 0.0, orbit: bool = False) -> None:
         self.gain, self.deadband, self.rate, self.orbit = gain, deadband, rate, orbit
         self.lean = 0.0  # the last lean applied [rad]
         self.latch = LeanLatch() if rate else None
-        self.tip = StallTip(stall_rate) if stall_rate else None
 
     def __call__(self, ref: Reference, at: dict[str, np.ndarray], dX: np.ndarray, elapsed: float,
                  s: float, step: int = 0, dt: float = 0.0, energy: float = -np.inf) -> Reference:
@@ -178,16 +176,13 @@ class TrunkLean:
         s (its ``t``: the plan's time there), Ẋ the measured rates, ``elapsed`` [s] the time
         since the step began; ``step`` the touchdowns so far, ``dt`` [s] the control period and
         ``energy`` the hip's :func:`orbital_energy` over the stance ankle [J/kg] (the latched
-        law's; with ``orbit`` it engages only while that energy is negative; the stall tip's,
-        :class:`StallTip`, added to the latch's lean)."""
+        law's; with ``orbit`` it engages only while that energy is negative)."""
         deficit, late = float(at["dX"][XH] - dX[XH]), elapsed - float(at["t"][0])
         if self.rate:
             stalling = energy < 0.0 if self.orbit else True
             self.lean = self.latch.update(self, deficit, late, s, step, dt, stalling)
         else:
             self.lean = lean_angle(self.gain, self.deadband, deficit, late, s)
-        if self.tip is not None:
-            self.lean += self.tip.update(energy, float(dX[XH]), s, step, dt)
         if self.lean == 0.0:
             return ref
         X = ref.X.copy()
@@ -260,52 +255,4 @@ class LeanLatch:
                 self.released = True
         limit = lean.rate * dt
         self.value += min(max(target - self.value, -limit), limit)
-        return self.value
-
-
-#: the stall tip engages once the hip's speed is below this [m/s] (StallTip)
-STALL_SPEED = 0.15
-
-
-class StallTip:
-    """The stall tip (``--stall-lean R``): a slow forward lean of a robot that has all but
-    stopped behind its stance ankle.
-
-    Measured (CK ss 0.75 m/s, pushed backward −41 N·s at 25 % of the step, the orbit law; a
-    trace every 10 ms, docs/robustness.md): the push ends near mid-stance, where the latched lean
-    may no longer engage (:data:`ENGAGE_BY`); the hip slows to a stop 3.5 cm behind the stance
-    ankle at s = 0.44 with its orbital energy just below zero (−0.007 J/kg), the centre of
-    pressure at the heel, and stands there on one leg for 1.5 s, creeping forward; it passes the
-    ankle at 3.1 s, after the step's 2 s stall limit.  A stopped robot has time for a slow lean,
-    which moves the trunk's centre of mass forward by (m3/m)·s3·sin Δ without the fast lean's
-    kick (the trunk turning about its own centre of mass moves the hip point back by s3 × its
-    rate: 0.3 m/s at 1 rad/s).  So, once per disengagement:
-
-    - it engages while the hip's :func:`orbital_energy` over the stance ankle is negative, past
-      phase :data:`ENGAGE_BY`, with the hip's speed |ẋH| below :data:`STALL_SPEED`;
-    - it disengages once the hip is over the ankle (the energy is +∞ there), and at each
-      touchdown (it may engage again later in the same step);
-    - its lean moves towards :data:`MAX_LEAN` while engaged, and back to 0 otherwise, at most
-      ``rate`` [rad/s].
-
-    Added to the latched lean's (:class:`LeanLatch`).  Tried (single trials, backward at 25 %):
-    engaged below 0.3 m/s at 4 rad/s towards 0.45 rad, it leaned on an RK push of −41 N·s whose
-    hip was still moving (0.16 m/s) and would have carried over by itself, and lost it; at
-    1 rad/s it saved CK's −44 but not −48 N·s.
-    """
-
-    def __init__(self, rate: float) -> None:
-        self.rate, self.step, self.engaged, self.value = rate, -1, False, 0.0
-
-    def update(self, energy: float, speed: float, s: float, step: int, dt: float) -> float:
-        """The tip's lean [rad] after one control period ``dt`` [s] in step ``step``, with the
-        hip's orbital energy ``energy`` [J/kg], speed ``speed`` [m/s] and phase s."""
-        if step != self.step:  # a touchdown
-            self.step, self.engaged = step, False
-        if not self.engaged and energy < 0.0 and s > ENGAGE_BY and abs(speed) < STALL_SPEED:
-            self.engaged = True
-        if self.engaged and energy == np.inf:  # the hip is over the ankle
-            self.engaged = False
-        limit = self.rate * dt
-        self.value += min(max((MAX_LEAN if self.engaged else 0.0) - self.value, -limit), limit)
         return self.value

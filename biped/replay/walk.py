@@ -75,8 +75,6 @@ class Controller:
     lean_deadband : the hip's speed deficit below which the lean does nothing [m/s]
     lean_rate : > 0: the latched lean (``placement.LeanLatch``), moved at most this fast [rad/s];
         0: the lean follows the deficit at once
-    lean_orbit : the latched lean engages only while the hip's orbital energy is negative
-    stall_lean : > 0: the stall tip (``placement.StallTip``), moved at most this fast [rad/s]
     """
 
     control: str = "pd"
@@ -91,7 +89,6 @@ class Controller:
     lean_deadband: float = 0.0
     lean_rate: float = 0.0
     lean_orbit: bool = False
-    stall_lean: float = 0.0
 
 
 # ------------------------------------------------------------------- the plan
@@ -338,8 +335,7 @@ def start(plan: Plan, ctrl: Controller = Controller(), sim: MjBiped | None = Non
     return Run(plan, ctrl, sim, terms, Walk(), make_law(ctrl.control, ctrl.torque_bound, MU,
                                                       plan.ground.terrain(plan.params, plan.step)),
                probe, weight, low, 0, sim.floor_contacts(), placement,
-               TrunkLean(ctrl.lean, ctrl.lean_deadband, ctrl.lean_rate, ctrl.lean_orbit, ctrl.stall_lean)
-               if ctrl.lean else None)
+               TrunkLean(ctrl.lean, ctrl.lean_deadband, ctrl.lean_rate, ctrl.lean_orbit) if ctrl.lean else None)
 
 
 def _failure(run: Run) -> str | None:

@@ -293,8 +293,6 @@ def replay_command(result: Path | str, ctrl: Controller, dist: Disturbance,
             argv += ["--lean-rate", repr(ctrl.lean_rate)]
         if ctrl.lean_orbit:
             argv += ["--lean-orbit"]
-        if ctrl.stall_lean:
-            argv += ["--stall-lean", repr(ctrl.stall_lean)]
     if ctrl.gains != Gains():
         raise ValueError("replay_command: biped replay has no options for other gains")
     return " ".join(argv + dist.replay_args())

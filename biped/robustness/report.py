@@ -33,9 +33,7 @@ def controller_fields(case: Case) -> dict:
             "trunk_lean": {"gain": c.lean, "max_lean": placement.MAX_LEAN,
                            "window": list(placement.LATCH_WINDOW if c.lean_rate else placement.WINDOW),
                            "deadband": c.lean_deadband, "rate": c.lean_rate, "latched": bool(c.lean_rate),
-                           "orbit": c.lean_orbit,
-                           "stall": {"rate": c.stall_lean, "speed": placement.STALL_SPEED,
-                                     "engage_after": placement.ENGAGE_BY} if c.stall_lean else None}
+                           "orbit": c.lean_orbit}
             if c.lean else None}
 
 
@@ -43,15 +41,13 @@ def law_label(controller: dict) -> str:
     """The law of a report's ``controller`` in one word: ``pd``, ``computed-torque``, or with
     the reference indexed by time ``pd-time`` (by the measured phase rate ``-measured``), with
     swing-foot placement ``pd+placement0.3`` (its gain [s]), with the trunk's lean ``+lean1`` (its gain [rad·s/m]),
-    latched ``-latch10`` (its rate [rad/s]), gated on the orbital energy ``-orbit``, with the
-    stall tip ``-stall2`` (its rate [rad/s])."""
+    latched ``-latch10`` (its rate [rad/s]), gated on the orbital energy ``-orbit``."""
     fp = controller.get("foot_placement")
     band = f"-band{fp['deadband']:g}" if fp and fp.get("deadband") else ""
     tl = controller.get("trunk_lean")
     lean_band = f"-band{tl['deadband']:g}" if tl and tl.get("deadband") else ""
     lean_band += f"-latch{tl['rate']:g}" if tl and tl.get("rate") else ""
     lean_band += "-orbit" if tl and tl.get("orbit") else ""
-    lean_band += f"-stall{tl['stall']['rate']:g}" if tl and tl.get("stall") else ""
     reference = ("-time" if controller.get("index") == "time" else "") \
         + ("-measured" if controller.get("velocity") == "measured" else "")
     return (controller["control"] + reference + (f"+placement{fp['gain']:g}{band}" if fp else "")
