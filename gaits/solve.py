@@ -20,6 +20,7 @@ from gaits.design import Design, DesignSolver, concretize
 from gaits.discovery import automatic_seed
 from gaits.fallback import TerrainFallbacks
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
+from gaits.meshsplit import duration_mesh
 from gaits.solution import GaitSolution
 from models import BipedModel
 from ocp.ipopt import solve_polished
@@ -394,6 +395,8 @@ class GaitSolver(TerrainFallbacks):
         for k, shape in enumerate(self.starts):
             res = problem.solve(kinematic_guess(self.builder, task, shape), p, solver=solver)
             attempts.append(_attempt(shape.label, self.coarse, res))
+            if res.success:
+                res = self._resplit(res, self.coarse, p, attempts, events)
             twin = next((c for c in candidates if res.success and same_optimum(c.cost, res.cost)), None)
             if res.success and twin is None:  # a twin adds nothing to refine
                 candidates.append(res)
@@ -402,6 +405,20 @@ class GaitSolver(TerrainFallbacks):
                                    skipped=[s.label for s in self.starts[k + 1:]]))
                 break
         return sorted(candidates, key=lambda r: r.cost)
+
+    def _resplit(self, res: Result, intervals: int, p, attempts: list, events: list) -> Result:
+        """``res`` solved again, from itself, on ``intervals`` split by its own phases'
+        durations when its mesh under-resolves one of them (:func:`gaits.meshsplit.duration_mesh`);
+        ``res`` itself when none is, or when that solve fails."""
+        mesh = duration_mesh(self.gait, intervals, res)
+        if mesh is None:
+            return res
+        problem, solver = self.problem(mesh, NEAR_START)
+        again = problem.solve(res.as_guess(), p, solver=solver)
+        attempts.append(_attempt(f"{res.label}, re-split", intervals, again))
+        events.append(dict(kind="resplit", start=res.label, intervals=[len(ph) for ph in mesh],
+                           cost=res.cost, resplit_cost=again.cost, status=again.status))
+        return again if again.success else res
 
     def _refine_candidates(self, task: StepTask, candidates: list[Result], attempts: list,
                            events: list) -> list[Result]:
@@ -415,7 +432,9 @@ class GaitSolver(TerrainFallbacks):
         guesses = [c.as_guess() for c in candidates] or [kinematic_guess(b, task, s) for s in self.starts]
         refined = []
         for k, guess in enumerate(guesses):
-            res = self._polished(lambda g: fine.solve(g, p, solver=fine_solver), guess, attempts, events)
+            mesh = duration_mesh(self.gait, self.intervals, candidates[k]) if candidates else None
+            problem, solver = self.problem(mesh) if mesh is not None else (fine, fine_solver)
+            res = self._polished(lambda g: problem.solve(g, p, solver=solver), guess, attempts, events)
             refined.append(res)
             if not candidates or not any(r.success for r in refined):
                 continue

@@ -39,3 +39,23 @@ def split_mesh(mesh: tuple[tuple[float, ...], ...], counts: list[np.ndarray]) ->
     if len(counts) != len(mesh) or any(len(c) != len(ph) for c, ph in zip(counts, mesh)):
         raise ValueError("split_mesh: one count per interval of every phase")
     return tuple(tuple(w / k for w, k in zip(ph, c) for _ in range(int(k))) for ph, c in zip(mesh, counts))
+
+
+def counts_by_share(total: int, shares, least: int = 2) -> list[int]:
+    """``total`` intervals split between phases in proportion to ``shares`` (any positive
+    scale), each phase at least ``least``: n_k = max(least, ⌊total·s_k⌋), then one more to the
+    largest remainders total·s_k − n_k (or one less from the smallest, above ``least``) until
+    Σ n_k = total."""
+    s = np.asarray(shares, dtype=float)
+    if s.ndim != 1 or len(s) == 0 or not np.all(s > 0):
+        raise ValueError("counts_by_share: shares must be positive")
+    if total < least * len(s):
+        raise ValueError(f"counts_by_share: {total} intervals cannot give {len(s)} phases {least} each")
+    exact = total * s / s.sum()
+    counts = np.maximum(least, np.floor(exact)).astype(int)
+    while counts.sum() < total:
+        counts[int(np.argmax(exact - counts))] += 1
+    while counts.sum() > total:
+        above = np.where(counts > least, exact - counts, np.inf)
+        counts[int(np.argmin(above))] -= 1
+    return counts.tolist()

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.mesh import mesh_key, mesh_size, result_mesh, split_mesh
+from ocp.mesh import counts_by_share, mesh_key, mesh_size, result_mesh, split_mesh
 from ocp.ipopt import ACCEPTABLE, solve_polished
 from ocp.transcription import lagrange_basis, lagrange_weights
 
@@ -89,3 +89,22 @@ def test_any_other_stop_is_not_solved_again(status):
     solve, calls = _fake_solve([status])
     first, again = solve_polished(solve, "start")
     assert calls == ["start"] and first.status == status and again is None
+
+
+@pytest.mark.parametrize("total, shares", [(30, [0.4, 0.6]), (40, [0.01, 0.1, 0.6, 0.29]), (8, [1e-3, 0.999]),
+                                           (10, [1, 1, 1]), (120, [0.37, 0.63])])
+def test_counts_by_share_are_the_shares_rounded_with_a_floor(total, shares):
+    """Σ n_k = total, every n_k ≥ 2, and each within one interval of total·s_k unless the
+    floor of 2 lifted it (then the others gave way)."""
+    counts = counts_by_share(total, shares, least=2)
+    exact = total * np.asarray(shares) / sum(shares)
+    assert sum(counts) == total and min(counts) >= 2
+    lifted = exact < 2
+    assert all(abs(n - e) < 1 for n, e, low in zip(counts, exact, lifted) if not low and not lifted.any())
+    assert all(n == 2 for n, low in zip(counts, lifted) if low)
+
+
+def test_counts_by_share_refuses_what_cannot_be_split():
+    for total, shares in ((3, [0.5, 0.5]), (10, [0.5, 0.0]), (10, [])):
+        with pytest.raises(ValueError, match="counts_by_share"):
+            counts_by_share(total, shares)

@@ -420,3 +420,27 @@ def test_an_unverified_terrain_optimum_is_replaced_by_the_nearer_ground_route_wh
     assert not R.verify_and_refine(solver, came).verified and routes == []  # already that route
     flat = GaitSolver(models["RK"], get_gait("heel-toe"), cost="joint-torque", intervals=40)
     assert flat.after_unverified(dataclasses.replace(bad, gait=get_gait("heel-toe"))) is None
+
+
+def test_a_phase_longer_than_its_intervals_allow_gets_a_mesh_by_duration():
+    """duration_mesh: ds-ss gives its double support 10 % of the intervals; a solve whose
+    double support takes 40 % of the step (4× its share, above RESPLIT) is re-split 12 / 18 on
+    30 intervals, each phase graded as its spec says; at 15 % (1.5×) the gait's own split
+    serves (None), as for every committed built-in optimum (at most 1.66×)."""
+    from types import SimpleNamespace
+
+    from gaits import GAITS
+    from gaits.builder import graded_mesh
+    from gaits.meshsplit import RESPLIT, duration_mesh
+    gait = GAITS["ds-ss"]
+    assert [p.share for p in gait.phases] == [0.1, 0.9]
+
+    def result(*durations):
+        return SimpleNamespace(phases=[SimpleNamespace(duration=d) for d in durations])
+
+    mesh = duration_mesh(gait, 30, result(0.8, 1.2))  # [s]: 40 % of a 2 s step
+    assert [len(ph) for ph in mesh] == [12, 18]
+    assert mesh == (graded_mesh(gait.phases[0], 12), graded_mesh(gait.phases[1], 18))
+    assert duration_mesh(gait, 30, result(0.15, 0.85)) is None
+    assert duration_mesh(gait, 30, result(RESPLIT * 0.1, 1 - RESPLIT * 0.1)) is None  # at the bound
+    assert duration_mesh(GAITS["ss"], 30, result(1.0)) is None
