@@ -20,7 +20,7 @@ from gaits.design import Design, DesignSolver, concretize
 from gaits.discovery import automatic_seed
 from gaits.fallback import TerrainFallbacks
 from gaits.guess import STARTS, GuessShape, guess_from_rows, kinematic_guess, seed_durations
-from gaits.meshsplit import duration_mesh
+from gaits.meshsplit import duration_mesh, phase_counts
 from gaits.solution import GaitSolution
 from models import BipedModel
 from ocp.ipopt import solve_polished
@@ -60,10 +60,10 @@ def build_problem(builder: GaitBuilder, mesh: Mesh, method: str) -> MultiPhasePr
     """The multi-phase NLP of the builder's gait on ``mesh`` (:data:`Mesh`)."""
     gait = builder.gait
     phases, terms = [], []
+    counts = phase_counts(gait, int(mesh)) if isinstance(mesh, (int, np.integer)) else None
     for i, spec in enumerate(gait.phases):
-        if isinstance(mesh, (int, np.integer)):
-            n = max(2, int(round(spec.share * mesh))) if len(gait.phases) > 1 else int(mesh)
-            ph, term = builder.phase(spec, n)
+        if counts is not None:
+            ph, term = builder.phase(spec, counts[i])
         else:
             ph, term = builder.phase(spec, len(mesh[i]), mesh[i])
         phases.append(ph)

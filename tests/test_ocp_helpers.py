@@ -100,7 +100,8 @@ def test_counts_by_share_are_the_shares_rounded_with_a_floor(total, shares):
     exact = total * np.asarray(shares) / sum(shares)
     assert sum(counts) == total and min(counts) >= 2
     lifted = exact < 2
-    assert all(abs(n - e) < 1 for n, e, low in zip(counts, exact, lifted) if not low and not lifted.any())
+    if not lifted.any():
+        assert all(abs(n - e) < 1 for n, e in zip(counts, exact))
     assert all(n == 2 for n, low in zip(counts, lifted) if low)
 
 

@@ -444,3 +444,7 @@ def test_a_phase_longer_than_its_intervals_allow_gets_a_mesh_by_duration():
     assert duration_mesh(gait, 30, result(0.15, 0.85)) is None
     assert duration_mesh(gait, 30, result(RESPLIT * 0.1, 1 - RESPLIT * 0.1)) is None  # at the bound
     assert duration_mesh(GAITS["ss"], 30, result(1.0)) is None
+    # on 10 intervals the double support has 2 (its floor: 20 %, not 10 %), so 35 % of the step
+    # is 1.75× its intervals and not re-split; 42 % is 2.1× and is
+    assert duration_mesh(gait, 10, result(0.7, 1.3)) is None
+    assert [len(ph) for ph in duration_mesh(gait, 10, result(0.84, 1.16))] == [4, 6]
