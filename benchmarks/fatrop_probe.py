@@ -24,7 +24,9 @@ load with the figures.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import tempfile
 import time
 
 import casadi as ca
@@ -44,14 +46,21 @@ def probe_biped() -> None:
     print(f"biped CK ss: Ipopt {sol.result.status}, cost {sol.result.cost:.4f}, "
           f"{problem.n_variables} variables, {problem.n_constraints} constraints")
     equality = [bool(lo == hi) for lo, hi in zip(bounds["lbg"], bounds["ubg"])]
-    try:
-        ca.nlpsol("fatrop", "fatrop", problem.casadi_nlp(),
-                  {"structure_detection": "auto", "equality": equality, "expand": False})
-    except RuntimeError as exc:
-        lines = [ln for ln in str(exc).splitlines() if "Assertion" in ln or "Structure is" in ln]
-        print("Fatrop refused the biped NLP:", " | ".join(ln[:300] for ln in lines))
-    else:
-        print("Fatrop accepted the biped NLP's structure")
+    # A refused structure makes Fatrop dump debug_fatrop_*.mtx into the working directory:
+    # build it in a scratch directory so the dumps never land in the checkout.
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory() as scratch:
+        os.chdir(scratch)
+        try:
+            ca.nlpsol("fatrop", "fatrop", problem.casadi_nlp(),
+                      {"structure_detection": "auto", "equality": equality, "expand": False})
+        except RuntimeError as exc:
+            lines = [ln for ln in str(exc).splitlines() if "Assertion" in ln or "Structure is" in ln]
+            print("Fatrop refused the biped NLP:", " | ".join(ln[:300] for ln in lines))
+        else:
+            print("Fatrop accepted the biped NLP's structure")
+        finally:
+            os.chdir(here)
 
 
 def chain_ocp(stages: int = 40, horizon: float = 1.0) -> tuple[dict, dict, np.ndarray, list[bool]]:
