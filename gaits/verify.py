@@ -58,6 +58,16 @@ PD_GAINS = (2000.0, 100.0)  # Kp [N·m/rad], Kd [N·m·s/rad] of the closed-loop
 #: and no Jacobian of the KKT solve is ever formed (measured: same figures to 4 digits as
 #: BDF/Newton on the default gaits, in 0.55 s instead of 1.4 s).
 NONSTIFF = {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+#: CVODES' relative and absolute tolerance of the interval re-simulations: six orders below
+#: the ``local_error`` threshold (1e-4) and two below the smallest local errors a study
+#: measures (1e-8).  Against 1e-11 (before): every local error of the built-in gaits within
+#: 3e-10, the verdicts the same, the interval checks about 10 % faster (docs/performance.md).
+INTERVAL_TOL = 1e-10
+#: ... of the closed-loop re-simulation: five orders below the ``closed_loop_error`` threshold
+#: (1e-2).  Against 1e-9 (before): the figure within 4e-5 of itself on every built-in gait,
+#: 6 278 CVODES steps instead of 8 989 on the default CK gait (the PD's stiffness, not the
+#: tolerance, bounds the step below that: 4 823 at 1e-6).
+CLOSED_LOOP_TOL = 1e-7
 
 
 class Solved(Protocol):
@@ -135,7 +145,8 @@ class Verifier:
             ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
             dae = {"x": x, "t": s, "p": ca.vertcat(ca.vec(U), h), "ode": h * ca.vertcat(x[VELOCITY], ddX)}
             self._odes[key] = ca.integrator("interval", "cvodes", dae, 0.0, 1.0,
-                                            dict(NONSTIFF, abstol=1e-11, reltol=1e-11, max_num_steps=100000))
+                                            dict(NONSTIFF, abstol=INTERVAL_TOL, reltol=INTERVAL_TOL,
+                                                 max_num_steps=100000))
         return self._odes[key]
 
 
@@ -315,7 +326,7 @@ def _closed_loop(ver: Verifier, fwd: ca.Function, tr: Trajectory, rows: np.ndarr
     G = Gff + Kp * (thr - th) + Kd * (dthr - dth)
     ddX, _ = fwd(x[POSITION], x[VELOCITY], G)
     sim = ca.integrator("cl", "cvodes", {"x": x, "t": tau, "ode": ca.vertcat(x[VELOCITY], ddX)}, 0.0, t[1:],
-                        dict(NONSTIFF, abstol=1e-9, reltol=1e-9, max_num_steps=100000))
+                        dict(NONSTIFF, abstol=CLOSED_LOOP_TOL, reltol=CLOSED_LOOP_TOL, max_num_steps=100000))
     x0 = np.r_[tr.X[idx[0]], tr.dX[idx[0]]] if x_start is None else x_start
     xs = np.array(sim(x0=x0)["xf"])
     return float(np.abs(xs[POSITION].T - tr.X[idx[1:]]).max()), xs[:, -1]

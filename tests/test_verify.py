@@ -55,6 +55,31 @@ def test_closed_loop_tracks_the_reference(solved):
     assert not any(f.startswith("closed_loop_error") for f in rep.failures)
 
 
+def test_the_re_simulations_are_converged_at_their_tolerances(solved, monkeypatch):
+    """The verification's figures at CVODES' tolerances (gaits.verify.INTERVAL_TOL,
+    CLOSED_LOOP_TOL) are those of the same checks integrated 100× tighter, to within 1e-4 of
+    each threshold: the integrator's own error judges nothing.  Measured on 24 intervals:
+    every local error within 3e-10 (threshold 1e-4), the closed loop within 2e-8 (1e-2)."""
+    import weakref
+
+    import gaits.verify as V
+    sol, tr = solved[24]
+
+    def figures():
+        monkeypatch.setattr(V, "_VERIFIERS", weakref.WeakKeyDictionary())  # integrators rebuilt
+        rep = _verify(sol, tr)
+        return rep, np.concatenate(rep.local_errors)
+
+    rep, local = figures()
+    monkeypatch.setattr(V, "INTERVAL_TOL", V.INTERVAL_TOL / 100)
+    monkeypatch.setattr(V, "CLOSED_LOOP_TOL", V.CLOSED_LOOP_TOL / 100)
+    tight, tight_local = figures()
+    assert rep.failed == tight.failed
+    np.testing.assert_allclose(local, tight_local, rtol=0, atol=1e-4 * THRESHOLDS["local_error"])
+    for k in ("local_error", "closed_loop_error"):
+        assert rep.figures[k] == pytest.approx(tight.figures[k], rel=0, abs=1e-4 * THRESHOLDS[k]), k
+
+
 def test_the_default_mesh_passes_at_the_default_thresholds(default_solve):
     """Small meshes cannot pass (above); the default one, 40 intervals, does, every figure
     within its documented threshold."""
