@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean constraints gaits replay codesign robustness robustness-cop robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
+.PHONY: run test test-fast test-durations bench clean constraints gaits replay codesign robustness robustness-cop robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -268,12 +268,17 @@ noseed: $(STAMP)
 # the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
 # worker at a time so that a file's module fixtures (a solved gait, a replay) are built once
 TEST_WORKERS ?= auto
-PYTEST = $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+# in the order of tests/conftest.py (the longest files first, by tests/durations.json)
+PYTEST = $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 test: $(STAMP)
 	$(PYTEST)
 
 test-fast: $(STAMP)
 	$(PYTEST) -m "not slow"
+
+# the full suite, its seconds per file written to tests/durations.json (the order of `make test`)
+test-durations: $(STAMP)
+	BIPED_TEST_DURATIONS=tests/durations.json $(PYTEST)
 
 # the default solve (CK and RK, warm and cold cache, medians of 5) and `make run` (median of 3)
 bench: $(STAMP)

@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
+import statistics
 import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +27,48 @@ else:
 # no background compiles of the many robots the tests build (tests/test_compiled.py turns
 # them on where it tests them)
 os.environ["BIPED_COMPILE"] = "off"
+
+
+# ------------------------------------------------------------------ the files' order
+#: seconds per test file in a full run (``make test-durations`` rewrites it)
+DURATIONS = Path(__file__).with_name("durations.json")
+_RECORD = os.environ.get("BIPED_TEST_DURATIONS")  # a path: record this run's durations there
+_SPENT: dict[str, float] = {}
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """The files in decreasing order of their last measured duration (:data:`DURATIONS`; a
+    file not listed counts as the median one), each file's tests in their own order.  ``make
+    test`` hands whole files to its workers in this order (``--dist loadfile
+    --no-loadscope-reorder``), so the longest start first and no worker is left with a long
+    file once the other is done: longest-processing-time-first scheduling.  (xdist's own order,
+    by the number of tests, started tests/test_codesign.py's 230 s last: 860 s against 713 s
+    on the two workers.)"""
+    try:
+        seconds = json.loads(DURATIONS.read_text())
+    except (OSError, ValueError):
+        return
+    typical = statistics.median(seconds.values()) if seconds else 0.0
+    first = {}
+    for item in items:
+        first.setdefault(item.path.name, len(first))
+    items.sort(key=lambda item: (-seconds.get(item.path.name, typical), first[item.path.name]))
+
+
+def pytest_runtest_logreport(report) -> None:
+    """With ``BIPED_TEST_DURATIONS`` set, add up each file's setup, call and teardown time."""
+    if _RECORD:
+        name = report.nodeid.split("::")[0].rsplit("/", 1)[-1]
+        _SPENT[name] = _SPENT.get(name, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session) -> None:
+    """... and write them, longest first, to that path (by the controller under xdist)."""
+    if _RECORD and _SPENT and not hasattr(session.config, "workerinput"):
+        ordered = dict(sorted(((k, round(v, 1)) for k, v in _SPENT.items()), key=lambda kv: -kv[1]))
+        tmp = Path(_RECORD).with_suffix(".tmp")
+        tmp.write_text(json.dumps(ordered, indent=1) + "\n")
+        tmp.replace(_RECORD)
 
 
 @pytest.fixture(scope="session")
