@@ -13,7 +13,7 @@ import numpy as np
 from biped.replay import placement
 from biped.robustness.envelope import (QUICK_STEPS_AFTER, baseline, bisection_job, noise, noise_specs,
                                       specs, summarize)
-from biped.robustness.floquet import CONVERGE_STEPS, floquet
+from biped.robustness.floquet import CONVERGE_STEPS, floquet, period_one
 
 QUICK_CONVERGE_STEPS = 6  # --quick: steps walked to the orbit before the linearization [1]
 from biped.robustness.perturb import (PUSH_DURATION, PUSH_STEP, RISER_STEP, STEPS_AFTER, Case,
@@ -118,7 +118,7 @@ def summary_lines(rep: dict) -> list[str]:
     fq = rep["floquet"]
     if fq.get("max_modulus") is not None:
         check, residual = fq.get("step_check"), fq.get("fixed_point_residual")
-        verdict = ("stable" if fq["max_modulus"] < 1.0 else "UNSTABLE") if fq["period_one"] else \
+        verdict = ("stable" if fq["max_modulus"] < 1.0 else "UNSTABLE") if period_one(residual) else \
             f"NOT period one: the returns miss by {residual:.3g} ε, so the multipliers judge nothing"
         lines.append(f"  Floquet: largest |λ| {fq['max_modulus']:.3f} ({verdict}"
                      + (f"; ± {check:.3f} leaving one amplitude out)" if check is not None else ")"))
@@ -194,7 +194,8 @@ def summary_row(rep: dict) -> dict:
            "control": law_label(rep["controller"]), "cost": cost,
            "max_modulus": rep["floquet"].get("max_modulus"), "push_smallest": smallest_push(rep),
            "fixed_point_residual": rep["floquet"].get("fixed_point_residual"),
-           "period_one": rep["floquet"].get("period_one"),
+           "period_one": period_one(rep["floquet"].get("fixed_point_residual"))
+           if rep["floquet"].get("max_modulus") is not None else None,
            "step_down": rep["step_down"], "step_up": rep["step_up"], "mu_min": rep["mu_min"],
            "mass_low": (rep["mass_scale"] or [None, None])[0], "mass_high": (rep["mass_scale"] or [None, None])[1],
            "baseline_survived": rep["baseline"]["survived"]}
