@@ -87,9 +87,10 @@ def wrench_rows(mode: str, mu: float, points: dict[str, np.ndarray], side: str,
     u = a - g
     moment = np.array([-u[1], u[0], 1.0])  # M_g = moment·λ
     s_heel, s_toe = (float(t @ (points[f"{p}_{side}"] - g)) for p in ("heel", "toe"))
-    rows = [np.r_[r, 0.0] for r in rows]
-    rows.append(moment - (s_heel + margin) * np.r_[n, 0.0])
-    rows.append((s_toe - margin) * np.r_[n, 0.0] - moment)
+    normal = np.array((n[0], n[1], 0.0))
+    rows = [np.array((r[0], r[1], 0.0)) for r in rows]
+    rows.append(moment - (s_heel + margin) * normal)
+    rows.append((s_toe - margin) * normal - moment)
     return np.array(rows)
 
 

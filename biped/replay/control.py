@@ -106,6 +106,9 @@ class Terms:
             Ac = model.contact_jacobian(side, mode)(X)
             outs += [Ac, ca.jtimes(Ac @ dX, X, dX)]  # Ac and (dAc/dt)·Ẋ
         self._shapes = [o.shape for o in outs]
+        ends = np.cumsum([r * c for r, c in self._shapes])
+        #: (start, stop, shape) of each term in the flat output, row-major
+        self._parts = [(int(e - r * c), int(e), (r, c)) for e, (r, c) in zip(ends, self._shapes)]
         # one flat output, split in numpy: one conversion per call instead of one per term
         flat = ca.vertcat(*(ca.vec(o.T) for o in outs))  # each term row-major
         self._f = ca.Function("terms", [X, dX], [flat]).expand()
@@ -115,8 +118,7 @@ class Terms:
         """D, H + Q, B; the points ``ankle_L`` … ``toe_R`` (x, z) [m]; and, per (side, mode)
         of :data:`models.biped.CONTACT_MODES`, (Ac, dAc/dt·Ẋ) at (X, Ẋ)."""
         flat = np.array(self._f(X, dX)).ravel()
-        sizes = [r * c for r, c in self._shapes]
-        vals = [v.reshape(shape) for v, shape in zip(np.split(flat, np.cumsum(sizes)[:-1]), self._shapes)]
+        vals = [flat[a:b].reshape(shape) for a, b, shape in self._parts]  # views, as np.split's, cheaper
         out = {"D": vals[0], "HQ": vals[1].ravel(), "B": vals[2]}
         k = 3 + len(self.point_names)
         out.update((n, v.ravel()) for n, v in zip(self.point_names, vals[3:k]))
