@@ -59,7 +59,7 @@ def test_the_re_simulations_are_converged_at_their_tolerances(solved, monkeypatc
     """The verification's figures at CVODES' tolerances (gaits.verify.INTERVAL_TOL,
     CLOSED_LOOP_TOL) are those of the same checks integrated 100× tighter, to within 1e-4 of
     each threshold: the integrator's own error judges nothing.  Measured on 24 intervals:
-    every local error within 3e-10 (threshold 1e-4), the closed loop within 2e-8 (1e-2)."""
+    every local error within 1.9e-10 (threshold 1e-4), the closed loop within 3.2e-8 (1e-2)."""
     import weakref
 
     import gaits.verify as V

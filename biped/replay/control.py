@@ -105,10 +105,10 @@ class Terms:
         for side, mode in self.contacts:
             Ac = model.contact_jacobian(side, mode)(X)
             outs += [Ac, ca.jtimes(Ac @ dX, X, dX)]  # Ac and (dAc/dt)·Ẋ
-        self._shapes = [o.shape for o in outs]
-        ends = np.cumsum([r * c for r, c in self._shapes])
+        shapes = [o.shape for o in outs]
+        ends = np.cumsum([r * c for r, c in shapes])
         #: (start, stop, shape) of each term in the flat output, row-major
-        self._parts = [(int(e - r * c), int(e), (r, c)) for e, (r, c) in zip(ends, self._shapes)]
+        self._parts = [(int(e - r * c), int(e), (r, c)) for e, (r, c) in zip(ends, shapes)]
         # one flat output, split in numpy: one conversion per call instead of one per term
         flat = ca.vertcat(*(ca.vec(o.T) for o in outs))  # each term row-major
         self._f = ca.Function("terms", [X, dX], [flat]).expand()
