@@ -333,6 +333,62 @@ def test_default_gaits_walk_ten_steps_within_the_torque_bound(default_gaits, tmp
 
 
 # ------------------------------------------------------- computed torque
+def _qp(rng, n: int = 18, m: int = 12, k: int = 5):
+    """A strictly convex QP of the law's shape: H, g, the equalities (eq, beq) and W·z ≥ 0 rows
+    on the last 3 unknowns, with a feasible point z0 (torques, z[9:15], of a few N·m)."""
+    M = rng.normal(size=(n, n))
+    H, g = M @ M.T + np.eye(n), rng.normal(size=n)
+    eq, z0 = rng.normal(size=(m, n)), rng.normal(size=n)
+    W = np.zeros((k, n))
+    W[:, -3:] = rng.normal(size=(k, 3))
+    W *= np.sign(W @ z0)[:, None]  # every row holds at z0
+    return H, g, eq, eq @ z0, W
+
+
+def test_the_laws_qp_is_the_qp_solved_and_a_qp_without_solution_falls_back():
+    """ComputedTorque._solve (its one-vector DAQP call, then its feasibility test) against
+    another solver: Ipopt on the same QP in full, min ½zᵀHz + gᵀz s.t. eq·z = beq, W·z ≥ 0,
+    |z_torque| ≤ the bound.  A QP whose rows contradict each other on its equalities has no
+    solution: the law counts a fallback and returns the equality-constrained minimizer, which the KKT
+    system [[H, eqᵀ], [eq, 0]] gives independently."""
+    import casadi as ca
+    from biped.replay.computed_torque import TORQUE, ComputedTorque
+    rng = np.random.default_rng(11)
+    law = ComputedTorque(30.0, 0.7)
+    plain_calls = []
+
+    def counted(key):  # the plain call is the slow path: a feasible x must not need it
+        plain, flat = law._solver(*key)
+        law._solvers[key] = (lambda **kw: plain_calls.append(key) or plain(**kw), flat)
+        law._solvers[key][0].stats = plain.stats
+    for key in [(6, 11), (6, 13)]:  # (unknowns left after the 12 equalities, rows)
+        counted(key)
+    for _ in range(5):
+        H, g, eq, beq, W = _qp(rng)
+        got = law._solve(H, g, eq, beq, W)
+        z = ca.SX.sym("z", len(g))
+        lo, hi = np.full(len(g), -np.inf), np.full(len(g), np.inf)
+        lo[TORQUE], hi[TORQUE] = -30.0, 30.0
+        nlp = ca.nlpsol("qp", "ipopt", {"x": z, "f": 0.5 * ca.bilin(H, z, z) + ca.dot(g, z),
+                                        "g": ca.vertcat(eq @ z, W @ z)},
+                        {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12})
+        ref = nlp(x0=np.zeros(len(g)), lbx=lo, ubx=hi, lbg=np.r_[beq, np.zeros(len(W))],
+                  ubg=np.r_[beq, np.full(len(W), np.inf)])
+        assert nlp.stats()["success"]
+        np.testing.assert_allclose(got, np.array(ref["x"]).ravel(), atol=1e-6)
+    assert law.fallbacks == 0 and plain_calls == []
+    H, g, eq, beq, W = _qp(rng)
+    c = rng.normal(size=len(eq))
+    r = eq.T @ c / (c @ beq)  # r·z = 1 on every z of the equalities
+    v = np.linalg.svd(eq)[2][-1]  # eq·v = 0: v·z is free there
+    W = np.vstack([W, v - r, -v - r])  # v·z ≥ 1 and v·z ≤ −1
+    got = law._solve(H, g, eq, beq, W)
+    kkt = np.block([[H, eq.T], [eq, np.zeros((len(eq), len(eq)))]])
+    want = np.linalg.solve(kkt, np.r_[-g, beq])[:len(g)]
+    assert law.fallbacks == 1 and plain_calls == [(6, 13)]
+    np.testing.assert_allclose(got, want, atol=1e-8)
+
+
 def _off_plan_state(plan, s: float, rng, size: float) -> tuple:
     """The plan's state at phase s with every angle and rate but the flat stance foot's (q0)
     perturbed (plan frame)."""

@@ -109,15 +109,16 @@ class Terms:
         ends = np.cumsum([r * c for r, c in shapes])
         #: (start, stop, shape) of each term in the flat output, row-major
         self._parts = [(int(e - r * c), int(e), (r, c)) for e, (r, c) in zip(ends, shapes)]
-        # one flat output, split in numpy: one conversion per call instead of one per term
+        # one flat input (X, Ẋ) and one flat output, split in numpy: one conversion each way
+        # per call instead of one per argument and term (a conversion costs about 35 µs)
         flat = ca.vertcat(*(ca.vec(o.T) for o in outs))  # each term row-major
-        self._f = ca.Function("terms", [X, dX], [flat]).expand()
+        self._f = ca.Function("terms", [ca.vertcat(X, dX)], [flat]).expand()
         self.model = model
 
     def dynamics(self, X: np.ndarray, dX: np.ndarray) -> dict:
         """D, H + Q, B; the points ``ankle_L`` … ``toe_R`` (x, z) [m]; and, per (side, mode)
         of :data:`models.biped.CONTACT_MODES`, (Ac, dAc/dt·Ẋ) at (X, Ẋ)."""
-        flat = np.array(self._f(X, dX)).ravel()
+        flat = np.array(self._f(np.concatenate((X, dX)))).ravel()
         vals = [flat[a:b].reshape(shape) for a, b, shape in self._parts]  # views, as np.split's, cheaper
         out = {"D": vals[0], "HQ": vals[1].ravel(), "B": vals[2]}
         k = 3 + len(self.point_names)
