@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test test-fast test-durations bench clean constraints gaits replay codesign robustness robustness-cop robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
+.PHONY: bytecode run test test-fast test-durations bench clean constraints gaits replay codesign robustness robustness-cop robustness-entries robustness-scan robustness-summary discover terrain walk-run running noseed
 
 # Reproducible installs: the tested versions pinned by constraints.txt (pyproject.toml keeps
 # ranges for library users).
@@ -15,7 +15,18 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install -q -c constraints.txt -e '.[test,mujoco]'
 	touch $(STAMP)
 
-run: $(STAMP)
+# The project's own modules compiled to bytecode before every target (only the files changed
+# since are compiled again). pip compiles what it installs, but an editable install leaves the
+# project as sources, and where PYTHONDONTWRITEBYTECODE is set (CI images, containers) every
+# process compiled every module again: 0.3 s of `biped gaits`' 1.0 s on the 2-core machine
+# (docs/performance.md, "Bytecode compiled at install"). Python checks each file's bytecode
+# against its source, so a stale one is never used.
+PACKAGES = biped biped_fileio gaits models ocp
+READY    = $(STAMP) bytecode
+bytecode: $(STAMP)
+	@$(PY) -m compileall -q $(PACKAGES) >/dev/null
+
+run: $(READY)
 	$(VENV)/bin/biped compare
 
 # the gaits compared at the same speeds (results/gaits/GAIT) on the 0.5 m step: ss up to
@@ -24,7 +35,7 @@ run: $(STAMP)
 # converges: 0.6 m at 1.2 and 1.35 m/s (results/gaits/step-0.6; ss also at 1.5 m/s, where
 # heel-toe does not converge on 0.6 m) and 0.7 m at 1.5 m/s (results/gaits/step-0.7)
 LONG_STEP = results/gaits/step-0.6
-gaits: $(STAMP)
+gaits: $(READY)
 	$(VENV)/bin/biped compare --gait ss --speeds 0.5,0.75,1.0,1.2,1.35,1.5 --figure-speed 0.75 \
 	  --out results/gaits/ss
 	$(VENV)/bin/biped compare --gait ds-ss --speeds 0.5,0.75,1.0,1.2 --figure-speed 0.75 \
@@ -51,7 +62,7 @@ gaits: $(STAMP)
 # RK at 3 m/s does not verify on the default mesh (docs/running.md); it is solved on 60 too.
 RUNNING ?= results/gaits/run
 RUN_HIGH_BOUND ?= 400
-running: $(STAMP)
+running: $(READY)
 	mkdir -p $(RUNNING)
 	for bound in 200 $(RUN_HIGH_BOUND); do for knee in CK RK; do for v in 2.0 2.5 3.0; do \
 	  stem=$${knee}_run_v$${v}_tau$$bound; [ -f $(RUNNING)/$$stem.json ] && continue; \
@@ -85,7 +96,7 @@ WALK_RUN_INTERVALS ?= 40
 WALK_RUN_PART ?=
 # processes per `biped compare` (rows do not depend on it)
 WALK_RUN_WORKERS ?= 1
-walk-run: $(STAMP)
+walk-run: $(READY)
 	for gait in $(WALK_RUN_GAITS); do \
 	  figure=1; [ $$gait = run ] && figure=2.5; \
 	  spec=$$gait; [ -f docs/gaits/$$gait.toml ] && spec=docs/gaits/$$gait.toml; \
@@ -97,12 +108,12 @@ walk-run: $(STAMP)
 
 # the best RK radii per speed next to CK, under motor and joint torque, and the cost
 # landscape over (r1, r2) at 0.75 m/s (results/codesign; 83 solves, about 2.5 min)
-codesign: $(STAMP)
+codesign: $(READY)
 	$(VENV)/bin/biped codesign --knee RK --free r1,r2 --bounds r1=0.01:0.15,r2=0.01:0.10 \
 	  --speeds 0.3:1.2:0.1 --out results/codesign
 
 # the default gaits walked in MuJoCo (results/replay)
-replay: $(STAMP)
+replay: $(READY)
 	for knee in CK RK; do for gait in ss ds-ss heel-toe; do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$$gait; \
 	  $(VENV)/bin/biped solve --knee $$knee --gait $$gait --out results/replay --name $$stem || exit $$?; \
@@ -153,7 +164,7 @@ ROBUST_OPTS ?=
 #   make robustness ROBUST_SPEEDS=1.0 ROBUST_GAITS=ss ROBUST_SOLVE_OPTS="--landing-descent 0.3" ROBUST_OUT=results/robustness/descent0.3)
 ROBUST_SOLVE_OPTS ?=
 ROBUST_OUT ?= results/robustness
-robustness: $(STAMP)
+robustness: $(READY)
 	mkdir -p $(ROBUST_OUT)/gaits
 	for v in $(ROBUST_SPEEDS); do for gait in $(ROBUST_GAITS); do for knee in $(ROBUST_KNEES); do \
 	  stem=$$(echo $$knee | tr A-Z a-z)_$${gait}_v$$v; \
@@ -181,7 +192,7 @@ ROBUST_ENTRIES ?= backward@0,backward@0.25,forward@0.5
 ROBUST_SCAN ?=
 ROBUST_ENTRY_LAW ?= lean
 ENTRY_RATE = $(if $(filter latch orbit,$(ROBUST_ENTRY_LAW)),--lean-rate $(ROBUST_LEAN_RATE),)$(if $(filter orbit,$(ROBUST_ENTRY_LAW)), --lean-orbit,)
-robustness-entries: $(STAMP)
+robustness-entries: $(READY)
 	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
 	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
@@ -190,7 +201,7 @@ robustness-entries: $(STAMP)
 	    > $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)/$${stem}_entries.txt || exit $$?; done
 
 # single trials of the lean's entries at ROBUST_SCAN [N·s] (no bisection): KNEE_ss_v0.75_scan.json
-robustness-scan: $(STAMP)
+robustness-scan: $(READY)
 	mkdir -p $(ROBUST_OUT)/$(ROBUST_ENTRY_LAW)
 	for knee in $(ROBUST_KNEES); do stem=$$(echo $$knee | tr A-Z a-z)_ss_v0.75; \
 	  $(VENV)/bin/python benchmarks/push_entries.py $(ROBUST_OUT)/gaits/$$stem.csv --entries $(ROBUST_ENTRIES) \
@@ -202,12 +213,12 @@ robustness-scan: $(STAMP)
 # M of ROBUST_COP_MARGINS [m], the ss gaits at 0.75 m/s solved with --cop-margin M and their push
 # envelopes under PD and the band, in results/robustness/cop/M (margin 0: results/robustness itself)
 ROBUST_COP_MARGINS ?= 0.05 0.07
-robustness-cop: $(STAMP)
+robustness-cop: $(READY)
 	for m in $(ROBUST_COP_MARGINS); do \
 	  $(MAKE) robustness ROBUST_SPEEDS=0.75 ROBUST_GAITS=ss ROBUST_LAWS="pd band" ROBUST_OPTS=--pushes-only \
 	    ROBUST_SOLVE_OPTS="--cop-margin $$m" ROBUST_OUT=$(ROBUST_OUT)/cop/$$m || exit $$?; done
 
-robustness-summary: $(STAMP)
+robustness-summary: $(READY)
 	$(PY) -c "from biped.robustness.report import write_summary; print(write_summary('$(ROBUST_OUT)'))"
 
 # slopes and stairs (issue 20, results/terrain, docs/terrain.md): per gait and ground one
@@ -225,7 +236,7 @@ TERRAIN_REPLAY ?= slope10 stair0.1
 TERRAIN_OUT ?= results/terrain
 # processes per `biped compare` (its three criteria are independent solves; rows do not depend on it)
 TERRAIN_WORKERS ?= 1
-terrain: $(STAMP)
+terrain: $(READY)
 	for gait in $(TERRAIN_GAITS); do for g in $(TERRAIN_GROUNDS); do \
 	  opt=$$(echo $$g | sed 's/^level$$//; s/^slope/--slope /; s/^stair/--stair /'); mkdir -p $(TERRAIN_OUT)/$$gait; \
 	  $(VENV)/bin/biped compare --gait $$gait $$opt --speeds 0.75 --figure-speed 0.75 --workers $(TERRAIN_WORKERS) \
@@ -255,14 +266,14 @@ terrain: $(STAMP)
 # CPU bound (docs/discovery.md): 122 screens <= 27 s, 18 refinements <= 75 s: <= 78 min
 DISCOVER_OUT ?= results/gaits/discovery
 DISCOVER_PHASES ?= 3
-discover: $(STAMP)
+discover: $(READY)
 	rm -rf $(DISCOVER_OUT)
 	$(VENV)/bin/biped discover --speeds 0.75,1.5,2.5 --knees CK,RK --phases $(DISCOVER_PHASES) --screen-intervals 12 \
 	  --screen-max-time 3 --refine-best 3 --refine-max-time 75 --workers 2 --out $(DISCOVER_OUT)
 
 # gait files without a seed (benchmarks/gaits): the automatic seed against the kinematic starts
 # alone, CK and RK, verified; the table, trajectories and figures in results/noseed
-noseed: $(STAMP)
+noseed: $(READY)
 	$(PY) benchmarks/noseed_gaits.py --baseline-max-cpu 20 --out results/noseed
 
 # the suite on every core (pytest-xdist; TEST_WORKERS=0 runs it in one process), a file per
@@ -270,25 +281,26 @@ noseed: $(STAMP)
 TEST_WORKERS ?= auto
 # in the order of tests/conftest.py (the longest files first, by tests/durations.json)
 PYTEST = $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
-test: $(STAMP)
+test: $(READY)
 	$(PYTEST)
 
-test-fast: $(STAMP)
+test-fast: $(READY)
 	$(PYTEST) -m "not slow"
 
 # the full suite, its seconds per file written to tests/durations.json (the order of `make test`)
-test-durations: $(STAMP)
+test-durations: $(READY)
 	BIPED_TEST_DURATIONS=tests/durations.json $(PYTEST)
 
 # the default solve (CK and RK, warm and cold cache, medians of 5) and `make run` (median of 3)
-bench: $(STAMP)
+bench: $(READY)
 	$(PY) benchmarks/bench_solve.py
 	$(PY) benchmarks/bench_run.py
 
 # after a deliberate upgrade in .venv and a passing `make test`: pin what was tested
-constraints: $(STAMP)
+constraints: $(READY)
 	{ sed -n '/^#/p' constraints.txt; $(PY) -m pip freeze --exclude-editable; } > constraints.txt.new
 	mv constraints.txt.new constraints.txt
 
 clean:
 	rm -rf $(VENV) .pytest_cache build *.egg-info
+	find $(PACKAGES) -name __pycache__ -prune -exec rm -rf {} +
