@@ -14,7 +14,14 @@ acceleration at every point of every transcription, midpoints included:
 * double support (the left foot in front, the rear right one at −d): each ankle follows
   from its anchor and its foot angle, a = a_c − (p_c − p_ankle)(q_foot), and the thighs
   close the chain from the two ankles and shins (:func:`models.kinematics.closed_chain_thighs`);
-  the hip is the left ankle minus the left leg.
+  the hip is the left ankle minus the left leg.  A rolling knee's thighs φ(y) are Newton
+  steps on the closure c(y, φ) = 0; their rates come from the implicit-function theorem,
+
+      φ̇ = G·ẏ,   G = −(∂c/∂φ)⁻¹ ∂c/∂y,
+
+  with X written in (y, φ) and φ(y) put in last, so that nothing differentiates the Newton
+  steps for Ẋ and Ẍ (a heel–toe double support's dynamics Hessian has 57 K instructions
+  this way, against 223 K through the steps; docs/performance.md);
 
 * flight (both feet in the air): X(y) = y, all nine coordinates free, no contact.
 
@@ -29,7 +36,7 @@ import casadi as ca
 from gaits.contacts import FOOT, FOOTPRINT, SIDES, ContactSet
 from gaits.ground import LEVEL, Ground
 from models import BipedModel
-from models.kinematics import closed_chain_thighs, leg_offset
+from models.kinematics import chain_closure, closed_chain_thighs, leg_offset
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,12 +71,35 @@ class Chart:
         return len(self.coords)
 
 
+@dataclass(frozen=True)
+class ClosedChain:
+    """The thighs of a double support kept as symbols while X(y) is differentiated.
+
+    thighs : SX symbols (q_thigh_L, q_thigh_R) [rad] that X is written in
+    closure : the closure residual c(y, thighs) [m] (:func:`models.kinematics.chain_closure`)
+    value : the thighs that close the chain, as expressions of y
+    """
+
+    thighs: ca.SX
+    closure: ca.SX
+    value: ca.SX
+
+
 def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX,
                   ground: Ground = LEVEL) -> ca.SX:
     """X(y) [rad, m] of a contact set, for the step length ``step`` [m] on ``ground`` (see
     the module; a flat foot lies at the ground's angle α)."""
+    X, chain = placement(model, contacts, step, y, ground)
+    return X if chain is None else ca.substitute(X, chain.thighs, chain.value)
+
+
+def placement(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX,
+              ground: Ground = LEVEL) -> tuple[ca.SX, ClosedChain | None]:
+    """X [rad, m] of a contact set as an expression of y, and, for a rolling-knee double
+    support, of the thighs' symbols held by its :class:`ClosedChain` (None otherwise: CK's
+    thighs close the chain in closed form)."""
     if contacts.flight:  # no contact: X(y) = y
-        return y
+        return y, None
     p, q = model.params, [ca.SX(0)] * 7
     for side in contacts.grounded:
         if contacts.mode(side) == "flat":
@@ -86,28 +116,43 @@ def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX
     if not contacts.double:
         (side,) = contacts.grounded
         hip = anchored(side) - model.contact_point(side, contacts.mode(side))(at_origin())
-        return ca.vertcat(*q, hip)
+        return ca.vertcat(*q, hip), None
     ankles = {}
     for side in SIDES:
         X0 = at_origin()  # (contact point − ankle) depends on the foot angle only
         offset = model.contact_point(side, contacts.mode(side))(X0) - model.point(f"ankle_{side}")(X0)
         ankles[side] = anchored(side) - offset
-    q[2], q[3] = closed_chain_thighs(p, model.knee, ankles["L"], ankles["R"], q[1], q[4])
-    return ca.vertcat(*q, ankles["L"] - leg_offset(p, model.knee, q[2], q[1]))
+    value = ca.vertcat(*closed_chain_thighs(p, model.knee, ankles["L"], ankles["R"], q[1], q[4]))
+    chain = None
+    if model.knee == "RK":  # Newton steps: differentiated by the implicit-function theorem
+        thighs = ca.SX.sym("thighs", 2)
+        chain = ClosedChain(thighs, chain_closure(p, model.knee, ankles["L"], ankles["R"], q[1], q[4],
+                                                  thighs[0], thighs[1]), value)
+        value = thighs
+    q[2], q[3] = value[0], value[1]
+    return ca.vertcat(*q, ankles["L"] - leg_offset(p, model.knee, q[2], q[1])), chain
 
 
 def make_chart(model: BipedModel, contacts: ContactSet, inputs: list, step: ca.SX,
                ground: Ground = LEVEL) -> Chart:
     """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``inputs`` are the
     symbols [p, θ…] after (y, v, a) of the state map, ``step`` the step length as an
-    expression of them.  ``model`` has numeric parameters, or is a
+    expression of them.  With a :class:`ClosedChain`, J = ∂X/∂y + ∂X/∂φ·G and
+    Ẍ = J·ÿ + ∂(J·ẏ)/∂y·ẏ + ∂(J·ẏ)/∂φ·G·ẏ, φ the thighs (the module's G).  ``model`` has numeric parameters, or is a
     :class:`gaits.design.BoundModel` whose symbols are among ``inputs``."""
     n = len(contacts.coordinates)
     y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
-    X = configuration(model, contacts, step, y, ground)
+    X, chain = placement(model, contacts, step, y, ground)
     J = ca.jacobian(X, y)
-    dX = J @ v
-    ddX = J @ a + ca.jtimes(dX, y, v)
+    if chain is None:
+        dX = J @ v
+        ddX = J @ a + ca.jtimes(dX, y, v)
+    else:  # thighs φ(y) with c(y, φ(y)) = 0: ∂φ/∂y = G = −(∂c/∂φ)⁻¹ ∂c/∂y
+        G = -ca.solve(ca.jacobian(chain.closure, chain.thighs), ca.jacobian(chain.closure, y))
+        J = J + ca.jacobian(X, chain.thighs) @ G
+        dX = J @ v
+        ddX = J @ a + ca.jtimes(dX, y, v) + ca.jtimes(dX, chain.thighs, G @ v)
+        X, dX, ddX = ca.substitute([X, dX, ddX], [chain.thighs], [chain.value])
     name = f"L{contacts.L}_R{contacts.R}"
     names = ["y", "v", "a", "p"] + [f"theta{k}" for k in range(len(inputs) - 1)]
     fn = ca.Function(f"state_map_{name}", [y, v, a, *inputs], [X, dX, ddX], names, ["X", "dX", "ddX"])

@@ -124,6 +124,19 @@ def knee_gap(p: RobotParams, ankle_front: ca.SX, ankle_rear: ca.SX, q_shin_front
     return (ankle_front - p.l1 * e_down(q_shin_front)) - (ankle_rear - p.l1 * e_down(q_shin_rear))
 
 
+def chain_closure(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rear: ca.SX,
+                  q_shin_front: ca.SX, q_shin_rear: ca.SX, q_thigh_front: ca.SX,
+                  q_thigh_rear: ca.SX) -> ca.SX:
+    """Closure residual [m] of a double support: the gap between the hips that the two legs
+    reach from their ankles,
+
+        c = (ankle_f − o(q_tf, q_sf)) − (ankle_r − o(q_tr, q_sr)),   o = :func:`leg_offset`,
+
+    zero when both legs meet at one hip."""
+    return ankle_front - leg_offset(p, knee, q_thigh_front, q_shin_front) \
+        - ankle_rear + leg_offset(p, knee, q_thigh_rear, q_shin_rear)
+
+
 def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rear: ca.SX,
                         q_shin_front: ca.SX, q_shin_rear: ca.SX,
                         newton_steps: int = 4) -> tuple[ca.SX, ca.SX]:
@@ -140,7 +153,9 @@ def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rea
     exactly (the hip-above-the-knees branch).  For RK that is the start of ``newton_steps``
     Newton steps on the closure (the rolling knee moves the ankle by O(r·θ) from CK's;
     measured closure error after 1…4 steps over wide shin ranges: 3e-3, 3e-5, 5e-9, 2e-16 m),
-    unrolled symbolically so that the result stays a smooth expression.
+    unrolled symbolically so that the result stays a smooth expression.  Its derivatives are
+    best not taken through the steps: :mod:`gaits.charts` differentiates the thighs by the
+    implicit-function theorem on :func:`chain_closure` instead.
     """
     w = knee_gap(p, ankle_front, ankle_rear, q_shin_front, q_shin_rear)
     mean = ca.atan2(w[1], w[0])
@@ -151,8 +166,7 @@ def closed_chain_thighs(p: RobotParams, knee: str, ankle_front: ca.SX, ankle_rea
     if knee == "CK":
         return qf, qr
     q = ca.SX.sym("q", 2)
-    closure = ankle_front - leg_offset(p, knee, q[0], q_shin_front) \
-        - ankle_rear + leg_offset(p, knee, q[1], q_shin_rear)
+    closure = chain_closure(p, knee, ankle_front, ankle_rear, q_shin_front, q_shin_rear, q[0], q[1])
     newton = q - ca.solve(ca.jacobian(closure, q), closure)
     qq = ca.vertcat(qf, qr)
     for _ in range(newton_steps):

@@ -67,6 +67,28 @@ def test_every_chart_holds_its_contacts_exactly(models, cs):
         assert np.linalg.matrix_rank(J, tol=1e-6) == y.size
 
 
+@pytest.mark.parametrize("cs", SETS, ids=str)
+def test_every_charts_rates_are_the_time_derivatives_of_its_configuration(models, cs):
+    """Ẋ = d/dt X(y(t)) and Ẍ = d/dt Ẋ(y(t), ẏ(t)) for every coordinate, by central
+    differences along y(t) = y + ẏ·t + ÿ·t²/2: the rolling knee's double support closes its
+    chain by Newton steps but takes ∂θ/∂y from the implicit-function theorem, and this is
+    what checks that the two agree (to the difference's own error, h² ≈ 1e-10)."""
+    rng = np.random.default_rng(11)
+    for knee in ("CK", "RK"):
+        b = _builder(models[knee])
+        chart = b.chart(PhaseSpec("p", cs.L, cs.R))
+        prm = b.nlp_parameters(StepTask(1.0, STEP))
+        y, v, a = _sample(cs, rng)
+
+        def state(t):
+            yt, vt = y + v * t + a * t**2 / 2, v + a * t
+            return [np.array(x).ravel() for x in chart.state_map(yt, vt, a, prm)]
+        h = 1e-5
+        (X, dX, ddX), (Xp, dXp, _), (Xm, dXm, _) = state(0.0), state(h), state(-h)
+        np.testing.assert_allclose(dX, (Xp - Xm) / (2 * h), atol=1e-8, err_msg=f"{knee} {cs}: Ẋ")
+        np.testing.assert_allclose(ddX, (dXp - dXm) / (2 * h), atol=1e-7, err_msg=f"{knee} {cs}: Ẍ")
+
+
 @pytest.mark.parametrize("before,after", [(ContactSet("flat", "flat"), ContactSet("flat", "none")),
                                           (ContactSet("heel", "toe"), ContactSet("heel", "none")),
                                           (ContactSet("flat", "none"), ContactSet("toe", "none")),
