@@ -45,6 +45,14 @@ KEEP = 1e4
 MOVED = 1e-3
 #: Gauss–Newton iterations at most, and the step size [rad, m] below which it stops.
 GN_ITERATIONS, GN_TOL = 30, 1e-12
+#: [rad, m] the largest Gauss–Newton step (its largest component): a projection moves a leg by
+#: a fraction of this, and a longer step is along a direction the chart barely sees.
+GN_MAX_STEP = 0.5
+#: halvings of a step that does not lower the distance, before the projection stops there.
+GN_HALVINGS = 30
+#: a step that raises the distance by no more than this fraction is taken as it is: at the fit
+#: the distance moves by rounding only, and a converging projection keeps its full steps.
+GN_ROUNDING = 1e-9
 
 
 def configuration_jacobian(chart: Chart, inputs: list[np.ndarray]) -> ca.Function:
@@ -76,12 +84,28 @@ def weights(sides: tuple[str, ...]) -> np.ndarray:
 
 
 def project(fn: ca.Function, X_seed: np.ndarray, y0: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Gauss–Newton on min ½‖w·(X(y) − X̂)‖² from ``y0`` (``fn``: y → (X, ∂X/∂y)); the y [rad, m]."""
+    """Gauss–Newton on min ½‖w·(X(y) − X̂)‖² from ``y0`` (``fn``: y → (X, ∂X/∂y)); the y [rad, m].
+
+    Safeguarded: a step is at most :data:`GN_MAX_STEP` in every component and is halved until
+    the distance goes down (to :data:`GN_ROUNDING`); where no halving lowers it, the projection
+    stops.  So the result is never farther from X̂ than ``y0`` is, but for rounding.  (Undamped, the steps diverged where the chart can
+    barely close its chain: on the double support of benchmarks/gaits/heel-ds.toml, seeded
+    from ds-ss, shins at 40–145 rad and forces of 1e10 N.)"""
     y = np.array(y0, dtype=float)
+    X, J = (np.array(o) for o in fn(y))
+    dist = float(np.sum((w * (X.ravel() - X_seed)) ** 2))
     for _ in range(GN_ITERATIONS):
-        X, J = (np.array(o) for o in fn(y))
         step = np.linalg.lstsq(w[:, None] * J, -w * (X.ravel() - X_seed), rcond=None)[0]
-        y += step
+        step *= min(1.0, GN_MAX_STEP / max(float(np.max(np.abs(step))), 1e-300))
+        for _ in range(GN_HALVINGS):
+            X_new, J_new = (np.array(o) for o in fn(y + step))
+            d_new = float(np.sum((w * (X_new.ravel() - X_seed)) ** 2))
+            if d_new <= dist * (1 + GN_ROUNDING):
+                break
+            step /= 2
+        else:
+            return y  # no step lowers the distance: y is the fit
+        y, X, J, dist = y + step, X_new, J_new, d_new
         if np.max(np.abs(step)) < GN_TOL:
             break
     return y

@@ -116,3 +116,41 @@ def test_fitted_forces_are_the_seeds_own_where_the_contacts_agree(models, ss_row
     scale = np.max(np.abs(F[:, 1]))
     np.testing.assert_allclose(pg.values["f"][inner], F[inner], atol=0.02 * scale)
     assert np.max(np.abs(pg.values["f"][inner, 0])) > 0.02 * scale  # Fx is not the weight shares' 0
+
+
+HEEL_DS = {  # benchmarks/gaits/heel-ds.toml: heel strike into a double support on the front heel
+    "name": "heel-ds", "description": "heel strike, double support on heel and rear sole",
+    "phases": [{"name": "ds", "contact_L": "heel", "contact_R": "flat", "duration": [0.02, 0.25], "share": 0.15},
+               {"name": "heel", "contact_L": "heel", "contact_R": "none", "duration": [0.02, 0.25], "share": 0.15},
+               {"name": "flat", "contact_L": "flat", "contact_R": "none", "duration": [0.4, 0.95], "share": 0.7}],
+    "transitions": [{"kind": "continuous"}, {"kind": "impact"}, {"kind": "impact"}]}
+
+
+def test_a_projection_never_ends_farther_than_it_starts(models):
+    """The ds-ss optimum cut into heel-ds's double support (front heel, rear sole), where the
+    chart can barely close the chain: every fitted row is at most as far from the seed's
+    configuration as the plain cut, the weighted distance ½‖W·(X(y) − X̂)‖² of the module with
+    X(y) from the NLP's own chart, and the shins stay within a quarter turn.  Undamped, the
+    Gauss–Newton steps left the start behind by up to 145 rad on the default mesh and the
+    fitted forces reached 1e10 N (docs/performance.md)."""
+    from gaits.files import gait_from_dict
+    from gaits.seedfit import moved_sides, weights
+    model = models["CK"]
+    ds = solve_gait(model, get_gait("ds-ss"), StepTask(SPEED, STEP, intervals=12), starts=STARTS[:1], coarse=12)
+    assert ds.success
+    rows = trajectory(ds)
+    builder = GaitBuilder(model, gait_from_dict(HEEL_DS))
+    task = StepTask(SPEED, STEP, intervals=12)
+    durations = [f * task.period for f in seed_durations(builder.gait)]
+    fitted = guess_from_rows(builder, rows, durations, "from ds-ss", task=task, model=model)
+    plain = guess_from_rows(builder, rows, durations, "from ds-ss")
+    Xf, _ = configurations(builder, 0, fitted)
+    Xp, _ = configurations(builder, 0, plain)
+    seed = seed_rows_at(rows, fitted.phases[0].s * durations[0])
+    sides = moved_sides(model, Xp, seed)
+    assert sides  # the double support holds a contact that ds-ss's rows do not
+    w = weights(sides)
+    far_fit, far_cut = (np.sum((w * (X - seed)) ** 2, axis=1) for X in (Xf, Xp))
+    assert np.all(far_fit <= far_cut * (1 + 1e-9)), np.max(far_fit / far_cut)
+    shins = fitted.phases[0].values["y"][:, [builder.chart(builder.gait.phases[0]).coords.index(i) for i in (1, 4)]]
+    assert np.max(np.abs(shins)) < math.pi / 2
