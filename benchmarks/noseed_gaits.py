@@ -1,7 +1,8 @@
 """Gait files written without a ``seed``: the automatic seed against the kinematic starts alone.
 
 Usage: .venv/bin/python benchmarks/noseed_gaits.py [--knees CK,RK] [--baseline-max-cpu 120]
-       [--out results/noseed] [FILE.toml ...]      (default: the six of benchmarks/gaits)
+       [--no-baseline] [--plain-cut] [--out results/noseed] [FILE.toml ...]
+       (default: the six of benchmarks/gaits)
 
 Each file is solved for each knee at 0.75 m/s and a 0.5 m step on the default mesh, twice,
 one after the other in the same process:
@@ -10,7 +11,10 @@ one after the other in the same process:
   :func:`gaits.discovery.automatic_seed`'s built-in gait (the kinematic starts only if the
   seeded solve fails);
 - ``kinematic``: ``GaitSolver(autoseed=False)``, the kinematic multi-start alone (what the
-  files got before), stopped at ``--baseline-max-cpu`` seconds of this process's CPU time.
+  files got before), stopped at ``--baseline-max-cpu`` seconds of this process's CPU time;
+- ``plain cut`` (with ``--plain-cut``): seeded as ``auto``, but from the seed's rows cut into
+  the phases without projecting them onto the phases' contacts (``GaitSolver.fit_seed =
+  False``; docs/performance.md, "The seed's projection safeguarded").
 
 Both are then verified and refined (``verify_and_refine``, ``auto``), as ``biped solve`` does.
 Each NLP is built once, untimed, before the two runs, so both find the derivatives in the disk
@@ -41,9 +45,10 @@ FILES = ("heel-toe-loose.toml", "toe-walk.toml", "flat-ds-toe.toml", "heel-ds.to
          "flat-toe.toml")
 
 
-def run(model: BipedModel, gait, autoseed: bool, max_cpu: float | None) -> dict:
+def run(model: BipedModel, gait, autoseed: bool, max_cpu: float | None, fit_seed: bool = True) -> dict:
     """One path on one gait: solved, verified and refined; its figures [s, cost units]."""
     solver = GaitSolver(model, gait, intervals=default_intervals(SPEED, STEP), autoseed=autoseed)
+    solver.fit_seed = fit_seed
     w0, c0 = time.perf_counter(), time.process_time()
     try:
         with monitored(max_cpu, clock=time.process_time):
@@ -92,13 +97,14 @@ def main() -> None:
     ap.add_argument("--baseline-max-cpu", type=float, default=120.0)
     ap.add_argument("--max-cpu", type=float, default=600.0, help="limit of the auto path [s CPU]")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--plain-cut", action="store_true", help="also the auto path without the seed's fit")
     ap.add_argument("--out", default="results/noseed")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"load average at the start: {' '.join(f'{x:.1f}' for x in os.getloadavg())}", "",
              "| file | knee | path | status | verified | cost | intervals | Ipopt iterations | wall [s] | CPU [s] "
-             "| start | CPU kinematic / auto |", "|" + "---|" * 12]
+             "| start | CPU / auto |", "|" + "---|" * 12]
     print("\n".join(lines), flush=True)
     for path in args.files:
         gait = load_gait(path)
@@ -111,8 +117,10 @@ def main() -> None:
             rows = [("auto", auto)]
             if not args.no_baseline:
                 rows.append(("kinematic", run(model, gait, False, args.baseline_max_cpu)))
+            if args.plain_cut:
+                rows.append(("plain cut", run(model, gait, True, args.max_cpu, fit_seed=False)))
             for label, r in rows:
-                ratio = f"{r['cpu'] / auto['cpu']:.1f}" if label == "kinematic" else ""
+                ratio = f"{r['cpu'] / auto['cpu']:.1f}" if label != "auto" else ""
                 line = f"| {Path(path).name} | {knee} | {label} | {cell(r)} | {r['start']} | {ratio} |"
                 lines.append(line)
                 print(line, flush=True)
