@@ -85,19 +85,12 @@ class ClosedChain:
     value: ca.SX
 
 
-def configuration(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX,
-                  ground: Ground = LEVEL) -> ca.SX:
-    """X(y) [rad, m] of a contact set, for the step length ``step`` [m] on ``ground`` (see
-    the module; a flat foot lies at the ground's angle α)."""
-    X, chain = placement(model, contacts, step, y, ground)
-    return X if chain is None else ca.substitute(X, chain.thighs, chain.value)
-
-
 def placement(model: BipedModel, contacts: ContactSet, step: ca.SX, y: ca.SX,
               ground: Ground = LEVEL) -> tuple[ca.SX, ClosedChain | None]:
-    """X [rad, m] of a contact set as an expression of y, and, for a rolling-knee double
-    support, of the thighs' symbols held by its :class:`ClosedChain` (None otherwise: CK's
-    thighs close the chain in closed form)."""
+    """X [rad, m] of a contact set, for the step length ``step`` [m] on ``ground`` (see the
+    module; a flat foot lies at the ground's angle α), as an expression of y and, for a
+    rolling-knee double support, of the thighs' symbols held by its :class:`ClosedChain`
+    (None otherwise: CK's thighs close the chain in closed form, X is X(y))."""
     if contacts.flight:  # no contact: X(y) = y
         return y, None
     p, q = model.params, [ca.SX(0)] * 7
@@ -138,20 +131,20 @@ def make_chart(model: BipedModel, contacts: ContactSet, inputs: list, step: ca.S
     """The chart of ``contacts``, X(y) differentiated for Ẋ and Ẍ; ``inputs`` are the
     symbols [p, θ…] after (y, v, a) of the state map, ``step`` the step length as an
     expression of them.  With a :class:`ClosedChain`, J = ∂X/∂y + ∂X/∂φ·G and
-    Ẍ = J·ÿ + ∂(J·ẏ)/∂y·ẏ + ∂(J·ẏ)/∂φ·G·ẏ, φ the thighs (the module's G).  ``model`` has numeric parameters, or is a
-    :class:`gaits.design.BoundModel` whose symbols are among ``inputs``."""
+    Ẍ = J·ÿ + ∂(J·ẏ)/∂y·ẏ + ∂(J·ẏ)/∂φ·G·ẏ, φ the thighs (the module's G).  ``model`` has
+    numeric parameters, or is a :class:`gaits.design.BoundModel` whose symbols are among
+    ``inputs``."""
     n = len(contacts.coordinates)
     y, v, a = ca.SX.sym("y", n), ca.SX.sym("v", n), ca.SX.sym("a", n)
     X, chain = placement(model, contacts, step, y, ground)
     J = ca.jacobian(X, y)
-    if chain is None:
-        dX = J @ v
-        ddX = J @ a + ca.jtimes(dX, y, v)
-    else:  # thighs φ(y) with c(y, φ(y)) = 0: ∂φ/∂y = G = −(∂c/∂φ)⁻¹ ∂c/∂y
+    if chain is not None:  # thighs φ(y) with c(y, φ(y)) = 0: ∂φ/∂y = G = −(∂c/∂φ)⁻¹ ∂c/∂y
         G = -ca.solve(ca.jacobian(chain.closure, chain.thighs), ca.jacobian(chain.closure, y))
         J = J + ca.jacobian(X, chain.thighs) @ G
-        dX = J @ v
-        ddX = J @ a + ca.jtimes(dX, y, v) + ca.jtimes(dX, chain.thighs, G @ v)
+    dX = J @ v
+    ddX = J @ a + ca.jtimes(dX, y, v)
+    if chain is not None:
+        ddX = ddX + ca.jtimes(dX, chain.thighs, G @ v)
         X, dX, ddX = ca.substitute([X, dX, ddX], [chain.thighs], [chain.value])
     name = f"L{contacts.L}_R{contacts.R}"
     names = ["y", "v", "a", "p"] + [f"theta{k}" for k in range(len(inputs) - 1)]

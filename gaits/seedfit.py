@@ -88,9 +88,10 @@ def project(fn: ca.Function, X_seed: np.ndarray, y0: np.ndarray, w: np.ndarray) 
 
     Safeguarded: a step is at most :data:`GN_MAX_STEP` in every component and is halved until
     the distance goes down (to :data:`GN_ROUNDING`); where no halving lowers it, the projection
-    stops.  So the result is never farther from X̂ than ``y0`` is, but for rounding.  (Undamped, the steps diverged where the chart can
-    barely close its chain: on the double support of benchmarks/gaits/heel-ds.toml, seeded
-    from ds-ss, shins at 40–145 rad and forces of 1e10 N.)"""
+    stops.  So the result is never farther from X̂ than ``y0`` is, but for rounding.
+    (Undamped, the steps diverged where the chart can barely close its chain: on the double
+    support of benchmarks/gaits/heel-ds.toml, seeded from ds-ss, shins at 40–145 rad and
+    forces of 1e10 N.)"""
     y = np.array(y0, dtype=float)
     X, J = (np.array(o) for o in fn(y))
     dist = float(np.sum((w * (X.ravel() - X_seed)) ** 2))

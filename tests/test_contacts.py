@@ -71,7 +71,7 @@ def test_every_chart_holds_its_contacts_exactly(models, cs):
 def test_every_charts_rates_are_the_time_derivatives_of_its_configuration(models, cs):
     """Ẋ = d/dt X(y(t)) and Ẍ = d/dt Ẋ(y(t), ẏ(t)) for every coordinate, by central
     differences along y(t) = y + ẏ·t + ÿ·t²/2: the rolling knee's double support closes its
-    chain by Newton steps but takes ∂θ/∂y from the implicit-function theorem, and this is
+    chain by Newton steps but takes ∂φ/∂y (φ the thighs) from the implicit-function theorem, and this is
     what checks that the two agree (to the difference's own error, h² ≈ 1e-10)."""
     rng = np.random.default_rng(11)
     for knee in ("CK", "RK"):
